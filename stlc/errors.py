@@ -1,0 +1,97 @@
+"""The one error hierarchy of stlc and its diagnostic formatter.
+
+Every error a user can cause is an `StlcError`. Errors about a spec carry the file, line and
+column; `format()` renders ``file:line:col: error: message`` followed by the source line and a
+caret, the way compilers do.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class Location:
+    """A 1-based line and column in a named source text."""
+
+    filename: str
+    line: int
+    column: int
+    source_line: str = ""
+
+
+class StlcError(Exception):
+    """Root of every error stlc raises for bad input."""
+
+    def __init__(self, message: str, location: Location | None = None, hint: str = "") -> None:
+        super().__init__(message)
+        self.message = message
+        self.location = location
+        self.hint = hint
+
+    def format(self, kind: str = "error") -> str:
+        """The full diagnostic: position, message, source line with caret, hint."""
+        loc = self.location
+        head = f"{kind}: {self.message}"
+        if loc is not None:
+            head = f"{loc.filename}:{loc.line}:{loc.column}: {head}"
+        lines = [head]
+        if loc is not None and loc.source_line:
+            text, caret = _window(loc.source_line.rstrip("\n").expandtabs(1), loc.column - 1)
+            lines.append(f"    {text}")
+            lines.append("    " + " " * caret + "^")
+        if self.hint:
+            lines.append(f"  hint: {self.hint}")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.format()
+
+
+class SpecWarning(StlcError):
+    """Not raised: a located remark about a spec that is legal but probably not meant."""
+
+    def __str__(self) -> str:
+        return self.format("warning")
+
+
+class SpecSyntaxError(StlcError):
+    """The spec text does not follow the grammar."""
+
+
+class SpecError(StlcError):
+    """The spec parses but is not meaningful: unknown names, bad intervals, duplicates."""
+
+
+class FragmentError(SpecError):
+    """A formula is outside the F[0,H) phi / G[0,H) phi fragment the compiler accepts."""
+
+
+class TraceError(StlcError):
+    """A trace is malformed, too short or lacks a signal."""
+
+
+class PluginError(StlcError):
+    """A reward plug-in file is corrupt, of another version or inconsistent."""
+
+
+class ConfigError(StlcError):
+    """An experiment config or checkpoint is malformed or does not match."""
+
+
+def _window(text: str, caret: int, width: int = 100) -> tuple[str, int]:
+    """At most `width` characters of a source line around the caret position."""
+    if len(text) <= width:
+        return text, max(caret, 0)
+    start = min(max(caret - width // 2, 0), len(text) - width)
+    prefix = "..." if start > 0 else ""
+    suffix = "..." if start + width < len(text) else ""
+    return prefix + text[start : start + width] + suffix, caret - start + len(prefix)
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """A ``did you mean 'x'?`` suffix for the closest candidate, or an empty string."""
+    close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'?" if close else ""

@@ -1,0 +1,110 @@
+"""Human-readable and JSON reports of `stlc check` (one place that formats a checked spec)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from stlc.check import Spec, SpecFormula
+
+
+def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dict[str, Any], str]:
+    """The `stlc check` JSON payload and its text rendering."""
+    entries = [_entry(f, delta, beta, spec.signal_ranges()) for f in spec]
+    payload = {
+        "file": spec.filename,
+        "specs": entries,
+        "warnings": [w.format("warning").splitlines()[0] for w in spec.warnings],
+    }
+    n = len(entries)
+    lines = [f"{spec.filename}: {n} formula{'s' if n != 1 else ''}, {len(spec.warnings)} warning(s)"]
+    for f, entry in zip(spec, entries, strict=True):
+        lines.append("")
+        lines.extend(_text(f, entry, delta))
+    return payload, "\n".join(lines)
+
+
+def _entry(
+    f: SpecFormula, delta: int | None, beta: float, spec_ranges: dict[str, tuple[float, float]]
+) -> dict[str, Any]:
+    entry = f.summary(delta)
+    if delta is not None and f.outer is not None:
+        from stlc.compiler.bounds import reward_ranges
+
+        ranges = reward_ranges(f, delta, beta, spec_ranges)
+        entry["reward_range"] = {
+            problem: {k: _finite(v) if isinstance(v, float) else v for k, v in r.items()}
+            for problem, r in ranges.items()
+        }
+    return entry
+
+
+def _text(f: SpecFormula, entry: dict[str, Any], delta: int | None) -> list[str]:
+    rows = [f"{f.name} := {entry['formula']}"]
+    if f.outer is None:
+        assert f.fragment_issue is not None
+        rows.append(f"  fragment    none ({f.fragment_issue.message})")
+    else:
+        rows.append(f"  fragment    {f.outer}[0,H) phi with H = {f.H}")
+        rows.append(f"  inner phi   {entry['inner']}")
+        rows.append(f"  hrz(phi)    {f.hrz_inner} samples")
+    rows.append(f"  hrz(Phi)    {f.hrz} samples (a trace needs this many)")
+    if f.outer is not None and delta is not None:
+        rows.append(f"  tau         {entry['tau']} = hrz(phi) + delta, delta = {delta}")
+        for problem, r in entry["reward_range"].items():
+            what = "rb" if problem == "1A" else "min_d rho"
+            rows.append(
+                f"  reward {problem}   [{_num(r['low'])}, {_num(r['high'])}] per step "
+                f"({r['normalization']}; {what} in [{_num(r['rho_low'])}, {_num(r['rho_high'])}])"
+            )
+    rows.append(f"  signals     {', '.join(f.signals) or '-'}")
+    rows.append(f"  predicates  {', '.join(f.predicates) or '-'}")
+    return rows
+
+
+def monitor_report(
+    spec: Spec,
+    trace: dict[str, Any],
+    name: str | None,
+    delta: int | None,
+    t: int,
+) -> tuple[dict[str, Any], str]:
+    """The `stlc monitor` JSON payload and text: every measure of each formula at time t."""
+    from stlc.semantics.api import delayed_robustness, robustness, temporal_robustness
+
+    formulas = [spec.select(name)] if name is not None else list(spec)
+    rows = []
+    for f in formulas:
+        row: dict[str, Any] = {"name": f.name, "t": t}
+        rho = robustness(f, trace, t)
+        row["satisfied"] = rho > 0
+        row["robustness"] = _finite(rho)
+        row["temporal_robustness"] = _finite(temporal_robustness(f, trace, t))
+        row["temporal_robustness_right"] = _finite(temporal_robustness(f, trace, t, side="right"))
+        if delta is not None:
+            row["delayed_robustness"] = _finite(delayed_robustness(f, trace, delta, t))
+        rows.append(row)
+    lines = []
+    for row in rows:
+        parts = [
+            f"{row['name']}: {'satisfied' if row['satisfied'] else 'violated'} at t={t}",
+            f"  rho       {row['robustness']}",
+            f"  theta-    {row['temporal_robustness']}  (left shifts / delays, Definition 2)",
+            f"  theta+    {row['temporal_robustness_right']}  (right shifts / advances)",
+        ]
+        if delta is not None:
+            parts.append(f"  rho_delta {row['delayed_robustness']}  (worst rho over delays 0..{delta})")
+        lines.extend(parts)
+    return {"specs": rows}, "\n".join(lines)
+
+
+def _finite(value: float) -> float | str:
+    """JSON has no infinities: +-inf are reported as the strings "inf" and "-inf"."""
+    if value == float("inf"):
+        return "inf"
+    if value == float("-inf"):
+        return "-inf"
+    return value
+
+
+def _num(value: float | str) -> str:
+    return value if isinstance(value, str) else f"{value:.6g}"

@@ -1,0 +1,124 @@
+"""Vectorised O(n) kernels over the last axis of numpy arrays; this module owns end-of-trace.
+
+End of trace: a sample past the end holds the last value (the paper's Remark 1). Holding the
+last *signal* value is the same as holding the last value of every robustness signal, because
+the robustness of any bounded formula at t >= n-1 reads only the last sample; so every kernel
+pads its input by repeating the last entry. Windows before the start are handled by the
+callers, who prepend copies of the first sample.
+
+This module imports nothing but numpy: `stlc compile` embeds its source in reward plug-ins.
+"""
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+Pair = tuple[Array, Array]
+
+
+def hold_shift(x: Array, k: int) -> Array:
+    """y[..., t] = x[..., t + k] for k >= 0, holding the last entry past the end."""
+    if k == 0:
+        return x
+    n = x.shape[-1]
+    if k >= n:
+        return np.repeat(x[..., -1:], n, axis=-1)
+    tail = np.repeat(x[..., -1:], k, axis=-1)
+    return np.concatenate([x[..., k:], tail], axis=-1)
+
+
+def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
+    """y[..., t] = ufunc.reduce(x[..., t : t + w]) with hold padding (van Herk / Gil-Werman)."""
+    if w == 1:
+        return x
+    n = x.shape[-1]
+    blocks = -(-(n + w - 1) // w)
+    pad = blocks * w - n
+    z = np.concatenate([x, np.repeat(x[..., -1:], pad, axis=-1)], axis=-1)
+    z = z.reshape(*x.shape[:-1], blocks, w)
+    prefix = ufunc.accumulate(z, axis=-1).reshape(*x.shape[:-1], blocks * w)
+    suffix = ufunc.accumulate(z[..., ::-1], axis=-1)[..., ::-1].reshape(*x.shape[:-1], blocks * w)
+    out: Array = ufunc(suffix[..., :n], prefix[..., w - 1 : w - 1 + n])
+    return out
+
+
+def window_max(x: Array, a: int, b: int) -> Array:
+    """y[..., t] = max of x over [t + a, t + b), hold padding; cost independent of b - a."""
+    return _running(hold_shift(x, a), b - a, np.maximum)
+
+
+def window_min(x: Array, a: int, b: int) -> Array:
+    """y[..., t] = min of x over [t + a, t + b), hold padding; cost independent of b - a."""
+    return _running(hold_shift(x, a), b - a, np.minimum)
+
+
+def _until_join(first: Pair, second: Pair, w1: int) -> Pair:
+    """Concatenate two until windows: `first` covers [s, s + w1), `second` the ones after."""
+    u1, m1 = first
+    u2, m2 = second
+    u = np.maximum(u1, np.minimum(m1, hold_shift(u2, w1)))
+    m = np.minimum(m1, hold_shift(m2, w1))
+    return u, m
+
+
+def until(left: Array, right: Array, a: int, b: int) -> Array:
+    """rho of `left U[a,b) right`, the paper's strict until.
+
+    At t: max over t' in [t + a, t + b) of min(right(t'), min of left over [t, t')). It equals
+    min(G[0,a) left, U0(t + a)) with U0 the same until over [s, s + b - a) started at s; U0 is
+    built by doubling, joining windows of 1, 2, 4, ... samples: O(n log(b - a)).
+    """
+    w = b - a
+    power = (right, left)
+    acc: Pair | None = None
+    acc_w = 0
+    size = 1
+    while w:
+        if w & 1:
+            acc = power if acc is None else _until_join(acc, power, acc_w)
+            acc_w += size
+        w >>= 1
+        if w:
+            power = _until_join(power, power, size)
+            size *= 2
+    if acc is None:
+        raise ValueError(f"until needs a < b, got [{a},{b})")
+    u = hold_shift(acc[0], a)
+    if a == 0:
+        return u
+    return np.minimum(window_min(left, 0, a), u)
+
+
+# ---------------------------------------------------------------- atoms and connectives
+
+_HOLDS = {">": np.greater, ">=": np.greater_equal, "<": np.less, "<=": np.less_equal}
+
+
+def atom(x: Array, boolean: bool) -> Array:
+    """A bare atom: its value as robustness, or +-1 (value > 0) in the Boolean semantics."""
+    return np.where(x > 0, 1.0, -1.0) if boolean else x
+
+
+def compare(values: list[Array], ops: tuple[str, ...], boolean: bool) -> Array:
+    """The chain v0 op0 v1 op1 v2 ...: min of its margins (lhs - rhs for >, rhs - lhs for <),
+    or in the Boolean semantics +1 where every comparison holds; NaN where undefined."""
+    out = None
+    for op, lhs, rhs in zip(ops, values, values[1:]):
+        with np.errstate(invalid="ignore"):
+            margin = lhs - rhs if op in (">", ">=") else rhs - lhs
+            if boolean:
+                margin = np.where(np.isnan(margin), np.nan, np.where(_HOLDS[op](lhs, rhs), 1.0, -1.0))
+        out = margin if out is None else np.minimum(out, margin)
+    return out
+
+
+def iff(x: Array, y: Array) -> Array:
+    """rho(a <-> b) = max(min(a, b), min(-a, -b))."""
+    return np.maximum(np.minimum(x, y), np.minimum(-x, -y))
+
+
+def exp_reward(x: Array, outer: str, beta: float, offset: float) -> Array:
+    """The paper's step reward exp(beta (x - offset)) for F, -exp(-beta (x - offset)) for G."""
+    sign = 1.0 if outer == "F" else -1.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        return sign * np.exp(sign * beta * (x - offset))

@@ -1,0 +1,115 @@
+"""Spatial robustness rho of every sub-formula at every sample, one vectorised pass each.
+
+rho(h > 0) = h(s_t); rho(!phi) = -rho(phi); & is min, | is max; F/G are windowed max/min;
+U is the paper's strict until (kernels.until). Shared sub-formulas are evaluated once.
+
+Boolean satisfaction runs the same recursion over values in {-1, +1}: a comparison is +1 where it
+holds (so `x >= 1` holds at x = 1), a bare atom where its value is > 0; negation, min and max are
+then exactly not, and, or. Soundness: rho > 0 implies satisfied, rho < 0 implies violated; at
+rho = 0 the Boolean semantics decides (the paper's eq. 3, "sat iff rho > 0", says violated).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.errors import TraceError
+from stlc.semantics import kernels as K
+from stlc.syntax import ast as A
+from stlc.syntax.printer import to_text
+
+Array = NDArray[np.float64]
+
+
+def rho_signal(formula: A.Formula, columns: Mapping[str, Array]) -> Array:
+    """rho of `formula` at every sample of `columns` (time on the last axis, hold padding)."""
+    return _evaluate(formula, columns, boolean=False)
+
+
+def sat_signal(formula: A.Formula, columns: Mapping[str, Array]) -> NDArray[np.bool_]:
+    """Boolean satisfaction of `formula` at every sample (time on the last axis, hold padding)."""
+    return _evaluate(formula, columns, boolean=True) > 0
+
+
+def _evaluate(formula: A.Formula, columns: Mapping[str, Array], boolean: bool) -> Array:
+    shape = next(iter(columns.values())).shape
+    memo: dict[A.Formula, Array] = {}
+
+    def ev(node: A.Formula) -> Array:
+        if node in memo:
+            return memo[node]
+        value = _node(node, ev, columns, shape, boolean)
+        memo[node] = value
+        return value
+
+    return ev(formula)
+
+
+def _node(
+    node: A.Formula,
+    e: Callable[[A.Formula], Array],
+    columns: Mapping[str, Array],
+    shape: tuple[int, ...],
+    boolean: bool,
+) -> Array:
+    match node:
+        case A.Const(value=v):
+            return np.full(shape, np.inf if v else -np.inf)
+        case A.Atom(name=n):
+            return K.atom(columns[n], boolean)
+        case A.Compare():
+            return _compare(node, columns, shape, boolean)
+        case A.Not(arg=a):
+            return -e(a)
+        case A.And(left=l, right=r):
+            return np.minimum(e(l), e(r))
+        case A.Or(left=l, right=r):
+            return np.maximum(e(l), e(r))
+        case A.Implies(left=l, right=r):
+            return np.maximum(-e(l), e(r))
+        case A.Iff(left=l, right=r):
+            return K.iff(e(l), e(r))
+        case A.Eventually(interval=i, arg=a):
+            return K.window_max(e(a), i.start, i.end)
+        case A.Always(interval=i, arg=a):
+            return K.window_min(e(a), i.start, i.end)
+        case A.Until(interval=i, left=l, right=r):
+            return K.until(e(l), e(r), i.start, i.end)
+    raise TypeError(f"not a formula: {node!r}")
+
+
+def _compare(
+    node: A.Compare, columns: Mapping[str, Array], shape: tuple[int, ...], boolean: bool
+) -> Array:
+    values = [expr_value(t, columns, shape) for t in node.terms]
+    out = K.compare(values, node.ops, boolean)
+    bad = np.isnan(out)
+    if bad.any():
+        index = np.unravel_index(int(np.argmax(bad)), out.shape)
+        raise TraceError(f"'{to_text(node)}' is undefined (NaN) at sample {index[-1]}")
+    return out
+
+
+def expr_value(node: A.Expr, columns: Mapping[str, Array], shape: tuple[int, ...]) -> Array:
+    """An arithmetic expression over the signals, as an array of `shape`."""
+    match node:
+        case A.Num(value=v):
+            return np.full(shape, v)
+        case A.Var(name=n):
+            return columns[n]
+        case A.Neg(arg=a):
+            return -expr_value(a, columns, shape)
+        case A.BinOp(op=op, left=l, right=r):
+            x, y = expr_value(l, columns, shape), expr_value(r, columns, shape)
+            with np.errstate(all="ignore"):
+                if op == "+":
+                    return x + y
+                if op == "-":
+                    return x - y
+                if op == "*":
+                    return x * y
+                return x / y
+    raise TypeError(f"not an expression: {node!r}")

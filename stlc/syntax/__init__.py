@@ -1,0 +1,1 @@
+"""Syntax of the spec language: the AST, the parser (text -> AST) and the printer (AST -> text)."""

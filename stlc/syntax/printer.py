@@ -1,0 +1,77 @@
+"""AST -> text, with the fewest parentheses the precedence ladder allows.
+
+The law `parse(to_text(phi)) == phi` holds for every AST the parser can produce.
+"""
+
+from __future__ import annotations
+
+from stlc.syntax import ast as A
+
+# precedence levels, loosest first (see grammars/stl.lark)
+_IFF, _IMPLIES, _OR, _AND, _UNTIL, _UNARY, _CMP, _SUM, _PRODUCT, _NEG, _ATOM = range(1, 12)
+
+
+def to_text(node: A.Formula | A.Expr) -> str:
+    """The canonical text of a formula or an arithmetic expression."""
+    if isinstance(node, A.EXPR_TYPES):
+        return _expr(node, 0)
+    return _formula(node, 0)
+
+
+def interval_text(interval: A.Interval) -> str:
+    return f"[{interval.start},{interval.end})"
+
+
+def number_text(value: float) -> str:
+    if value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return repr(value)
+
+
+def _wrap(text: str, level: int, need: int) -> str:
+    return f"({text})" if level < need else text
+
+
+def _formula(node: A.Formula, need: int) -> str:
+    match node:
+        case A.Const(value=v):
+            return "true" if v else "false"
+        case A.Atom(name=n):
+            return n
+        case A.Compare(terms=terms, ops=ops):
+            parts = [_expr(terms[0], _SUM)]
+            for op, term in zip(ops, terms[1:], strict=True):
+                parts += [op, _expr(term, _SUM)]
+            return _wrap(" ".join(parts), _CMP, need)
+        case A.Not(arg=a):
+            return _wrap("!" + _formula(a, _UNARY), _UNARY, need)
+        case A.Eventually(interval=i, arg=a):
+            return _wrap(f"F{interval_text(i)} {_formula(a, _UNARY)}", _UNARY, need)
+        case A.Always(interval=i, arg=a):
+            return _wrap(f"G{interval_text(i)} {_formula(a, _UNARY)}", _UNARY, need)
+        case A.Until(interval=i, left=l, right=r):
+            text = f"{_formula(l, _UNARY)} U{interval_text(i)} {_formula(r, _UNTIL)}"
+            return _wrap(text, _UNTIL, need)
+        case A.And(left=l, right=r):
+            return _wrap(f"{_formula(l, _AND)} & {_formula(r, _UNTIL)}", _AND, need)
+        case A.Or(left=l, right=r):
+            return _wrap(f"{_formula(l, _OR)} | {_formula(r, _AND)}", _OR, need)
+        case A.Implies(left=l, right=r):
+            return _wrap(f"{_formula(l, _OR)} -> {_formula(r, _IMPLIES)}", _IMPLIES, need)
+        case A.Iff(left=l, right=r):
+            return _wrap(f"{_formula(l, _IFF)} <-> {_formula(r, _IMPLIES)}", _IFF, need)
+    raise TypeError(f"not a formula node: {node!r}")
+
+
+def _expr(node: A.Expr, need: int) -> str:
+    match node:
+        case A.Num(value=v):
+            return number_text(v)
+        case A.Var(name=n):
+            return n
+        case A.Neg(arg=a):
+            return _wrap("-" + _expr(a, _NEG), _NEG, need)
+        case A.BinOp(op=op, left=l, right=r):
+            level = _SUM if op in "+-" else _PRODUCT
+            return _wrap(f"{_expr(l, level)} {op} {_expr(r, level + 1)}", level, need)
+    raise TypeError(f"not an expression node: {node!r}")
