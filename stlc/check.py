@@ -64,6 +64,11 @@ class SpecFormula:
     signals: tuple[str, ...]
     predicates: tuple[str, ...]
     fragment_issue: FragmentError | None = field(default=None, compare=False)
+    ranges: tuple[tuple[str, float, float], ...] = ()
+
+    def signal_ranges(self) -> dict[str, tuple[float, float]]:
+        """Declared ranges [low, high] of the signals this formula reads."""
+        return {name: (lo, hi) for name, lo, hi in self.ranges}
 
     def tau(self, delta: int) -> int:
         """tau = hrz(phi) + delta, the window length of the tau-MDP (fragment formulas only)."""
@@ -284,6 +289,12 @@ class _Checker:
             name=name, formula=body, expanded=expanded, outer=outer, H=H, inner=inner,
             inner_expanded=inner_expanded, hrz_inner=hrz_inner, hrz=hrz(expanded),
             signals=tuple(signals), predicates=tuple(preds), fragment_issue=issue,
+            ranges=tuple(
+                (n, info.low, info.high)
+                for n in signals
+                if (info := self.signals.get(n)) is not None
+                and info.low is not None and info.high is not None
+            ),
         )
 
     def preds_reached(self, body: A.Formula) -> set[str]:

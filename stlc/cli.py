@@ -112,7 +112,44 @@ def _add_monitor(sub: Any) -> None:
     p.set_defaults(run=_cmd_monitor)
 
 
-_COMMANDS: list[Callable[[Any], None]] = [_add_check, _add_monitor]
+# ---------------------------------------------------------------- stlc compile
+
+
+def _cmd_compile(args: argparse.Namespace) -> int:
+    from stlc.check import load_spec
+    from stlc.compiler.plugin import write_plugin
+    from stlc.compiler.reward import compile_reward
+    from stlc.report import compile_report
+
+    spec = load_spec(args.file)
+    bounds = tuple(args.rho_bounds) if args.rho_bounds else None
+    reward = compile_reward(
+        spec, args.problem, args.delta, beta=args.beta, name=args.spec,
+        normalize=args.normalize, rho_bounds=bounds,
+    )
+    path = write_plugin(reward, args.output)
+    payload, text = compile_report(reward, str(path))
+    _emit(args, payload, text)
+    return 0
+
+
+def _add_compile(sub: Any) -> None:
+    p = sub.add_parser("compile", help="emit the reward of Problem 1A or 2A as a plug-in module")
+    p.add_argument("file", help="spec file (.stl)")
+    p.add_argument("--problem", required=True, choices=["1A", "2A"], help="the paper's problem")
+    p.add_argument("--delta", required=True, type=_nonneg_int, help="delay bound delta")
+    p.add_argument("--beta", type=_positive_float, default=50.0, help="beta (default 50)")
+    p.add_argument("--spec", help="the formula to compile (when the file has several)")
+    p.add_argument("--normalize", choices=["auto", "shift", "none"], default="auto",
+                   help="reward normalisation (default auto: shift when rho is bounded)")
+    p.add_argument("--rho-bounds", nargs=2, type=float, metavar=("LOW", "HIGH"),
+                   help="bounds of phi's rho for 2A (default: from the declared signal ranges)")
+    p.add_argument("-o", "--output", required=True, help="the plug-in file to write (.py)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_cmd_compile)
+
+
+_COMMANDS: list[Callable[[Any], None]] = [_add_check, _add_monitor, _add_compile]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from stlc.check import Spec, SpecFormula
+
+if TYPE_CHECKING:
+    from stlc.compiler.reward import Reward
 
 
 def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dict[str, Any], str]:
     """The `stlc check` JSON payload and its text rendering."""
-    entries = [_entry(f, delta, beta, spec.signal_ranges()) for f in spec]
+    entries = [_entry(f, delta, beta) for f in spec]
     payload = {
         "file": spec.filename,
         "specs": entries,
@@ -23,14 +26,12 @@ def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dic
     return payload, "\n".join(lines)
 
 
-def _entry(
-    f: SpecFormula, delta: int | None, beta: float, spec_ranges: dict[str, tuple[float, float]]
-) -> dict[str, Any]:
+def _entry(f: SpecFormula, delta: int | None, beta: float) -> dict[str, Any]:
     entry = f.summary(delta)
     if delta is not None and f.outer is not None:
         from stlc.compiler.bounds import reward_ranges
 
-        ranges = reward_ranges(f, delta, beta, spec_ranges)
+        ranges = reward_ranges(f, delta, beta, f.signal_ranges())
         entry["reward_range"] = {
             problem: {k: _finite(v) if isinstance(v, float) else v for k, v in r.items()}
             for problem, r in ranges.items()
@@ -108,3 +109,23 @@ def _finite(value: float) -> float | str:
 
 def _num(value: float | str) -> str:
     return value if isinstance(value, str) else f"{value:.6g}"
+
+
+def compile_report(reward: Reward, output: str) -> tuple[dict[str, Any], str]:
+    """The `stlc compile` JSON payload and its text."""
+    low, high = reward.reward_range()
+    meta = {k.lower(): v for k, v in reward.metadata().items()}
+    meta["H"] = meta.pop("h")
+    meta["signals"] = list(reward.signals)
+    payload: dict[str, Any] = {"output": output, **meta, "reward_range": [low, high]}
+    payload = {k: _finite(v) if isinstance(v, float) else v for k, v in payload.items()}
+    what = "rb" if reward.problem == "1A" else "min_d rho"
+    text = "\n".join([
+        f"wrote {output}: Problem {reward.problem} for {reward.name} := {reward.formula}",
+        f"  outer {reward.outer}, H = {reward.H}, hrz(phi) = {reward.hrz_inner}, "
+        f"delta = {reward.delta}, tau = {reward.tau}, beta = {reward.beta:g}",
+        f"  window: {reward.tau} samples of ({', '.join(reward.signals)}), newest last",
+        f"  reward range [{low:.6g}, {high:.6g}] per step ({reward.normalization}; "
+        f"{what} in [{_num(reward.rho_low)}, {_num(reward.rho_high)}])",
+    ])
+    return payload, text

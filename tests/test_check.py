@@ -49,8 +49,8 @@ def test_case_studies_horizons_and_tau():
     ("text", "message", "column"),
     [
         ("F[2,5) a", "must start at 0", 1),
-        ("a U[0,5) b", "until cannot be the outer operator", 1),
-        ("F[0,5) a & G[0,5) b", "found '&' at the top", 1),
+        ("a U[0,5) b", "until cannot be the outer operator", 3),
+        ("F[0,5) a & G[0,5) b", "found '&' at the top", 10),
         ("!F[0,5) a", "found '!' at the top", 1),
         ("x > 1", "found 'a comparison' at the top", 1),
     ],

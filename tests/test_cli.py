@@ -52,7 +52,7 @@ def test_check_syntax_error_exit_1(capsys, tmp_path):
     bad.write_text("spec s := G[0,12)(F[0,3) A & \n")
     code, out, err = run(capsys, "check", str(bad), "--json")
     assert code == 1 and out == ""
-    assert ":1:28: error: unexpected end of input" in err
+    assert ":1:29: error: unexpected end of input" in err
 
 
 def test_check_warnings_go_to_stderr(capsys, tmp_path):

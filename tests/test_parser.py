@@ -97,6 +97,7 @@ def test_module_with_declarations():
 
 def test_spans_point_at_the_source():
     phi = parse("a &\n  F[0,3) b")
+    assert phi.span == A.Span(1, 3)  # binary operators are located at the operator
     assert phi.right.span == A.Span(2, 3)
     assert phi.right.arg.span == A.Span(2, 10)
 
@@ -112,7 +113,7 @@ ERRORS = [
     ("a @ b", 1, 3, "unexpected character '@'", ""),
     ("F a", 1, 1, "unbounded 'F'", "F[0,10)"),
     ("G a", 1, 1, "unbounded 'G'", ""),
-    ("a U b", 1, 1, "unbounded 'U'", ""),
+    ("a U b", 1, 3, "unbounded 'U'", ""),
     ("F[0,inf) a", 1, 5, "infinite bound", ""),
     ("F[3,1) a", 1, 2, "empty interval [3,1)", ""),
     ("F[2,2) a", 1, 2, "empty interval", ""),
@@ -120,7 +121,7 @@ ERRORS = [
     ("F[-1,3) a", 1, 3, "must be >= 0", ""),
     ("x + 1", 1, 1, "arithmetic expression is not a formula", "compare"),
     ("3", 1, 1, "a number is not a formula", ""),
-    ("(a & b) > 3", 1, 2, "a formula cannot be used as a number", ""),
+    ("(a & b) > 3", 1, 4, "a formula cannot be used as a number", ""),
     ("true + 1 > 0", 1, 1, "'true' cannot be used as a number", ""),
     ("spec s := a\nb", 2, 1, "bare formula cannot stand beside named specs", ""),
     ("signal x in [3, 1]", 1, 8, "low <= high", ""),

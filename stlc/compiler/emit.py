@@ -136,7 +136,7 @@ class _FormulaCode:
                 return _call("atom", self.var(n), boolean)
             case A.Compare(terms=terms, ops=ops):
                 values = ast.List([self.expr(t) for t in terms], ast.Load())
-                return _call("compare", values, _literal(tuple(ops)), boolean)
+                return _call("compare", values, _literal(tuple(ops)), boolean, _name("shape"))
             case A.Not(arg=a):
                 return ast.UnaryOp(ast.USub(), _name(f(a)))
             case A.And(left=l, right=r):

@@ -102,12 +102,12 @@ class Reward:
     def rho_by_delay(self, windows: Any) -> Array:
         """rho of phi on the sub-window of each delay d = 0..delta: shape (n, delta + 1)."""
         w = self.windows(windows)
-        return rho_signal(self.inner, self._columns(w))[:, self._sub_windows()]
+        return rho_signal(self.inner, self._columns(w), w.shape[:2])[:, self._sub_windows()]
 
     def sat_by_delay(self, windows: Any) -> NDArray[np.bool_]:
         """sat(phi, window, d) for d = 0..delta: shape (n, delta + 1)."""
         w = self.windows(windows)
-        return sat_signal(self.inner, self._columns(w))[:, self._sub_windows()]
+        return sat_signal(self.inner, self._columns(w), w.shape[:2])[:, self._sub_windows()]
 
     # ---- the paper's quantities, batched
 
@@ -194,13 +194,12 @@ def compile_reward(
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0 < beta < math.inf):
         raise StlcError(f"beta must be a finite number > 0, got {beta!r}")
-    source_ranges = spec.signal_ranges() if isinstance(spec, Spec) else {}
     f = spec_formula(spec, name)
     f.require_fragment()
     tau = f.tau(delta)
     assert f.outer is not None and f.H is not None and f.hrz_inner is not None
     assert f.inner_expanded is not None
-    ranges = {**source_ranges, **(signal_ranges or {})}
+    ranges = {**f.signal_ranges(), **(signal_ranges or {})}
     if problem == "2A" and rho_bounds is not None:
         lo, hi = (float(rho_bounds[0]), float(rho_bounds[1]))
         if not lo <= hi:

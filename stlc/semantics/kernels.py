@@ -99,16 +99,19 @@ def atom(x: Array, boolean: bool) -> Array:
     return np.where(x > 0, 1.0, -1.0) if boolean else x
 
 
-def compare(values: list[Array], ops: tuple[str, ...], boolean: bool) -> Array:
+def compare(values: list[Array], ops: tuple[str, ...], boolean: bool, shape: tuple[int, ...]) -> Array:
     """The chain v0 op0 v1 op1 v2 ...: min of its margins (lhs - rhs for >, rhs - lhs for <),
-    or in the Boolean semantics +1 where every comparison holds; NaN where undefined."""
-    out = None
+    or in the Boolean semantics +1 where every comparison holds; NaN where undefined.
+    The result has `shape` even when every value is a constant."""
+    out: Array = np.zeros(shape)
+    first = True
     for op, lhs, rhs in zip(ops, values, values[1:]):
         with np.errstate(invalid="ignore"):
             margin = lhs - rhs if op in (">", ">=") else rhs - lhs
             if boolean:
                 margin = np.where(np.isnan(margin), np.nan, np.where(_HOLDS[op](lhs, rhs), 1.0, -1.0))
-        out = margin if out is None else np.minimum(out, margin)
+        out = out + margin if first else np.minimum(out, margin)
+        first = False
     return out
 
 

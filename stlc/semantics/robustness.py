@@ -24,18 +24,26 @@ from stlc.syntax.printer import to_text
 Array = NDArray[np.float64]
 
 
-def rho_signal(formula: A.Formula, columns: Mapping[str, Array]) -> Array:
-    """rho of `formula` at every sample of `columns` (time on the last axis, hold padding)."""
-    return _evaluate(formula, columns, boolean=False)
+def rho_signal(
+    formula: A.Formula, columns: Mapping[str, Array], shape: tuple[int, ...] | None = None
+) -> Array:
+    """rho of `formula` at every sample of `columns` (time on the last axis, hold padding).
+    `shape` is needed only when `columns` is empty (a formula over constants)."""
+    return _evaluate(formula, columns, False, shape)
 
 
-def sat_signal(formula: A.Formula, columns: Mapping[str, Array]) -> NDArray[np.bool_]:
+def sat_signal(
+    formula: A.Formula, columns: Mapping[str, Array], shape: tuple[int, ...] | None = None
+) -> NDArray[np.bool_]:
     """Boolean satisfaction of `formula` at every sample (time on the last axis, hold padding)."""
-    return _evaluate(formula, columns, boolean=True) > 0
+    return _evaluate(formula, columns, True, shape) > 0
 
 
-def _evaluate(formula: A.Formula, columns: Mapping[str, Array], boolean: bool) -> Array:
-    shape = next(iter(columns.values())).shape
+def _evaluate(
+    formula: A.Formula, columns: Mapping[str, Array], boolean: bool, shape: tuple[int, ...] | None
+) -> Array:
+    if shape is None:
+        shape = next(iter(columns.values())).shape
     memo: dict[A.Formula, Array] = {}
 
     def ev(node: A.Formula) -> Array:
@@ -85,7 +93,7 @@ def _compare(
     node: A.Compare, columns: Mapping[str, Array], shape: tuple[int, ...], boolean: bool
 ) -> Array:
     values = [expr_value(t, columns, shape) for t in node.terms]
-    out = K.compare(values, node.ops, boolean)
+    out = K.compare(values, node.ops, boolean, shape)
     bad = np.isnan(out)
     if bad.any():
         index = np.unravel_index(int(np.argmax(bad)), out.shape)

@@ -190,7 +190,7 @@ class _Builder:
             args = [done.pop(id(c)) if isinstance(c, lark.Tree) else c for c in node.children]
             d = 1 + max((depth.pop(id(c), 0) for c in node.children if isinstance(c, lark.Tree)), default=0)
             span = _span(node.meta)
-            if d > MAX_DEPTH and node.data != "start":
+            if d > MAX_DEPTH and node.data != "start" and not node.data.endswith("_op"):
                 raise self.error(
                     f"formula nested too deeply (more than {MAX_DEPTH} levels)",
                     span,
@@ -260,22 +260,28 @@ class _Builder:
     def _spec_decl(self, span: A.Span | None, args: list[Any]) -> Definition:
         return Definition("spec", str(args[0]), self.formula(args[1]), span)
 
+    def _op(self, span: A.Span | None, args: list[Any]) -> A.Span | None:
+        return span
+
+    _iff_op = _implies_op = _or_op = _and_op = _until_op = _op
+
+    # binary nodes are located at their operator
     def _iff(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Iff(self.formula(args[0]), self.formula(args[1]), span=span)
+        return A.Iff(self.formula(args[0]), self.formula(args[2]), span=args[1])
 
     def _implies(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Implies(self.formula(args[0]), self.formula(args[1]), span=span)
+        return A.Implies(self.formula(args[0]), self.formula(args[2]), span=args[1])
 
     def _or_(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Or(self.formula(args[0]), self.formula(args[1]), span=span)
+        return A.Or(self.formula(args[0]), self.formula(args[2]), span=args[1])
 
     def _and_(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.And(self.formula(args[0]), self.formula(args[1]), span=span)
+        return A.And(self.formula(args[0]), self.formula(args[2]), span=args[1])
 
     def _until(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        if len(args) == 2:
-            raise self._unbounded("U", span)
-        return A.Until(args[1], self.formula(args[0]), self.formula(args[2]), span=span)
+        if len(args) == 3:
+            raise self._unbounded("U", args[1])
+        return A.Until(args[2], self.formula(args[0]), self.formula(args[3]), span=args[1])
 
     def _not_(self, span: A.Span | None, args: list[Any]) -> A.Formula:
         return A.Not(self.formula(args[0]), span=span)

@@ -1,0 +1,152 @@
+"""The exact objectives of Problems 1 and 2 over a product state (PAPER-NOTES.md item 7).
+
+Let Phi = F[0,H) phi (or G), h = hrz(phi), T = H + h - 2 the index of the last sample. Under a
+delay d the trace reads s_{t-d} (s_0 before the start), so phi at formula time t = 0..H-1 is
+decided by the h samples ending at e = t - d + h - 1. One window ending at e therefore serves
+every delay d with 0 <= e + d - h + 1 <= H - 1. The product state
+
+    (k, the last h - 1 samples, M_0 .. M_delta)
+
+with M_d the running max (F) or min (G) of phi's value over the windows completed so far for
+delay d makes both objectives Markov; after the last sample (k = T)
+
+    Problem 2:  rho_delta(Phi) = min_d M_d            (phi's value: rho)
+    Problem 1:  [Phi holds under every delay 0..delta] = all_d M_d > 0   (phi's value: +-1)
+
+which, for delta >= 1, is exactly [theta-(Phi) >= delta] of Definition 2. These are sparse
+terminal rewards: 0 on every step but the last.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.compiler.reward import SpecLike, spec_formula
+from stlc.errors import StlcError
+from stlc.semantics.robustness import rho_signal, sat_signal
+from stlc.syntax import ast as A
+from stlc.syntax.printer import to_text
+
+Array = NDArray[np.float64]
+EXACT_PROBLEMS = ("1", "2")
+
+
+@dataclass(frozen=True)
+class ExactObjective:
+    """Problem 1 or 2 of the paper, exactly, as a terminal reward over the product state."""
+
+    problem: str
+    name: str
+    formula: str
+    inner: A.Formula
+    outer: str
+    H: int
+    hrz_inner: int
+    delta: int
+    signals: tuple[str, ...]
+
+    @property
+    def last(self) -> int:
+        """T: index of the last sample the formula reads (hrz(Phi) - 1); T actions per episode."""
+        return self.H + self.hrz_inner - 2
+
+    @property
+    def identity(self) -> float:
+        return -np.inf if self.outer == "F" else np.inf
+
+    def window_values(self, windows: Array) -> Array:
+        """phi's value on windows of exactly h samples, shape (n, h, len(signals)) -> (n,)."""
+        cols = {name: windows[:, :, j] for j, name in enumerate(self.signals)}
+        if self.problem == "2":
+            return rho_signal(self.inner, cols, windows.shape[:2])[:, 0]
+        return np.where(sat_signal(self.inner, cols, windows.shape[:2])[:, 0], 1.0, -1.0)
+
+    def active(self, e: int) -> NDArray[np.bool_]:
+        """Which delays d the window ending at sample e belongs to."""
+        t = e + np.arange(self.delta + 1) - self.hrz_inner + 1
+        return (t >= 0) & (t <= self.H - 1)
+
+    def initial(self, v0: Array) -> Array:
+        """M after the first sample: windows ending at e <= 0 read only s_0 (value v0)."""
+        n = v0.shape[0]
+        m = np.full((n, self.delta + 1), self.identity)
+        early = np.arange(self.delta + 1) >= self.hrz_inner - 1
+        agg = np.maximum if self.outer == "F" else np.minimum
+        m[:, early] = agg(m[:, early], v0[:, None])
+        return m
+
+    def update(self, m: Array, v: Array, e: int) -> Array:
+        """M after the window ending at sample e (e >= 1) with value v: shape (n, delta + 1)."""
+        mask = self.active(e)
+        agg = np.maximum if self.outer == "F" else np.minimum
+        return np.where(mask[None, :], agg(m, v[:, None]), m)
+
+    def terminal(self, m: Array) -> Array:
+        """The objective after the last sample."""
+        if self.problem == "2":
+            return np.min(m, axis=1)
+        return np.all(m > 0, axis=1).astype(np.float64)
+
+
+def compile_exact(spec: SpecLike, problem: str, delta: int, name: str | None = None) -> ExactObjective:
+    """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
+    if problem not in EXACT_PROBLEMS:
+        raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
+    f = spec_formula(spec, name)
+    f.require_fragment()
+    f.tau(delta)  # validates delta
+    assert f.outer is not None and f.H is not None and f.hrz_inner is not None
+    assert f.inner_expanded is not None
+    return ExactObjective(
+        problem=problem, name=f.name, formula=to_text(f.formula), inner=f.inner_expanded,
+        outer=f.outer, H=f.H, hrz_inner=f.hrz_inner, delta=delta, signals=f.signals,
+    )
+
+
+class OnlineMonitor:
+    """Feeds samples one at a time (batched) and tracks the product state's M; the value of the
+    exact objective is known once the last sample (k = T) has arrived."""
+
+    def __init__(self, objective: ExactObjective) -> None:
+        self.objective = objective
+        self.k = -1
+        self.history: Array | None = None
+        self.m: Array | None = None
+
+    def push(self, sample: Mapping[str, Any] | Array) -> None:
+        """Add the next sample: a mapping signal -> value(s) or an array (n, len(signals))."""
+        obj = self.objective
+        x = _as_samples(sample, obj.signals)
+        h = obj.hrz_inner
+        if self.history is None:
+            self.history = np.repeat(x[:, None, :], h, axis=1)
+            self.m = obj.initial(obj.window_values(self.history))
+            self.k = 0
+            return
+        if self.k >= obj.last:
+            raise StlcError(f"the formula reads {obj.last + 1} samples; this is one more")
+        assert self.m is not None
+        self.history = np.concatenate([self.history[:, 1:, :], x[:, None, :]], axis=1)
+        self.k += 1
+        self.m = obj.update(self.m, obj.window_values(self.history), self.k)
+
+    def value(self) -> Array:
+        """The objective of each trace in the batch; needs all T + 1 samples."""
+        if self.m is None or self.k < self.objective.last:
+            raise StlcError(
+                f"the objective is known after {self.objective.last + 1} samples; got {self.k + 1}"
+            )
+        return self.objective.terminal(self.m)
+
+
+def _as_samples(sample: Mapping[str, Any] | Array, signals: tuple[str, ...]) -> Array:
+    if isinstance(sample, Mapping):
+        cols = [np.atleast_1d(np.asarray(sample[s], dtype=np.float64)) for s in signals]
+        return np.stack(cols, axis=-1) if cols else np.zeros((1, 0))
+    x = np.asarray(sample, dtype=np.float64)
+    return x[None, :] if x.ndim == 1 else x
