@@ -302,7 +302,7 @@ def fragment_and_trace(draw):
 
 def _run_monitor(objective, trace):
     mon = OnlineMonitor(objective)
-    for k in range(len(trace["x"])):
+    for k in range(len(next(iter(trace.values())))):
         mon.push({name: trace[name][k] for name in objective.signals})
     return float(mon.value()[0])
 
