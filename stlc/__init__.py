@@ -8,6 +8,7 @@ from stlc.semantics.api import (
     robustness_signal,
     satisfied,
     temporal_robustness,
+    temporal_robustness_signal,
 )
 from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text
@@ -30,5 +31,6 @@ __all__ = [
     "robustness_signal",
     "satisfied",
     "temporal_robustness",
+    "temporal_robustness_signal",
     "to_text",
 ]

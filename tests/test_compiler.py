@@ -212,7 +212,7 @@ _ALLOWED_FUNCTIONS = {
     "window_max", "window_min", "until", "atom", "compare", "iff", "exp_reward", "check_windows",
     "by_delay", "reward_argument", "hold_shift", "_running", "_until_join", "reward_batch",
     "rb_batch", "rho_delayed_batch", "_single", "ValueError", "float", "int", "len", "range",
-    "zip", "phi", "ufunc", "_HOLDS",
+    "zip", "phi", "ufunc", "_HOLDS", "_scan",
 }
 _ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate"}
 

@@ -260,3 +260,40 @@ def test_spec_formula_with_predicates_binds_signals():
     spec = stlc.loads_spec("signal x\npred P := x > 1\nspec s := F[0,2) P\n")
     assert stlc.robustness(spec["s"], {"x": [0.0, 3.0]}) == 2
     assert stlc.robustness("signal x\npred P := x > 1\nspec s := F[0,2) P", {"x": [0.0, 3.0]}) == 2
+
+
+@given(formula_and_trace(max_leaves=4), st.sampled_from(["left", "right"]),
+       st.sampled_from(["definition2", "first_change"]))
+def test_theta_signal_matches_pointwise_theta(case, side, variant):
+    phi, trace = case
+    n = len(trace["x"])
+    signal = stlc.temporal_robustness_signal(phi, trace, side=side, variant=variant)
+    for t in range(n - hrz(phi) + 1):
+        assert signal[t] == stlc.temporal_robustness(phi, trace, t, side=side, variant=variant)
+
+
+@given(formula_and_trace(extra=40), st.integers(1, 9))
+def test_chunked_evaluation_matches_one_block(case, chunk):
+    """Long traces are evaluated in overlapping blocks; tiny blocks must change nothing."""
+    from stlc.semantics import robustness
+
+    phi, trace = case
+    whole = stlc.robustness_signal(phi, trace)
+    whole_sat = satisfied_signal(phi, trace)
+    saved = robustness.CHUNK
+    robustness.CHUNK = chunk
+    try:
+        assert np.array_equal(stlc.robustness_signal(phi, trace), whole)
+        assert np.array_equal(satisfied_signal(phi, trace), whole_sat)
+    finally:
+        robustness.CHUNK = saved
+
+
+def test_chunked_nan_error_reports_the_global_sample(monkeypatch):
+    from stlc.semantics import robustness
+
+    monkeypatch.setattr(robustness, "CHUNK", 4)
+    y = np.ones(30)
+    y[21] = 0.0
+    with pytest.raises(TraceError, match="at sample 21"):
+        stlc.robustness_signal("x / y > 0", {"x": np.zeros(30), "y": y})

@@ -130,6 +130,54 @@ def satisfied(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> boo
 # ---------------------------------------------------------------- temporal robustness
 
 
+def _theta_signal(
+    phi: A.Formula, cols: Mapping[str, Array], side: str, first_change: bool
+) -> Array:
+    """theta at every sample of the trace (time on the last axis)."""
+    # chi is constant before t' = 1 - hrz (hold: every window reads only s_0) or before
+    # t' = -hrz (zero padding: every window reads only zeros); prepend just that much.
+    pad = hrz(phi) - (0 if first_change else 1)
+    if side == "left":
+        ext = _pad_front(cols, pad, zero=first_change)
+        return theta_from_chi(chi(sat_signal(phi, ext)), "left", first_change)[..., pad:]
+    n = trace_length(cols)
+    ext = _pad_back_zeros(cols, pad) if first_change else dict(cols)
+    return theta_from_chi(chi(sat_signal(phi, ext)), "right", first_change)[..., :n]
+
+
+def _check_theta_options(side: str, variant: str, max_shift: int | None) -> None:
+    if side not in SIDES:
+        raise StlcError(f"side must be 'left' or 'right', got {side!r}")
+    if variant not in VARIANTS:
+        raise StlcError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
+    if max_shift is not None and (
+        isinstance(max_shift, bool) or not isinstance(max_shift, int) or max_shift < 0
+    ):
+        raise StlcError(f"max_shift must be None or an integer >= 0, got {max_shift!r}")
+
+
+def _cap(theta: Array, max_shift: int | None) -> Array:
+    if max_shift is None:
+        return theta
+    capped: Array = np.sign(theta) * np.minimum(np.abs(theta), max_shift) + 0.0
+    return capped
+
+
+def temporal_robustness_signal(
+    formula: FormulaLike,
+    trace: Mapping[str, Any],
+    side: str = "left",
+    max_shift: int | None = None,
+    variant: str = "definition2",
+) -> Array:
+    """theta- (or theta+) at every sample, in one linear-time pass over the trace."""
+    _check_theta_options(side, variant, max_shift)
+    phi = as_formula(formula)
+    cols = _columns(phi, trace)
+    _check_time(phi, trace_length(cols), 0)
+    return _cap(_theta_signal(phi, cols, side, variant == "first_change"), max_shift)
+
+
 def temporal_robustness_batch(
     formula: FormulaLike,
     trace: Mapping[str, Any],
@@ -138,29 +186,11 @@ def temporal_robustness_batch(
     max_shift: int | None = None,
     variant: str = "definition2",
 ) -> Array:
-    if side not in SIDES:
-        raise StlcError(f"side must be 'left' or 'right', got {side!r}")
-    if variant not in VARIANTS:
-        raise StlcError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
-    if max_shift is not None and (isinstance(max_shift, bool) or not isinstance(max_shift, int)
-                                  or max_shift < 0):
-        raise StlcError(f"max_shift must be None or an integer >= 0, got {max_shift!r}")
+    _check_theta_options(side, variant, max_shift)
     phi = as_formula(formula)
     cols = _columns(phi, trace)
     t = _check_time(phi, trace_length(cols), t)
-    first_change = variant == "first_change"
-    # chi is constant before t' = 1 - hrz (hold: every window reads only s_0) or before
-    # t' = -hrz (zero padding: every window reads only zeros); prepend just that much.
-    pad = hrz(phi) - (0 if first_change else 1)
-    if side == "left":
-        ext = _pad_front(cols, pad, zero=first_change)
-        theta = theta_from_chi(chi(sat_signal(phi, ext)), "left", first_change)[..., t + pad]
-    else:
-        ext = _pad_back_zeros(cols, pad) if first_change else cols
-        theta = theta_from_chi(chi(sat_signal(phi, ext)), "right", first_change)[..., t]
-    if max_shift is not None:
-        theta = np.sign(theta) * np.minimum(np.abs(theta), max_shift) + 0.0
-    return theta
+    return _cap(_theta_signal(phi, cols, side, variant == "first_change")[..., t], max_shift)
 
 
 def temporal_robustness(

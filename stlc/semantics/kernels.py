@@ -27,17 +27,45 @@ def hold_shift(x: Array, k: int) -> Array:
     return np.concatenate([x[..., k:], tail], axis=-1)
 
 
+def _scan(z: Array, ufunc: np.ufunc, reverse: bool) -> Array:
+    """Inclusive scan along the last axis with one vectorised binary ufunc call per column,
+    across all rows at once: SIMD-friendly, unlike ufunc.accumulate along short rows."""
+    out = np.empty_like(z)
+    cols = range(z.shape[-1] - 1, -1, -1) if reverse else range(z.shape[-1])
+    prev = -1
+    for k in cols:
+        if prev < 0:
+            out[..., k] = z[..., k]
+        else:
+            ufunc(out[..., prev], z[..., k], out=out[..., k])
+        prev = k
+    return out
+
+
 def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
-    """y[..., t] = ufunc.reduce(x[..., t : t + w]) with hold padding (van Herk / Gil-Werman)."""
+    """y[..., t] = ufunc.reduce(x[..., t : t + w]) with hold padding (van Herk / Gil-Werman).
+
+    The padded signal is cut into blocks of w samples; a window meets at most two blocks, so
+    y is ufunc(suffix scan of its first block, prefix scan of its second): O(n) whatever w.
+    The scans run column by column across all blocks (w vectorised steps) while blocks are
+    many, and with ufunc.accumulate along the rows once rows are longer than they are many:
+    at most ~sqrt(n) Python-level steps either way.
+    """
     if w == 1:
         return x
     n = x.shape[-1]
+    batch = x.shape[:-1]
     blocks = -(-(n + w - 1) // w)
     pad = blocks * w - n
     z = np.concatenate([x, np.repeat(x[..., -1:], pad, axis=-1)], axis=-1)
-    z = z.reshape(*x.shape[:-1], blocks, w)
-    prefix = ufunc.accumulate(z, axis=-1).reshape(*x.shape[:-1], blocks * w)
-    suffix = ufunc.accumulate(z[..., ::-1], axis=-1)[..., ::-1].reshape(*x.shape[:-1], blocks * w)
+    z = z.reshape(*batch, blocks, w)
+    if w > blocks:
+        prefix = ufunc.accumulate(z, axis=-1)
+        suffix = ufunc.accumulate(z[..., ::-1], axis=-1)[..., ::-1]
+    else:
+        prefix, suffix = _scan(z, ufunc, False), _scan(z, ufunc, True)
+    prefix = prefix.reshape(*batch, blocks * w)
+    suffix = suffix.reshape(*batch, blocks * w)
     out: Array = ufunc(suffix[..., :n], prefix[..., w - 1 : w - 1 + n])
     return out
 
@@ -103,15 +131,15 @@ def compare(values: list[Array], ops: tuple[str, ...], boolean: bool, shape: tup
     """The chain v0 op0 v1 op1 v2 ...: min of its margins (lhs - rhs for >, rhs - lhs for <),
     or in the Boolean semantics +1 where every comparison holds; NaN where undefined.
     The result has `shape` even when every value is a constant."""
-    out: Array = np.zeros(shape)
-    first = True
+    out = None
     for op, lhs, rhs in zip(ops, values, values[1:]):
         with np.errstate(invalid="ignore"):
             margin = lhs - rhs if op in (">", ">=") else rhs - lhs
             if boolean:
                 margin = np.where(np.isnan(margin), np.nan, np.where(_HOLDS[op](lhs, rhs), 1.0, -1.0))
-        out = out + margin if first else np.minimum(out, margin)
-        first = False
+        out = margin if out is None else np.minimum(out, margin)
+    if np.shape(out) != shape:
+        out = np.broadcast_to(out, shape) + 0.0
     return out
 
 

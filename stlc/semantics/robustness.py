@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.check import hrz
 from stlc.errors import TraceError
 from stlc.semantics import kernels as K
 from stlc.syntax import ast as A
@@ -39,17 +40,44 @@ def sat_signal(
     return _evaluate(formula, columns, True, shape) > 0
 
 
+#: Long traces are evaluated in blocks of this many samples (times the batch size), which
+#: overlap by hrz - 1 samples: rho at t reads only [t, t + hrz - 1], so every block's first
+#: CHUNK outputs are exact, every temporary stays cache-sized, and memory use is bounded.
+CHUNK = 1 << 16
+
+
 def _evaluate(
     formula: A.Formula, columns: Mapping[str, Array], boolean: bool, shape: tuple[int, ...] | None
 ) -> Array:
     if shape is None:
         shape = next(iter(columns.values())).shape
+    n, batch = shape[-1], int(np.prod(shape[:-1]))
+    overlap = hrz(formula) - 1
+    step = max(CHUNK // max(batch, 1), 4 * overlap, 1)
+    if n <= step + overlap:
+        return _evaluate_block(formula, columns, boolean, shape, 0)
+    out = np.empty(shape)
+    for start in range(0, n, step):
+        piece = {k: v[..., start : start + step + overlap] for k, v in columns.items()}
+        m = min(step + overlap, n - start)
+        value = _evaluate_block(formula, piece, boolean, (*shape[:-1], m), start)
+        out[..., start : start + step] = value[..., :step]
+    return out
+
+
+def _evaluate_block(
+    formula: A.Formula,
+    columns: Mapping[str, Array],
+    boolean: bool,
+    shape: tuple[int, ...],
+    offset: int,
+) -> Array:
     memo: dict[A.Formula, Array] = {}
 
     def ev(node: A.Formula) -> Array:
         if node in memo:
             return memo[node]
-        value = _node(node, ev, columns, shape, boolean)
+        value = _node(node, ev, columns, shape, boolean, offset)
         memo[node] = value
         return value
 
@@ -62,6 +90,7 @@ def _node(
     columns: Mapping[str, Array],
     shape: tuple[int, ...],
     boolean: bool,
+    offset: int,
 ) -> Array:
     match node:
         case A.Const(value=v):
@@ -69,7 +98,7 @@ def _node(
         case A.Atom(name=n):
             return K.atom(columns[n], boolean)
         case A.Compare():
-            return _compare(node, columns, shape, boolean)
+            return _compare(node, columns, shape, boolean, offset)
         case A.Not(arg=a):
             return -e(a)
         case A.And(left=l, right=r):
@@ -90,22 +119,27 @@ def _node(
 
 
 def _compare(
-    node: A.Compare, columns: Mapping[str, Array], shape: tuple[int, ...], boolean: bool
+    node: A.Compare,
+    columns: Mapping[str, Array],
+    shape: tuple[int, ...],
+    boolean: bool,
+    offset: int,
 ) -> Array:
     values = [expr_value(t, columns, shape) for t in node.terms]
     out = K.compare(values, node.ops, boolean, shape)
     bad = np.isnan(out)
     if bad.any():
         index = np.unravel_index(int(np.argmax(bad)), out.shape)
-        raise TraceError(f"'{to_text(node)}' is undefined (NaN) at sample {index[-1]}")
+        raise TraceError(f"'{to_text(node)}' is undefined (NaN) at sample {offset + index[-1]}")
     return out
 
 
 def expr_value(node: A.Expr, columns: Mapping[str, Array], shape: tuple[int, ...]) -> Array:
-    """An arithmetic expression over the signals, as an array of `shape`."""
+    """An arithmetic expression over the signals: an array of `shape`, or a scalar where it
+    is a constant (it broadcasts; `compare` returns the full shape)."""
     match node:
         case A.Num(value=v):
-            return np.full(shape, v)
+            return np.float64(v)  # type: ignore[return-value]
         case A.Var(name=n):
             return columns[n]
         case A.Neg(arg=a):
