@@ -71,24 +71,29 @@ def main(argv: list[str] | None = None) -> None:
     print(header)
     print("-" * len(header))
     for n in args.sizes:
-        rng = np.random.default_rng(n)
-        x, y = rng.random(n), rng.random(n)
-        trace = {"x": x, "y": y}
-        t_ours, rho = best_time(lambda: stlc.robustness_signal(phi, trace), args.repeat)
-        t_np, base = best_time(lambda: numpy_baseline(x, y), args.repeat)
-        t_theta, _ = best_time(lambda: stlc.temporal_robustness_signal(phi, trace), args.repeat)
-        assert np.array_equal(rho, base), "stlc and the numpy baseline disagree"
-        if args.no_rtamt:
-            t_rt, rt_text, ratio_rt = float("nan"), "-", "-"
-        else:
-            t_rt, theirs = best_time(lambda: rtamt_robustness(x, y), 1 if n >= 10**6 else args.repeat)
-            inside = n - HRZ + 1
-            assert np.allclose(rho[:inside], np.asarray(theirs)[:inside]), "stlc and rtamt disagree"
-            rt_text, ratio_rt = f"{n / t_rt:11.3g}", f"{t_rt / t_ours:7.1f}x"
-        print(
-            f"{n:>9} | {n / t_ours:11.3g} {n / t_np:11.3g} {rt_text:>11} | "
-            f"{ratio_rt:>8} {t_np / t_ours:7.1f}x | {n / t_theta:13.3g} {t_theta / t_ours:13.2f}x"
-        )
+        print(row(phi, n, args.repeat, not args.no_rtamt))
+
+
+def row(phi: stlc.syntax.ast.Formula, n: int, repeat: int, with_rtamt: bool) -> str:
+    """One line of the table: every monitor on the same random trace of n samples."""
+    rng = np.random.default_rng(n)
+    x, y = rng.random(n), rng.random(n)
+    trace = {"x": x, "y": y}
+    t_ours, rho = best_time(lambda: stlc.robustness_signal(phi, trace), repeat)
+    t_np, base = best_time(lambda: numpy_baseline(x, y), repeat)
+    t_theta, _ = best_time(lambda: stlc.temporal_robustness_signal(phi, trace), repeat)
+    assert np.array_equal(np.asarray(rho), np.asarray(base)), "stlc and numpy disagree"
+    rt_text, ratio_rt = "-", "-"
+    if with_rtamt:
+        t_rt, theirs = best_time(lambda: rtamt_robustness(x, y), 1 if n >= 10**6 else repeat)
+        inside = n - HRZ + 1
+        ok = np.allclose(np.asarray(rho)[:inside], np.asarray(theirs)[:inside])
+        assert ok, "stlc and rtamt disagree"
+        rt_text, ratio_rt = f"{n / t_rt:11.3g}", f"{t_rt / t_ours:7.1f}x"
+    return (
+        f"{n:>9} | {n / t_ours:11.3g} {n / t_np:11.3g} {rt_text:>11} | "
+        f"{ratio_rt:>8} {t_np / t_ours:7.1f}x | {n / t_theta:13.3g} {t_theta / t_ours:13.2f}x"
+    )
 
 
 if __name__ == "__main__":

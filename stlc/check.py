@@ -121,11 +121,15 @@ class Spec:
             if len(self.formulas) == 1:
                 return next(iter(self.formulas.values()))
             known = ", ".join(self.formulas) or "none"
-            raise SpecError(f"{self.filename} defines {len(self.formulas)} formulas ({known}); name one")
+            raise SpecError(
+                f"{self.filename} defines {len(self.formulas)} formulas ({known}); name one"
+            )
         if name not in self.formulas:
             hint = did_you_mean(name, self.formulas)
             known = ", ".join(self.formulas) or "none"
-            raise SpecError(f"no formula named '{name}' in {self.filename} (it has: {known})", hint=hint)
+            raise SpecError(
+                f"no formula named '{name}' in {self.filename} (it has: {known})", hint=hint
+            )
         return self.formulas[name]
 
     def signal_ranges(self) -> dict[str, tuple[float, float]]:
@@ -171,11 +175,15 @@ class _Checker:
         return SpecError(message, location(self.m.source, self.m.filename, span), hint=hint)
 
     def warn(self, message: str, span: A.Span | None, hint: str = "") -> None:
-        self.warnings.append(SpecWarning(message, location(self.m.source, self.m.filename, span), hint))
+        self.warnings.append(
+            SpecWarning(message, location(self.m.source, self.m.filename, span), hint)
+        )
 
     def run(self) -> Spec:
-        for decl in (*self.m.signals, *self.m.definitions):
-            self.declare(decl.name, decl.span)
+        for signal in self.m.signals:
+            self.declare(signal.name, signal.span)
+        for definition in self.m.definitions:
+            self.declare(definition.name, definition.span)
         for name in self.pred_bodies:
             self.expand_pred(name, ())
         formulas: dict[str, SpecFormula] = {}
@@ -208,7 +216,7 @@ class _Checker:
             return self.expanded[name]
         decl = self.pred_bodies[name]
         if name in chain:
-            cycle = " -> ".join((*chain[chain.index(name):], name))
+            cycle = " -> ".join((*chain[chain.index(name) :], name))
             raise self.error(f"predicate '{name}' refers to itself ({cycle})", decl.span)
         body = self.resolve(decl.body, (*chain, name))
         self.expanded[name] = body
@@ -228,11 +236,14 @@ class _Checker:
         expanded = substitute_atoms(body, bodies)
         if A.depth(expanded) > MAX_DEPTH:
             raise self.error(
-                f"after inlining predicates the formula nests more than {MAX_DEPTH} levels", body.span
+                f"after inlining predicates the formula nests more than {MAX_DEPTH} levels",
+                body.span,
             )
         return expanded
 
-    def resolve_atom(self, node: A.Atom, chain: tuple[str, ...], bodies: dict[str, A.Formula]) -> None:
+    def resolve_atom(
+        self, node: A.Atom, chain: tuple[str, ...], bodies: dict[str, A.Formula]
+    ) -> None:
         name = node.name
         if name in KEYWORDS:
             raise self.error(f"'{name}' is a keyword and cannot be used as a name", node.span)
@@ -240,21 +251,29 @@ class _Checker:
             self.used_preds.add(name)
             bodies[name] = self.expand_pred(name, chain)
         elif name in self.spec_names:
-            raise self.error(f"'{name}' is a spec; only predicates can be used inside formulas",
-                             node.span, hint=f"declare it with: pred {name} := ...")
+            raise self.error(
+                f"'{name}' is a spec; only predicates can be used inside formulas",
+                node.span,
+                hint=f"declare it with: pred {name} := ...",
+            )
         elif name in self.signals:
             self.used_signals.add(name)
         elif self.signals:
             hint = did_you_mean(name, [*self.signals, *self.pred_bodies])
-            self.warn(f"'{name}' is not declared; it is read as a free atom (a trace column)",
-                      node.span, hint)
+            self.warn(
+                f"'{name}' is not declared; it is read as a free atom (a trace column)",
+                node.span,
+                hint,
+            )
 
     def resolve_var(self, node: A.Var) -> None:
         name = node.name
         if name in KEYWORDS:
             raise self.error(f"'{name}' is a keyword and cannot be used as a name", node.span)
         if name in self.pred_bodies or name in self.spec_names:
-            raise self.error(f"'{name}' is a formula, not a signal; it cannot be compared", node.span)
+            raise self.error(
+                f"'{name}' is a formula, not a signal; it cannot be compared", node.span
+            )
         if name in self.signals:
             self.used_signals.add(name)
         elif self.signals:
@@ -286,14 +305,24 @@ class _Checker:
         signals = [s for s in order if s in used] + sorted(used - set(order))
         preds = [p for p in self.pred_bodies if p in self.preds_reached(body)]
         return SpecFormula(
-            name=name, formula=body, expanded=expanded, outer=outer, H=H, inner=inner,
-            inner_expanded=inner_expanded, hrz_inner=hrz_inner, hrz=hrz(expanded),
-            signals=tuple(signals), predicates=tuple(preds), fragment_issue=issue,
+            name=name,
+            formula=body,
+            expanded=expanded,
+            outer=outer,
+            H=H,
+            inner=inner,
+            inner_expanded=inner_expanded,
+            hrz_inner=hrz_inner,
+            hrz=hrz(expanded),
+            signals=tuple(signals),
+            predicates=tuple(preds),
+            fragment_issue=issue,
             ranges=tuple(
                 (n, info.low, info.high)
                 for n in signals
                 if (info := self.signals.get(n)) is not None
-                and info.low is not None and info.high is not None
+                and info.low is not None
+                and info.high is not None
             ),
         )
 
@@ -302,7 +331,11 @@ class _Checker:
         stack = [body]
         while stack:
             for node in A.walk(stack.pop()):
-                if isinstance(node, A.Atom) and node.name in self.pred_bodies and node.name not in seen:
+                if (
+                    isinstance(node, A.Atom)
+                    and node.name in self.pred_bodies
+                    and node.name not in seen
+                ):
                     seen.add(node.name)
                     stack.append(self.pred_bodies[node.name].body)
         return seen
@@ -339,6 +372,12 @@ class _Checker:
 
 def _operator(node: A.Formula) -> str:
     return {
-        A.Not: "!", A.And: "&", A.Or: "|", A.Implies: "->", A.Iff: "<->",
-        A.Const: "true/false", A.Atom: "an atom", A.Compare: "a comparison",
+        A.Not: "!",
+        A.And: "&",
+        A.Or: "|",
+        A.Implies: "->",
+        A.Iff: "<->",
+        A.Const: "true/false",
+        A.Atom: "an atom",
+        A.Compare: "a comparison",
     }.get(type(node), type(node).__name__)

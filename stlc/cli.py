@@ -107,7 +107,9 @@ def _add_monitor(sub: Any) -> None:
     p.add_argument("trace", help="CSV with a header row of signal names (a time column is ignored)")
     p.add_argument("--spec", help="only the formula with this name")
     p.add_argument("--delta", type=_nonneg_int, help="also report rho_delta for delays 0..delta")
-    p.add_argument("--at", type=_nonneg_int, default=0, help="time index to evaluate at (default 0)")
+    p.add_argument(
+        "--at", type=_nonneg_int, default=0, help="time index to evaluate at (default 0)"
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_cmd_monitor)
 
@@ -124,8 +126,13 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     spec = load_spec(args.file)
     bounds = tuple(args.rho_bounds) if args.rho_bounds else None
     reward = compile_reward(
-        spec, args.problem, args.delta, beta=args.beta, name=args.spec,
-        normalize=args.normalize, rho_bounds=bounds,
+        spec,
+        args.problem,
+        args.delta,
+        beta=args.beta,
+        name=args.spec,
+        normalize=args.normalize,
+        rho_bounds=bounds,
     )
     path = write_plugin(reward, args.output)
     payload, text = compile_report(reward, str(path))
@@ -140,10 +147,19 @@ def _add_compile(sub: Any) -> None:
     p.add_argument("--delta", required=True, type=_nonneg_int, help="delay bound delta")
     p.add_argument("--beta", type=_positive_float, default=50.0, help="beta (default 50)")
     p.add_argument("--spec", help="the formula to compile (when the file has several)")
-    p.add_argument("--normalize", choices=["auto", "shift", "none"], default="auto",
-                   help="reward normalisation (default auto: shift when rho is bounded)")
-    p.add_argument("--rho-bounds", nargs=2, type=float, metavar=("LOW", "HIGH"),
-                   help="bounds of phi's rho for 2A (default: from the declared signal ranges)")
+    p.add_argument(
+        "--normalize",
+        choices=["auto", "shift", "none"],
+        default="auto",
+        help="reward normalisation (default auto: shift when rho is bounded)",
+    )
+    p.add_argument(
+        "--rho-bounds",
+        nargs=2,
+        type=float,
+        metavar=("LOW", "HIGH"),
+        help="bounds of phi's rho for 2A (default: from the declared signal ranges)",
+    )
     p.add_argument("-o", "--output", required=True, help="the plug-in file to write (.py)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_cmd_compile)

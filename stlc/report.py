@@ -19,7 +19,9 @@ def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dic
         "warnings": [w.format("warning").splitlines()[0] for w in spec.warnings],
     }
     n = len(entries)
-    lines = [f"{spec.filename}: {n} formula{'s' if n != 1 else ''}, {len(spec.warnings)} warning(s)"]
+    lines = [
+        f"{spec.filename}: {n} formula{'s' if n != 1 else ''}, {len(spec.warnings)} warning(s)"
+    ]
     for f, entry in zip(spec, entries, strict=True):
         lines.append("")
         lines.extend(_text(f, entry, delta))
@@ -93,7 +95,9 @@ def monitor_report(
             f"  theta+    {row['temporal_robustness_right']}  (right shifts / advances)",
         ]
         if delta is not None:
-            parts.append(f"  rho_delta {row['delayed_robustness']}  (worst rho over delays 0..{delta})")
+            parts.append(
+                f"  rho_delta {row['delayed_robustness']}  (worst rho over delays 0..{delta})"
+            )
         lines.extend(parts)
     return {"specs": rows}, "\n".join(lines)
 
@@ -120,12 +124,14 @@ def compile_report(reward: Reward, output: str) -> tuple[dict[str, Any], str]:
     payload: dict[str, Any] = {"output": output, **meta, "reward_range": [low, high]}
     payload = {k: _finite(v) if isinstance(v, float) else v for k, v in payload.items()}
     what = "rb" if reward.problem == "1A" else "min_d rho"
-    text = "\n".join([
-        f"wrote {output}: Problem {reward.problem} for {reward.name} := {reward.formula}",
-        f"  outer {reward.outer}, H = {reward.H}, hrz(phi) = {reward.hrz_inner}, "
-        f"delta = {reward.delta}, tau = {reward.tau}, beta = {reward.beta:g}",
-        f"  window: {reward.tau} samples of ({', '.join(reward.signals)}), newest last",
-        f"  reward range [{low:.6g}, {high:.6g}] per step ({reward.normalization}; "
-        f"{what} in [{_num(reward.rho_low)}, {_num(reward.rho_high)}])",
-    ])
+    text = "\n".join(
+        [
+            f"wrote {output}: Problem {reward.problem} for {reward.name} := {reward.formula}",
+            f"  outer {reward.outer}, H = {reward.H}, hrz(phi) = {reward.hrz_inner}, "
+            f"delta = {reward.delta}, tau = {reward.tau}, beta = {reward.beta:g}",
+            f"  window: {reward.tau} samples of ({', '.join(reward.signals)}), newest last",
+            f"  reward range [{low:.6g}, {high:.6g}] per step ({reward.normalization}; "
+            f"{what} in [{_num(reward.rho_low)}, {_num(reward.rho_high)}])",
+        ]
+    )
     return payload, text

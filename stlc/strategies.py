@@ -56,14 +56,18 @@ def _comparisons(signals: Sequence[str]) -> st.SearchStrategy[A.Formula]:
     ops = st.sampled_from(["<", "<=", ">", ">="])
     simple = st.builds(
         lambda name, op, num: A.Compare((A.Var(name), num), (op,)),
-        st.sampled_from(list(signals)), ops, _numbers(),
+        st.sampled_from(list(signals)),
+        ops,
+        _numbers(),
     )
     linear = st.builds(
         lambda lhs, op, num: A.Compare((lhs, num), (op,)), expressions(signals, 3), ops, _numbers()
     )
     chain = st.builds(
         lambda lo, name, hi: A.Compare((lo, A.Var(name), hi), ("<", "<")),
-        _numbers(), st.sampled_from(list(signals)), _numbers(),
+        _numbers(),
+        st.sampled_from(list(signals)),
+        _numbers(),
     )
     return st.one_of(simple, simple, linear, chain)
 

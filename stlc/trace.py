@@ -25,7 +25,9 @@ TIME_COLUMNS = ("time", "t", "timestamp")
 def as_trace(trace: Mapping[str, Any], batched: bool = False) -> dict[str, NDArray[np.float64]]:
     """Validate a trace: float arrays of one shape, finite, at least one sample."""
     if not isinstance(trace, Mapping):
-        raise TraceError(f"a trace is a mapping from signal name to samples, got {type(trace).__name__}")
+        raise TraceError(
+            f"a trace is a mapping from signal name to samples, got {type(trace).__name__}"
+        )
     out: dict[str, NDArray[np.float64]] = {}
     shape: tuple[int, ...] | None = None
     first = ""
@@ -48,7 +50,9 @@ def as_trace(trace: Mapping[str, Any], batched: bool = False) -> dict[str, NDArr
         bad = ~np.isfinite(arr)
         if bad.any():
             index = np.unravel_index(int(np.argmax(bad)), arr.shape)
-            raise TraceError(f"signal '{name}' has a non-finite value {arr[index]} at sample {index[-1]}")
+            raise TraceError(
+                f"signal '{name}' has a non-finite value {arr[index]} at sample {index[-1]}"
+            )
         out[str(name)] = arr
     if not out:
         raise TraceError("the trace has no signals")
@@ -64,7 +68,8 @@ def require_signals(trace: Mapping[str, Any], names: tuple[str, ...] | list[str]
         if name not in trace:
             hint = did_you_mean(name, trace)
             raise TraceError(
-                f"the trace has no signal '{name}' (it has: {', '.join(trace) or 'none'})", hint=hint
+                f"the trace has no signal '{name}' (it has: {', '.join(trace) or 'none'})",
+                hint=hint,
             )
 
 
@@ -100,8 +105,12 @@ def load_csv(path: str | Path) -> dict[str, NDArray[np.float64]]:
             try:
                 value = float(cell)
             except ValueError:
-                raise TraceError(f"{p}:{i}: column '{header[j]}' is not a number: {cell.strip()!r}") from None
+                raise TraceError(
+                    f"{p}:{i}: column '{header[j]}' is not a number: {cell.strip()!r}"
+                ) from None
             if not math.isfinite(value):
-                raise TraceError(f"{p}:{i}: column '{header[j]}' is {cell.strip()} (NaN or infinite)")
+                raise TraceError(
+                    f"{p}:{i}: column '{header[j]}' is {cell.strip()} (NaN or infinite)"
+                )
             data[i - 2, j] = value
     return {h: data[:, j].copy() for j, h in enumerate(header) if h.lower() not in TIME_COLUMNS}

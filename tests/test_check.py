@@ -40,7 +40,13 @@ def test_case_studies_horizons_and_tau():
     reach = stlc.load_spec("specs/reach.stl")["reach"]
     assert (reach.outer, reach.H, reach.hrz_inner, reach.hrz, reach.tau(2)) == ("F", 12, 2, 13, 4)
     patrol = stlc.load_spec("specs/patrol.stl")["patrol"]
-    assert (patrol.outer, patrol.H, patrol.hrz_inner, patrol.hrz, patrol.tau(1)) == ("G", 12, 3, 14, 4)
+    assert (patrol.outer, patrol.H, patrol.hrz_inner, patrol.hrz, patrol.tau(1)) == (
+        "G",
+        12,
+        3,
+        14,
+        4,
+    )
     assert patrol.signals == ("x", "y") and patrol.predicates == ("A", "B")
     assert stlc.to_text(patrol.inner) == "F[0,3) A & F[0,3) B"
 

@@ -19,7 +19,13 @@ def test_check_patrol_json(capsys):
     payload = json.loads(out)
     (entry,) = payload["specs"]
     assert payload["file"] == "specs/patrol.stl"
-    assert (entry["outer"], entry["H"], entry["hrz_inner"], entry["hrz"], entry["tau"]) == ("G", 12, 3, 14, 4)
+    assert (entry["outer"], entry["H"], entry["hrz_inner"], entry["hrz"], entry["tau"]) == (
+        "G",
+        12,
+        3,
+        14,
+        4,
+    )
     assert entry["inner"] == "F[0,3) A & F[0,3) B"
     assert entry["signals"] == ["x", "y"] and entry["predicates"] == ["A", "B"]
     assert payload["warnings"] == []
@@ -87,7 +93,7 @@ def test_help_exits_0(capsys):
 
 
 def test_missing_file_exit_1(capsys):
-    code, out, err = run(capsys, "check", "missing.stl")
+    code, _, err = run(capsys, "check", "missing.stl")
     assert code == 1 and "cannot read spec file" in err
 
 
@@ -95,12 +101,19 @@ def test_missing_file_exit_1(capsys):
 
 
 def test_monitor_json(capsys):
-    code, out, err = run(capsys, "monitor", "specs/patrol.stl", "examples/patrol_trace.csv", "--delta", "1", "--json")
+    code, out, err = run(
+        capsys, "monitor", "specs/patrol.stl", "examples/patrol_trace.csv", "--delta", "1", "--json"
+    )
     assert code == 0, err
     (row,) = json.loads(out)["specs"]
     assert row == {
-        "name": "patrol", "t": 0, "satisfied": True, "robustness": 0.5,
-        "temporal_robustness": 1.0, "temporal_robustness_right": 1.0, "delayed_robustness": 0.5,
+        "name": "patrol",
+        "t": 0,
+        "satisfied": True,
+        "robustness": 0.5,
+        "temporal_robustness": 1.0,
+        "temporal_robustness_right": 1.0,
+        "delayed_robustness": 0.5,
     }
 
 

@@ -18,7 +18,6 @@ from stlc.compiler.plugin import load_plugin, write_plugin
 from stlc.compiler.product import OnlineMonitor, compile_exact
 from stlc.compiler.reward import compile_reward
 from stlc.errors import FragmentError, PluginError, StlcError
-from stlc.syntax import ast as A
 from stlc.syntax.printer import to_text
 from tests import reference as ref
 
@@ -30,8 +29,10 @@ A_CELL, B_CELL, GOAL_CENTRE = (1.5, 3.5), (2.5, 2.5), (4.5, 4.5)
 def sub_windows(window, signals, h, delta):
     """The h samples ending d steps before the newest, for d = 0..delta, as traces."""
     tau = window.shape[0]
-    subs = [{name: window[tau - h - d : tau - d, j] for j, name in enumerate(signals)}
-            for d in range(delta + 1)]
+    subs = [
+        {name: window[tau - h - d : tau - d, j] for j, name in enumerate(signals)}
+        for d in range(delta + 1)
+    ]
     return [s or {"_": np.zeros(h)} for s in subs]  # formulas over constants read no signal
 
 
@@ -209,10 +210,33 @@ spec print_ := G[0,3) (eval_ | exec_ >= 123456789.123456789)
 
 # every function the emitted module may call: stlc's kernels and runtime, numpy, builtins
 _ALLOWED_FUNCTIONS = {
-    "window_max", "window_min", "until", "atom", "compare", "iff", "exp_reward", "check_windows",
-    "by_delay", "reward_argument", "hold_shift", "_running", "_until_join", "reward_batch",
-    "rb_batch", "rho_delayed_batch", "_single", "ValueError", "float", "int", "len", "range",
-    "zip", "phi", "ufunc", "_HOLDS", "_scan",
+    "window_max",
+    "window_min",
+    "until",
+    "atom",
+    "compare",
+    "iff",
+    "exp_reward",
+    "check_windows",
+    "by_delay",
+    "reward_argument",
+    "hold_shift",
+    "_running",
+    "_until_join",
+    "reward_batch",
+    "rb_batch",
+    "rho_delayed_batch",
+    "_single",
+    "ValueError",
+    "float",
+    "int",
+    "len",
+    "range",
+    "zip",
+    "phi",
+    "ufunc",
+    "_HOLDS",
+    "_scan",
 }
 _ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate"}
 
@@ -223,7 +247,8 @@ def test_attack_spec_compiles_to_a_module_that_only_computes_rewards(tmp_path):
     source = emit_plugin(r)
     tree = ast.parse(source)
     imports = [n for n in ast.walk(tree) if isinstance(n, ast.Import | ast.ImportFrom)]
-    assert sorted(a.name for n in imports for a in n.names) == ["NDArray", "math", "numpy"]
+    imported = sorted(a.name for n in imports for a in n.names)
+    assert imported == ["Any", "Callable", "NDArray", "math", "numpy"]
     names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
     assert not names & {"__import__", "os_system", "exec_", "eval_", "print_", "os", "exec", "eval"}
     for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
@@ -352,10 +377,32 @@ def test_compile_cli_writes_a_plugin(tmp_path, capsys):
     assert "tau = 4" in capsys.readouterr().out
     plugin = load_plugin(out)
     assert (plugin.problem, plugin.tau, plugin.outer, plugin.signals) == ("1A", 4, "G", ("x", "y"))
-    code = main(["compile", "specs/reach_avoid.stl", "--problem", "1A", "--delta", "1",
-                 "--spec", "safe_reach", "-o", str(tmp_path / "x.py")])
+    code = main(
+        [
+            "compile",
+            "specs/reach_avoid.stl",
+            "--problem",
+            "1A",
+            "--delta",
+            "1",
+            "--spec",
+            "safe_reach",
+            "-o",
+            str(tmp_path / "x.py"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 1 and "found '&' at the top" in err and not (tmp_path / "x.py").exists()
-    code = main(["compile", "specs/patrol.stl", "--problem", "1A", "--delta", "1",
-                 "-o", str(tmp_path / "no" / "dir.py")])
+    code = main(
+        [
+            "compile",
+            "specs/patrol.stl",
+            "--problem",
+            "1A",
+            "--delta",
+            "1",
+            "-o",
+            str(tmp_path / "no" / "dir.py"),
+        ]
+    )
     assert code == 1 and "does not exist" in capsys.readouterr().err

@@ -1,5 +1,7 @@
 """Parser: golden parses for every construct, precedence, located errors, round trip, fuzz."""
 
+import contextlib
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -87,10 +89,15 @@ def test_golden_round_trip(text, _):
 
 def test_module_with_declarations():
     m = parse_module(
-        "signal x in [0, 6], y\npred A := 1 < x < 2  # region\nspec s := G[0,3) A\nspec t := F[0,2) A\n"
+        "signal x in [0, 6], y\npred A := 1 < x < 2  # region\n"
+        "spec s := G[0,3) A\nspec t := F[0,2) A\n"
     )
     assert [(s.name, s.low, s.high) for s in m.signals] == [("x", 0.0, 6.0), ("y", None, None)]
-    assert [(dd.kind, dd.name) for dd in m.definitions] == [("pred", "A"), ("spec", "s"), ("spec", "t")]
+    assert [(dd.kind, dd.name) for dd in m.definitions] == [
+        ("pred", "A"),
+        ("spec", "s"),
+        ("spec", "t"),
+    ]
     assert m.bare is None
     assert m.definitions[1].span.line == 3
 
@@ -175,18 +182,14 @@ def test_round_trip_property(phi):
 
 @given(st.text(alphabet="FGU!&|()[],.<>=-+*/ xyAB0123456789ntrufalse\n#", max_size=60))
 def test_parser_fuzz_only_raises_stlc_errors(text):
-    try:
+    with contextlib.suppress(StlcError):  # anything else escaping fails the test
         parse_module(text)
-    except StlcError:
-        pass
 
 
 @given(st.text(max_size=40))
 def test_parser_fuzz_arbitrary_unicode(text):
-    try:
+    with contextlib.suppress(StlcError):  # anything else escaping fails the test
         parse_module(text)
-    except StlcError:
-        pass
 
 
 @given(sst.spec_texts())

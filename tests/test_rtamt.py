@@ -27,7 +27,8 @@ def to_rtamt(phi: A.Formula) -> str:
             return n
         case A.Compare(terms=terms, ops=ops):
             parts = [
-                f"({_expr(a)} {op} {_expr(b)})" for op, a, b in zip(ops, terms, terms[1:], strict=False)
+                f"({_expr(a)} {op} {_expr(b)})"
+                for op, a, b in zip(ops, terms, terms[1:], strict=False)
             ]
             return "(" + " and ".join(parts) + ")"
         case A.Not(arg=a):

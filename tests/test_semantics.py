@@ -139,7 +139,9 @@ def test_theta_matches_reference(case, side):
     n, h = len(trace["x"]), hrz(phi)
     for t in range(n - h + 1):
         limit = t + h + 1 if side == "left" else n - t + 1
-        assert stlc.temporal_robustness(phi, trace, t, side=side) == ref.theta(phi, s, t, side, limit)
+        assert stlc.temporal_robustness(phi, trace, t, side=side) == ref.theta(
+            phi, s, t, side, limit
+        )
         fc = stlc.temporal_robustness(phi, trace, t, side=side, variant="first_change")
         assert fc == ref.first_change(phi, z, t, side, limit + h + 1)
 
@@ -180,8 +182,12 @@ def test_negation_flips_rho_and_de_morgan(case):
     psi = A.Compare((A.Var("y"), A.Num(0.5)), (">",))
     rho = stlc.robustness_signal
     assert np.array_equal(rho(A.Not(phi), trace), -rho(phi, trace))
-    assert np.array_equal(rho(A.Not(A.And(phi, psi)), trace), rho(A.Or(A.Not(phi), A.Not(psi)), trace))
-    assert np.array_equal(rho(A.Not(A.Or(phi, psi)), trace), rho(A.And(A.Not(phi), A.Not(psi)), trace))
+    assert np.array_equal(
+        rho(A.Not(A.And(phi, psi)), trace), rho(A.Or(A.Not(phi), A.Not(psi)), trace)
+    )
+    assert np.array_equal(
+        rho(A.Not(A.Or(phi, psi)), trace), rho(A.And(A.Not(phi), A.Not(psi)), trace)
+    )
 
 
 @given(formula_and_trace(max_leaves=4), sst.intervals(4))
@@ -262,8 +268,11 @@ def test_spec_formula_with_predicates_binds_signals():
     assert stlc.robustness("signal x\npred P := x > 1\nspec s := F[0,2) P", {"x": [0.0, 3.0]}) == 2
 
 
-@given(formula_and_trace(max_leaves=4), st.sampled_from(["left", "right"]),
-       st.sampled_from(["definition2", "first_change"]))
+@given(
+    formula_and_trace(max_leaves=4),
+    st.sampled_from(["left", "right"]),
+    st.sampled_from(["definition2", "first_change"]),
+)
 def test_theta_signal_matches_pointwise_theta(case, side, variant):
     phi, trace = case
     n = len(trace["x"])

@@ -28,11 +28,11 @@ def expr_bounds(e: A.Expr, ranges: Mapping[str, Bounds]) -> Bounds:
             return (v, v)
         case A.Var(name=n):
             return ranges.get(n, UNBOUNDED)
-        case A.Neg(arg=a):
-            lo, hi = expr_bounds(a, ranges)
+        case A.Neg(arg=arg):
+            lo, hi = expr_bounds(arg, ranges)
             return (-hi, -lo)
-        case A.BinOp(op=op, left=l, right=r):
-            (a, b), (c, d) = expr_bounds(l, ranges), expr_bounds(r, ranges)
+        case A.BinOp(op=op, left=left, right=right):
+            (a, b), (c, d) = expr_bounds(left, ranges), expr_bounds(right, ranges)
             if op == "+":
                 return (a + c, b + d)
             if op == "-":
@@ -104,8 +104,9 @@ def step_reward_range(outer: str, beta: float, lo: float, hi: float, normalized:
     return (min(ends), max(ends))
 
 
-def reward_ranges(f: SpecFormula, delta: int, beta: float,
-                  ranges: Mapping[str, Bounds] | None = None) -> dict[str, Any]:
+def reward_ranges(
+    f: SpecFormula, delta: int, beta: float, ranges: Mapping[str, Bounds] | None = None
+) -> dict[str, Any]:
     """Per-step reward ranges of Problems 1A and 2A, as `stlc check --delta` reports them."""
     from stlc.compiler.reward import normalization_for
 
@@ -117,6 +118,10 @@ def reward_ranges(f: SpecFormula, delta: int, beta: float,
         norm = normalization_for(lo, hi, "auto")
         r_lo, r_hi = step_reward_range(f.outer, beta, lo, hi, norm == "shift")
         out[problem] = {
-            "low": r_lo, "high": r_hi, "rho_low": lo, "rho_high": hi, "normalization": norm,
+            "low": r_lo,
+            "high": r_hi,
+            "rho_low": lo,
+            "rho_high": hi,
+            "normalization": norm,
         }
     return out

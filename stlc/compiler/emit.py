@@ -131,7 +131,9 @@ class _FormulaCode:
         f, boolean = self.formula, _name("boolean")
         match phi:
             case A.Const(value=v):
-                return _call("np", _name("shape"), _literal(math.inf if v else -math.inf), attr="full")
+                return _call(
+                    "np", _name("shape"), _literal(math.inf if v else -math.inf), attr="full"
+                )
             case A.Atom(name=n):
                 return _call("atom", self.var(n), boolean)
             case A.Compare(terms=terms, ops=ops):
@@ -144,7 +146,9 @@ class _FormulaCode:
             case A.Or(left=l, right=r):
                 return _call("np", _name(f(l)), _name(f(r)), attr="maximum")
             case A.Implies(left=l, right=r):
-                return _call("np", ast.UnaryOp(ast.USub(), _name(f(l))), _name(f(r)), attr="maximum")
+                return _call(
+                    "np", ast.UnaryOp(ast.USub(), _name(f(l))), _name(f(r)), attr="maximum"
+                )
             case A.Iff(left=l, right=r):
                 return _call("iff", _name(f(l)), _name(f(r)))
             case A.Eventually(interval=i, arg=a):
@@ -162,8 +166,13 @@ def _phi_function(reward: Reward) -> ast.FunctionDef:
     result = code.formula(reward.inner)
     body = [*code.body, ast.Return(_name(result))]
     args = ast.arguments(
-        posonlyargs=[], args=[ast.arg(n) for n in ("c", "shape", "boolean")],
-        vararg=None, kwonlyargs=[], kw_defaults=[], kwarg=None, defaults=[],
+        posonlyargs=[],
+        args=[ast.arg(n) for n in ("c", "shape", "boolean")],
+        vararg=None,
+        kwonlyargs=[],
+        kw_defaults=[],
+        kwarg=None,
+        defaults=[],
     )
     return ast.FunctionDef(name="_phi", args=args, body=body, decorator_list=[], returns=None)
 
@@ -197,6 +206,8 @@ def emit_plugin(reward: Reward) -> str:
         ast.Import([ast.alias("math")]),
         ast.Import([ast.alias("numpy", "np")]),
         ast.ImportFrom("numpy.typing", [ast.alias("NDArray")], 0),
+        ast.ImportFrom("collections.abc", [ast.alias("Callable")], 0),
+        ast.ImportFrom("typing", [ast.alias("Any")], 0),
     ]
     body += [ast.Assign([ast.Name(k, ast.Store())], _literal(v)) for k, v in constants.items()]
     body += _module_body(kernels) + _module_body(runtime)

@@ -42,9 +42,21 @@ def write_plugin(reward: Reward, path: str | Path) -> Path:
 
 
 _FIELDS: dict[str, type | tuple[type, ...]] = {
-    "PROBLEM": str, "NAME": str, "FORMULA": str, "INNER": str, "OUTER": str, "H": int,
-    "HRZ_INNER": int, "TAU": int, "DELTA": int, "BETA": float, "SIGNALS": tuple,
-    "RHO_LOW": (int, float), "RHO_HIGH": (int, float), "NORMALIZATION": str, "OFFSET": (int, float),
+    "PROBLEM": str,
+    "NAME": str,
+    "FORMULA": str,
+    "INNER": str,
+    "OUTER": str,
+    "H": int,
+    "HRZ_INNER": int,
+    "TAU": int,
+    "DELTA": int,
+    "BETA": float,
+    "SIGNALS": tuple,
+    "RHO_LOW": (int, float),
+    "RHO_HIGH": (int, float),
+    "NORMALIZATION": str,
+    "OFFSET": (int, float),
 }
 
 
@@ -114,7 +126,7 @@ def load_plugin(path: str | Path) -> Plugin:
     module = types.ModuleType(f"stlc_plugin_{p.stem}")
     module.__file__ = str(p)
     try:
-        exec(compile(source, str(p), "exec"), module.__dict__)  # noqa: S102 - verified stlc output
+        exec(compile(source, str(p), "exec"), module.__dict__)
     except Exception as exc:
         raise PluginError(f"cannot load plug-in {p}: {type(exc).__name__}: {exc}") from None
     version = getattr(module, "STLC_PLUGIN_VERSION", None)

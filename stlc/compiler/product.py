@@ -93,7 +93,9 @@ class ExactObjective:
         return np.all(m > 0, axis=1).astype(np.float64)
 
 
-def compile_exact(spec: SpecLike, problem: str, delta: int, name: str | None = None) -> ExactObjective:
+def compile_exact(
+    spec: SpecLike, problem: str, delta: int, name: str | None = None
+) -> ExactObjective:
     """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
     if problem not in EXACT_PROBLEMS:
         raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
@@ -103,8 +105,15 @@ def compile_exact(spec: SpecLike, problem: str, delta: int, name: str | None = N
     assert f.outer is not None and f.H is not None and f.hrz_inner is not None
     assert f.inner_expanded is not None
     return ExactObjective(
-        problem=problem, name=f.name, formula=to_text(f.formula), inner=f.inner_expanded,
-        outer=f.outer, H=f.H, hrz_inner=f.hrz_inner, delta=delta, signals=f.signals,
+        problem=problem,
+        name=f.name,
+        formula=to_text(f.formula),
+        inner=f.inner_expanded,
+        outer=f.outer,
+        H=f.H,
+        hrz_inner=f.hrz_inner,
+        delta=delta,
+        signals=f.signals,
     )
 
 

@@ -146,16 +146,28 @@ class Reward:
 
     def reward_range(self) -> Bounds:
         """[low, high] of the step reward."""
-        ends = K.exp_reward(np.array([self.rho_low, self.rho_high]), self.outer, self.beta, self.offset)
+        ends = K.exp_reward(
+            np.array([self.rho_low, self.rho_high]), self.outer, self.beta, self.offset
+        )
         return (float(np.min(ends)), float(np.max(ends)))
 
     def metadata(self) -> dict[str, Any]:
         return {
-            "PROBLEM": self.problem, "NAME": self.name, "FORMULA": self.formula,
-            "INNER": to_text(self.inner), "OUTER": self.outer, "H": self.H,
-            "HRZ_INNER": self.hrz_inner, "TAU": self.tau, "DELTA": self.delta, "BETA": self.beta,
-            "SIGNALS": self.signals, "RHO_LOW": self.rho_low, "RHO_HIGH": self.rho_high,
-            "NORMALIZATION": self.normalization, "OFFSET": self.offset,
+            "PROBLEM": self.problem,
+            "NAME": self.name,
+            "FORMULA": self.formula,
+            "INNER": to_text(self.inner),
+            "OUTER": self.outer,
+            "H": self.H,
+            "HRZ_INNER": self.hrz_inner,
+            "TAU": self.tau,
+            "DELTA": self.delta,
+            "BETA": self.beta,
+            "SIGNALS": self.signals,
+            "RHO_LOW": self.rho_low,
+            "RHO_HIGH": self.rho_high,
+            "NORMALIZATION": self.normalization,
+            "OFFSET": self.offset,
         }
 
 
@@ -171,7 +183,9 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
     elif isinstance(spec, str):
         spec = loads_spec(spec)
     if not isinstance(spec, Spec):
-        raise StlcError(f"expected a spec (Spec, SpecFormula, text or path), got {type(spec).__name__}")
+        raise StlcError(
+            f"expected a spec (Spec, SpecFormula, text or path), got {type(spec).__name__}"
+        )
     return spec.select(name)
 
 
@@ -209,7 +223,19 @@ def compile_reward(
     norm = normalization_for(lo, hi, normalize)
     offset = (hi if f.outer == "F" else lo) if norm == "shift" else 0.0
     return Reward(
-        problem=problem, name=f.name, formula=to_text(f.formula), inner=f.inner_expanded,
-        outer=f.outer, H=f.H, hrz_inner=f.hrz_inner, tau=tau, delta=delta, beta=float(beta),
-        signals=f.signals, rho_low=lo, rho_high=hi, normalization=norm, offset=offset,
+        problem=problem,
+        name=f.name,
+        formula=to_text(f.formula),
+        inner=f.inner_expanded,
+        outer=f.outer,
+        H=f.H,
+        hrz_inner=f.hrz_inner,
+        tau=tau,
+        delta=delta,
+        beta=float(beta),
+        signals=f.signals,
+        rho_low=lo,
+        rho_high=hi,
+        normalization=norm,
+        offset=offset,
     )

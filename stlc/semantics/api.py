@@ -81,7 +81,9 @@ def _pad_front(cols: Mapping[str, Array], count: int, zero: bool) -> dict[str, A
 
 
 def _pad_back_zeros(cols: Mapping[str, Array], count: int) -> dict[str, Array]:
-    return {n: np.concatenate([x, np.zeros((*x.shape[:-1], count))], axis=-1) for n, x in cols.items()}
+    return {
+        n: np.concatenate([x, np.zeros((*x.shape[:-1], count))], axis=-1) for n, x in cols.items()
+    }
 
 
 # ---------------------------------------------------------------- rho and satisfaction
@@ -107,7 +109,9 @@ def robustness(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> fl
     return float(robustness_batch(formula, _one(trace), t))
 
 
-def satisfied_batch(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> NDArray[np.bool_]:
+def satisfied_batch(
+    formula: FormulaLike, trace: Mapping[str, Any], t: int = 0
+) -> NDArray[np.bool_]:
     phi = as_formula(formula)
     cols = _columns(phi, trace)
     t = _check_time(phi, trace_length(cols), t)
@@ -224,7 +228,9 @@ def delayed_robustness_batch(
     return np.min(rho[..., t : t + int(delta) + 1], axis=-1)
 
 
-def delayed_robustness(formula: FormulaLike, trace: Mapping[str, Any], delta: int, t: int = 0) -> float:
+def delayed_robustness(
+    formula: FormulaLike, trace: Mapping[str, Any], delta: int, t: int = 0
+) -> float:
     """rho_delta: the minimum of rho over the trace delayed by d = 0..delta (hold padding)."""
     return float(delayed_robustness_batch(formula, _one(trace), delta, t))
 

@@ -127,17 +127,23 @@ def atom(x: Array, boolean: bool) -> Array:
     return np.where(x > 0, 1.0, -1.0) if boolean else x
 
 
-def compare(values: list[Array], ops: tuple[str, ...], boolean: bool, shape: tuple[int, ...]) -> Array:
+def compare(
+    values: list[Array], ops: tuple[str, ...], boolean: bool, shape: tuple[int, ...]
+) -> Array:
     """The chain v0 op0 v1 op1 v2 ...: min of its margins (lhs - rhs for >, rhs - lhs for <),
     or in the Boolean semantics +1 where every comparison holds; NaN where undefined.
     The result has `shape` even when every value is a constant."""
-    out = None
-    for op, lhs, rhs in zip(ops, values, values[1:]):
+    margins = []
+    for op, lhs, rhs in zip(ops, values, values[1:], strict=False):
         with np.errstate(invalid="ignore"):
             margin = lhs - rhs if op in (">", ">=") else rhs - lhs
             if boolean:
-                margin = np.where(np.isnan(margin), np.nan, np.where(_HOLDS[op](lhs, rhs), 1.0, -1.0))
-        out = margin if out is None else np.minimum(out, margin)
+                holds = np.where(_HOLDS[op](lhs, rhs), 1.0, -1.0)
+                margin = np.where(np.isnan(margin), np.nan, holds)
+        margins.append(margin)
+    out: Array = margins[0]
+    for margin in margins[1:]:
+        out = np.minimum(out, margin)
     if np.shape(out) != shape:
         out = np.broadcast_to(out, shape) + 0.0
     return out

@@ -26,8 +26,11 @@ from stlc.syntax.grammar import grammar_text
 MAX_DEPTH = 300
 
 KEYWORDS = frozenset(
-    "F G U true false not and or implies iff eventually always until signal pred spec in inf".split()
-)
+    {
+        "F", "G", "U", "true", "false", "not", "and", "or", "implies", "iff",
+        "eventually", "always", "until", "signal", "pred", "spec", "in", "inf",
+    }
+)  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,7 +101,12 @@ def _line(text: str, line: int) -> str:
 
 # ---------------------------------------------------------------- syntax errors
 
-_WORDS = {"NAME": "a name", "NUMBER": "a number", "CMP": "a comparison (< <= > >=)", "$END": "end of input"}
+_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "CMP": "a comparison (< <= > >=)",
+    "$END": "end of input",
+}
 
 
 def _describe(terminal: str) -> str:
@@ -118,7 +126,9 @@ def _expected_words(expected: Sequence[str]) -> str:
     return ", ".join(words)
 
 
-def _syntax_error(exc: lark.exceptions.UnexpectedInput, text: str, filename: str) -> SpecSyntaxError:
+def _syntax_error(
+    exc: lark.exceptions.UnexpectedInput, text: str, filename: str
+) -> SpecSyntaxError:
     line = getattr(exc, "line", None)
     column = getattr(exc, "column", None)
     token = getattr(exc, "token", None)
@@ -132,7 +142,8 @@ def _syntax_error(exc: lark.exceptions.UnexpectedInput, text: str, filename: str
         column = len(stripped) - (stripped.rfind("\n") + 1) + 1
     loc = Location(filename, line, int(column or 1), _line(text, line))
     if isinstance(exc, lark.exceptions.UnexpectedCharacters):
-        message = f"unexpected character {text[exc.pos_in_stream]!r}"
+        position = exc.pos_in_stream if isinstance(exc.pos_in_stream, int) else 0
+        message = f"unexpected character {text[position]!r}"
         expected = sorted(exc.allowed or ())
     elif isinstance(exc, lark.exceptions.UnexpectedToken):
         token = exc.token
@@ -188,7 +199,9 @@ class _Builder:
         depth: dict[int, int] = {}
         for node in reversed(order):
             args = [done.pop(id(c)) if isinstance(c, lark.Tree) else c for c in node.children]
-            d = 1 + max((depth.pop(id(c), 0) for c in node.children if isinstance(c, lark.Tree)), default=0)
+            d = 1 + max(
+                (depth.pop(id(c), 0) for c in node.children if isinstance(c, lark.Tree)), default=0
+            )
             span = _span(node.meta)
             if d > MAX_DEPTH and node.data != "start" and not node.data.endswith("_op"):
                 raise self.error(
@@ -237,7 +250,8 @@ class _Builder:
                 bare = self.formula(item)
         if bare is not None and any(d.kind == "spec" for d in definitions):
             raise self.error(
-                "a bare formula cannot stand beside named specs", bare.span,
+                "a bare formula cannot stand beside named specs",
+                bare.span,
                 hint="name it: spec NAME := ...",
             )
         return Module(self.filename, self.text, tuple(signals), tuple(definitions), bare)
@@ -352,8 +366,11 @@ class _Builder:
             return bound.value
         assert isinstance(bound, _Bound)
         if math.isinf(bound.value):
-            raise self.error("an infinite bound is not supported here", bound.span,
-                             hint="stlc's semantics are bounded in time; give a finite bound")
+            raise self.error(
+                "an infinite bound is not supported here",
+                bound.span,
+                hint="stlc's semantics are bounded in time; give a finite bound",
+            )
         if bound.value < 0 and not allow_negative:
             raise self.error(f"interval bounds must be >= 0, got {bound.value:g}", bound.span)
         return bound.value
@@ -362,8 +379,11 @@ class _Builder:
         lo, hi = (self.bound_value(b) for b in args)
         for value, b in ((lo, args[0]), (hi, args[1])):
             if not float(value).is_integer():
-                raise self.error(f"interval bounds must be integers, got {value:g}", b.span,
-                                 hint="time is discrete: bounds count samples")
+                raise self.error(
+                    f"interval bounds must be integers, got {value:g}",
+                    b.span,
+                    hint="time is discrete: bounds count samples",
+                )
         start, end = int(lo), int(hi) + (1 if closed else 0)
         if not start < end:
             shown = f"[{int(lo)},{int(hi)}{']' if closed else ')'}"
