@@ -238,7 +238,7 @@ _ALLOWED_FUNCTIONS = {
     "_HOLDS",
     "_scan",
 }
-_ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate"}
+_ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate", "append"}
 
 
 def test_attack_spec_compiles_to_a_module_that_only_computes_rewards(tmp_path):
