@@ -10,7 +10,10 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from stlc.errors import StlcError
 
@@ -165,7 +168,173 @@ def _add_compile(sub: Any) -> None:
     p.set_defaults(run=_cmd_compile)
 
 
-_COMMANDS: list[Callable[[Any], None]] = [_add_check, _add_monitor, _add_compile]
+# ---------------------------------------------------------------- learning commands
+
+
+def _add_run_options(p: Any) -> None:
+    p.add_argument("config", help="experiment config (.toml), e.g. specs/patrol-1A.toml")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from stlc.experiment import load_config, setup
+    from stlc.report import run_report
+    from stlc.run import learning_curve, run, write_curve
+
+    config = load_config(args.config)
+    state = args.state or config.state
+    seed = config.seed if args.seed is None else args.seed
+    out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    prepared = setup(config, state)
+    result = run(
+        config,
+        seed=seed,
+        state=state,
+        preset=args.preset,
+        episodes=args.episodes,
+        checkpoint=out / "checkpoint.npz",
+        resume=args.resume,
+        prepared=prepared,
+    )
+    write_curve(out / "curve.csv", learning_curve(prepared, result.train))
+    payload, text = run_report(result, out)
+    _emit(args, payload, text)
+    return 0
+
+
+def _add_train(sub: Any) -> None:
+    p = sub.add_parser("train", help="train a Q-learning policy for an experiment config")
+    _add_run_options(p)
+    p.add_argument("--seed", type=_nonneg_int, help="random seed (default: the config's)")
+    p.add_argument("--state", choices=["tau", "tau+time", "product"], help="state option")
+    p.add_argument("--preset", choices=["paper", "long", "decay"], help="learning preset")
+    p.add_argument("--episodes", type=_positive_int, help="override the number of episodes")
+    p.add_argument("--out", help="output directory (default runs/CONFIG-STATE-seedS)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.npz")
+    p.set_defaults(run=_cmd_train)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from stlc.evaluate import evaluate
+    from stlc.experiment import load_config, setup
+    from stlc.learn.qlearning import load_q, read_checkpoint
+    from stlc.report import eval_report
+
+    config = load_config(args.config)
+    state = read_checkpoint(args.checkpoint)["meta"].get("state", config.state)
+    s = setup(config, state)
+    q, visited, meta = load_q(args.checkpoint, s.mdp)
+    policy = np.argmax(q, axis=1).astype(np.int64)
+    ev = evaluate(
+        s.mdp,
+        s.world,
+        s.formula,
+        config.delta,
+        policy,
+        int(visited.sum()),
+        n=args.rollouts or config.rollouts,
+        seed=args.seed,
+    )
+    payload, text = eval_report(config, state, meta, ev)
+    _emit(args, payload, text)
+    return 0
+
+
+def _add_eval(sub: Any) -> None:
+    p = sub.add_parser("eval", help="evaluate a trained checkpoint: metrics and exact value")
+    _add_run_options(p)
+    p.add_argument("checkpoint", help="checkpoint.npz written by stlc train")
+    p.add_argument("--rollouts", type=_positive_int, help="rollouts (default: the config's)")
+    p.add_argument("--seed", type=_nonneg_int, default=12345, help="rollout seed")
+    p.set_defaults(run=_cmd_eval)
+
+
+def _cmd_optimum(args: argparse.Namespace) -> int:
+    from stlc.experiment import build_world, load_config, load_formula
+    from stlc.learn.optimum import optimum
+
+    config = load_config(args.config)
+    best = optimum(build_world(config), load_formula(config), config.delta)
+    text = "\n".join(
+        [
+            f"{config.label}: exact optimum over all policies (dynamic programming, known model)",
+            f"  max Pr[theta- >= {config.delta}]   {best.pr_robust:.6f}   (Problem 1)",
+            f"  max E[rho_delta]       {best.rho_delta:.6f}   (Problem 2, delta = {config.delta})",
+            f"  max Pr[sat]            {best.pr_sat:.6f}",
+        ]
+    )
+    _emit(args, best.to_json(), text)
+    return 0
+
+
+def _add_optimum(sub: Any) -> None:
+    p = sub.add_parser("optimum", help="the exact optimum of Problems 1 and 2 and of Pr[sat]")
+    _add_run_options(p)
+    p.set_defaults(run=_cmd_optimum)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from stlc.bundled import table_i_configs
+    from stlc.reproduce import reproduce, table
+
+    states = tuple(s.strip() for s in args.states.split(","))
+    for s in states:
+        if s not in ("tau", "tau+time", "product"):
+            raise _UsageError(f"stlc reproduce: error: unknown state option {s!r}")
+    configs = [Path(c) for c in args.configs] if args.configs else table_i_configs()
+    result = reproduce(
+        seeds=args.seeds,
+        states=states,
+        configs=configs,
+        jobs=args.jobs,
+        preset=args.preset,
+        keep_plots=args.plots is not None,
+    )
+    notes = []
+    if args.plots is not None:
+        from stlc.plots import write_plots
+
+        written = write_plots(result, Path(args.plots), {p.stem: p for p in configs})
+        notes.append(f"plots: {', '.join(str(p) for p in written)}")
+    for row in result["rows"]:
+        row.pop("_curve", None)
+        row.pop("_paths", None)
+    _emit(args, result, "\n".join([table(result), *notes]))
+    return 0
+
+
+def _add_reproduce(sub: Any) -> None:
+    p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
+    p.add_argument("--seeds", type=_positive_int, default=5, help="seeds per row (default 5)")
+    p.add_argument(
+        "--states",
+        default="tau,product",
+        help="state options, comma-separated (tau, tau+time, product)",
+    )
+    p.add_argument(
+        "--preset",
+        choices=["paper", "long", "decay"],
+        help="one learning preset for every state (default: paper for tau, long else)",
+    )
+    p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
+    )
+    p.add_argument("--configs", nargs="+", help="other experiment configs instead of Table I")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_cmd_reproduce)
+
+
+_COMMANDS: list[Callable[[Any], None]] = [
+    _add_check,
+    _add_monitor,
+    _add_compile,
+    _add_train,
+    _add_eval,
+    _add_optimum,
+    _add_reproduce,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -189,6 +358,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         code: int = args.run(args)
+    except _UsageError as exc:
+        print(exc, file=sys.stderr)
+        return 2
     except StlcError as exc:
         print(exc.format(), file=sys.stderr)
         return 1

@@ -135,3 +135,58 @@ def compile_report(reward: Reward, output: str) -> tuple[dict[str, Any], str]:
         ]
     )
     return payload, text
+
+
+def _metric_lines(m: dict[str, Any], delta: int) -> list[str]:
+    return [
+        f"  Pr(sat)            {m['pr_sat']:.3f}",
+        f"  Pr(theta- >= {delta})    {m['pr_robust']:.3f}   (Definition 2)",
+        f"  mean rho           {m['mean_rho']:.3f}",
+        f"  mean theta-        {m['mean_theta']:.3f}   (capped at {m['theta_cap']}; "
+        f"first-change variant {m['mean_theta_first_change']:.3f})",
+        f"  mean rho_delta     {m['mean_rho_delta']:.3f}",
+        f"  #Q entries         {m['q_entries']}",
+        f"  exact value        {m['exact_value']:.6f}   (of the problem's objective, no sampling)",
+    ]
+
+
+def run_report(result: Any, out: Any) -> tuple[dict[str, Any], str]:
+    """`stlc train`: what was trained, where it was written, how the greedy policy scores."""
+    ev = result.evaluation.to_json()
+    payload = {
+        "config": str(result.config.path),
+        "state": result.state,
+        "seed": result.seed,
+        "episodes": result.learning.episodes,
+        "output": str(out),
+        **ev,
+    }
+    objective = "Pr[theta- >= delta]" if result.config.problem == "1A" else "E[rho_delta]"
+    lines = [
+        f"trained {result.config.label} (Problem {result.config.problem}, delta = "
+        f"{result.config.delta}) with state '{result.state}', seed {result.seed}, "
+        f"{result.learning.episodes} episodes",
+        f"  wrote {out}/checkpoint.npz and {out}/curve.csv",
+        f"greedy policy over {ev['rollouts']} rollouts (exact value = {objective}):",
+        *_metric_lines(ev, result.config.delta),
+    ]
+    return payload, "\n".join(lines)
+
+
+def eval_report(
+    config: Any, state: str, meta: dict[str, Any], ev: Any
+) -> tuple[dict[str, Any], str]:
+    data = ev.to_json()
+    payload = {
+        "config": str(config.path),
+        "state": state,
+        "seed": meta.get("seed"),
+        "episodes_done": meta.get("episodes_done"),
+        **data,
+    }
+    lines = [
+        f"{config.label}, state '{state}', trained {meta.get('episodes_done')} episodes "
+        f"(seed {meta.get('seed')}):",
+        *_metric_lines(data, config.delta),
+    ]
+    return payload, "\n".join(lines)

@@ -1,0 +1,1 @@
+"""Worlds: locations labelled with signal values, moves per action, slip models."""

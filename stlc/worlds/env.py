@@ -1,0 +1,95 @@
+"""Gymnasium faces of a World: the world itself, and a tau-history wrapper with a reward.
+
+`WorldEnv` samples the next node from the world's transition probabilities with the
+environment's own `np_random` (seeded by `reset(seed=...)`), observes the node index and puts
+the node's signal values in `info["labels"]`. `TauHistory` observes the last tau nodes (padded
+with s0 at reset, as the paper does) and pays a compiled reward (a `Reward` or a loaded plug-in)
+on the window of their labels. Episodes are truncated after `horizon` steps.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from stlc.errors import ConfigError
+from stlc.worlds.world import World
+
+
+class WorldEnv(gym.Env[np.int64, np.int64]):
+    metadata = {"render_modes": []}
+
+    def __init__(self, world: World, horizon: int) -> None:
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ConfigError(f"horizon must be an integer >= 1, got {horizon!r}")
+        self.world = world
+        self.horizon = horizon
+        self.observation_space = spaces.Discrete(world.n_nodes)
+        self.action_space = spaces.Discrete(world.n_actions)
+        self._cum = np.cumsum(world.probabilities, axis=2)
+        self._node = world.start
+        self._t = 0
+
+    def _info(self) -> dict[str, Any]:
+        labels = dict(zip(self.world.signals, self.world.labels[self._node].tolist(), strict=True))
+        return {"labels": labels, "node": self.world.nodes[self._node], "t": self._t}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.int64, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._node, self._t = self.world.start, 0
+        return np.int64(self._node), self._info()
+
+    def step(self, action: np.int64) -> tuple[np.int64, SupportsFloat, bool, bool, dict[str, Any]]:
+        a = int(action)
+        if not 0 <= a < self.world.n_actions:
+            raise ConfigError(f"action {action!r} is outside 0..{self.world.n_actions - 1}")
+        cum = self._cum[self._node, a]
+        j = int(np.sum(self.np_random.random() * cum[-1] >= cum))
+        succ = self.world.successors[self._node, a]
+        self._node = int(succ[min(j, int(np.sum(succ >= 0)) - 1)])
+        self._t += 1
+        return np.int64(self._node), 0.0, False, self._t >= self.horizon, self._info()
+
+
+class TauHistory(gym.Wrapper[NDArray[np.int64], np.int64, np.int64, np.int64]):
+    """Observe the last tau nodes (oldest first) and receive the compiled reward of their window."""
+
+    def __init__(self, env: WorldEnv, reward: Any) -> None:
+        super().__init__(env)
+        world = env.world
+        missing = [s for s in reward.signals if s not in world.signals]
+        if missing:
+            raise ConfigError(f"the reward reads signals {missing} that the world does not label")
+        self.reward_fn = reward
+        self.tau = int(reward.tau)
+        self._columns = [world.signals.index(s) for s in reward.signals]
+        self._labels = world.labels
+        self.observation_space = spaces.MultiDiscrete([world.n_nodes] * self.tau)
+        self._history: deque[int] = deque(maxlen=self.tau)
+
+    def _obs(self) -> NDArray[np.int64]:
+        return np.array(self._history, dtype=np.int64)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.int64], dict[str, Any]]:
+        node, info = self.env.reset(seed=seed, options=options)
+        self._history.clear()
+        self._history.extend([int(node)] * self.tau)
+        return self._obs(), info
+
+    def step(
+        self, action: np.int64
+    ) -> tuple[NDArray[np.int64], SupportsFloat, bool, bool, dict[str, Any]]:
+        node, _, terminated, truncated, info = self.env.step(action)
+        self._history.append(int(node))
+        window = self._labels[np.array(self._history)][:, self._columns]
+        reward = float(self.reward_fn.reward_batch(window[None])[0])
+        return self._obs(), reward, terminated, truncated, info
