@@ -92,9 +92,9 @@ def _predicates(f: Any) -> list[Any]:
     # the largest temporal-free sub-formulas: the regions the task talks about
     regions: list[Any] = []
     for node in atoms:
-        if not any(node is not r and any(node is m for m in A.walk(r)) for r in atoms):
-            if node not in regions:
-                regions.append(node)
+        inside_another = any(node is not r and any(node is m for m in A.walk(r)) for r in atoms)
+        if not inside_another and node not in regions:
+            regions.append(node)
     return regions
 
 

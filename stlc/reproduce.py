@@ -128,7 +128,8 @@ def table(result: dict[str, Any]) -> str:
         f"ours: mean±std over {seeds} seeds of 1000 rollouts each; (paper's Table I). Pr(θ≥δ) and "
         f"mean θ use Definition 2 (θ capped at T+hrz(φ): {cap}).",
         "exact: the learned policy's exact value of its problem's objective (Pr[θ≥δ] for 1A, "
-        "E[ρ_δ] for 2A); optimum: dynamic programming over the product state; ratio = exact/optimum.",
+        "E[ρ_δ] for 2A);",
+        "optimum: dynamic programming over the product state; ratio = exact / optimum.",
         "states: tau = the paper's tau-MDP; tau+time adds the step; product = (step, last hrz(φ) "
         "nodes, running max/min per delay) with the exact objective as reward.",
     ]

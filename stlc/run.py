@@ -86,13 +86,12 @@ def learning_curve(
     """Episodic return and satisfaction of the training episodes, with rolling means."""
     sat = satisfied_batch(s.formula, s.world.trace(result.paths)).astype(np.float64)
     kernel = np.ones(window) / window
-    rolling = lambda x: (
-        np.convolve(x, kernel, mode="full")[: len(x)]
-        * window
-        / np.minimum(
-            np.arange(1, len(x) + 1), window
-        )
-    )
+
+    def rolling(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        counts = np.minimum(np.arange(1, len(x) + 1), window)
+        out: NDArray[np.float64] = np.convolve(x, kernel, mode="full")[: len(x)] * window / counts
+        return out
+
     return {
         "episode": np.arange(len(sat), dtype=np.float64),
         "return": result.returns,

@@ -150,7 +150,7 @@ def test_checkpoint_kill_and_resume_gives_the_uninterrupted_q_table(tmp_path):
     train(
         mdp, config, seed=1, checkpoint=ckpt, checkpoint_every=100, stop_after=250, progress=False
     )
-    q, visited, meta = load_q(ckpt, mdp)
+    _, _, meta = load_q(ckpt, mdp)
     assert meta["episodes_done"] == 250
     resumed = train(
         mdp, config, seed=1, checkpoint=ckpt, checkpoint_every=100, resume=True, progress=False

@@ -89,9 +89,9 @@ def product_tables(base: WindowTables, world: World, objective: ExactObjective) 
     next_state = np.full((offsets[-1], a, k_max), -1, dtype=np.int64)
     prob = np.zeros((offsets[-1], a, k_max))
     for k, (nxt, p) in enumerate(links):
-        rows = slice(offsets[k], offsets[k + 1])
-        next_state[rows] = np.where(nxt >= 0, nxt + offsets[k + 1], -1)
-        prob[rows] = p
+        layer_rows = slice(offsets[k], offsets[k + 1])
+        next_state[layer_rows] = np.where(nxt >= 0, nxt + offsets[k + 1], -1)
+        prob[layer_rows] = p
     reward = np.zeros(offsets[-1])
     reward[offsets[-2] :] = objective.terminal(layers_m[-1])
     return ProductTables(

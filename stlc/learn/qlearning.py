@@ -349,7 +349,7 @@ def load_q(
         raise ConfigError(
             f"checkpoint {path} was written for other tables ({meta.get('fingerprint')}); "
             f"these are {mdp.fingerprint()}",
-            hint="evaluate with the config (world, spec, problem, delta) and state it was trained with",
+            hint="evaluate with the config and state option it was trained with",
         )
     q = np.zeros((mdp.n_states, mdp.n_actions))
     visited = np.zeros(mdp.n_states, dtype=bool)

@@ -10,7 +10,7 @@ on the window of their labels. Episodes are truncated after `horizon` steps.
 from __future__ import annotations
 
 from collections import deque
-from typing import Any, SupportsFloat
+from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -22,7 +22,7 @@ from stlc.worlds.world import World
 
 
 class WorldEnv(gym.Env[np.int64, np.int64]):
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(self, world: World, horizon: int) -> None:
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
@@ -62,7 +62,7 @@ class TauHistory(gym.Wrapper[NDArray[np.int64], np.int64, np.int64, np.int64]):
     """Observe the last tau nodes (oldest first) and receive the compiled reward of their window."""
 
     def __init__(self, env: WorldEnv, reward: Any) -> None:
-        super().__init__(env)
+        super().__init__(env)  # type: ignore[arg-type]
         world = env.world
         missing = [s for s in reward.signals if s not in world.signals]
         if missing:
