@@ -10,7 +10,7 @@ on the window of their labels. Episodes are truncated after `horizon` steps.
 from __future__ import annotations
 
 from collections import deque
-from typing import Any, ClassVar, SupportsFloat
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -22,7 +22,7 @@ from stlc.worlds.world import World
 
 
 class WorldEnv(gym.Env[np.int64, np.int64]):
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+    metadata = {"render_modes": []}  # noqa: RUF012 - the Gymnasium convention
 
     def __init__(self, world: World, horizon: int) -> None:
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
