@@ -39,6 +39,8 @@ def write_plots(result: dict[str, Any], out: Path, configs: dict[str, Path]) -> 
             alpha=0.7,
             label="rolling return",
         )
+        twin.set_ylabel("rolling return (per step rewards summed)")
+        axes[1].set_ylabel("rolling Pr(sat)")
         axes[1].set_title("learning curve")
         axes[1].legend(loc="lower right")
         trace = world.trace(row["_paths"])
