@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.compiler.emit import HEADER, PLUGIN_VERSION, checksum, emit_plugin
-from stlc.compiler.reward import PROBLEMS, Reward
+from stlc.compiler.reward import PROBLEMS, Reward, SingleWindow
 from stlc.errors import PluginError
 from stlc.fileio import write_atomic
 
@@ -61,7 +61,7 @@ _FIELDS: dict[str, type | tuple[type, ...]] = {
 
 
 @dataclass(frozen=True)
-class Plugin:
+class Plugin(SingleWindow):
     """A reward plug-in loaded from disk, checked for version, checksum and metadata."""
 
     path: Path
@@ -98,15 +98,6 @@ class Plugin:
     def rho_delayed_batch(self, windows: Any) -> NDArray[np.float64]:
         out: NDArray[np.float64] = self._call("rho_delayed_batch", windows)
         return out
-
-    def reward(self, window: Any) -> float:
-        return float(self._call("reward", window))
-
-    def rb(self, window: Any) -> int:
-        return int(self._call("rb", window))
-
-    def rho_delayed(self, window: Any) -> float:
-        return float(self._call("rho_delayed", window))
 
 
 def load_plugin(path: str | Path) -> Plugin:

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.check import Spec, SpecFormula, load_spec, loads_spec
+from stlc.compiler import runtime
 from stlc.compiler.bounds import Bounds, reward_argument_bounds
 from stlc.errors import StlcError
 from stlc.semantics import kernels as K
@@ -55,8 +56,37 @@ def normalization_for(lo: float, hi: float, requested: str) -> str:
     return requested
 
 
+class SingleWindow:
+    """reward / rb / rho_delayed of one window (TAU, len(SIGNALS)), from the batched forms."""
+
+    def reward_batch(self, windows: Any) -> Array:
+        raise NotImplementedError
+
+    def rb_batch(self, windows: Any) -> NDArray[np.int64]:
+        raise NotImplementedError
+
+    def rho_delayed_batch(self, windows: Any) -> Array:
+        raise NotImplementedError
+
+    def reward(self, window: Any) -> float:
+        return float(self.reward_batch(_one(window))[0])
+
+    def rb(self, window: Any) -> int:
+        return int(self.rb_batch(_one(window))[0])
+
+    def rho_delayed(self, window: Any) -> float:
+        return float(self.rho_delayed_batch(_one(window))[0])
+
+
+def _one(window: Any) -> Array:
+    w = np.asarray(window, dtype=np.float64)
+    if w.ndim != 2:
+        raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
+    return w
+
+
 @dataclass(frozen=True)
-class Reward:
+class Reward(SingleWindow):
     """A compiled step reward of Problem 1A or 2A over tau-windows of the signals."""
 
     problem: str
@@ -79,18 +109,10 @@ class Reward:
 
     def windows(self, windows: Any) -> Array:
         """`windows` as a float array of shape (n, tau, len(signals)), validated."""
-        w = np.asarray(windows, dtype=np.float64)
-        expected = (self.tau, len(self.signals))
-        if w.ndim == 2:
-            w = w[None]
-        if w.ndim != 3 or w.shape[1:] != expected:
-            raise StlcError(
-                f"a window has shape (TAU, len(SIGNALS)) = {expected} (newest sample last), "
-                f"got {np.shape(windows)}"
-            )
-        if not np.all(np.isfinite(w)):
-            raise StlcError("windows must hold finite numbers (found NaN or infinity)")
-        return w
+        try:
+            return runtime.check_windows(windows, self.tau, len(self.signals))
+        except ValueError as exc:
+            raise StlcError(str(exc)) from None
 
     def _sub_windows(self) -> list[int]:
         # start index, within the window, of the h samples ending d steps before the newest
@@ -126,23 +148,6 @@ class Reward:
     def reward_batch(self, windows: Any) -> Array:
         """The step reward of each window: shape (n,)."""
         return K.exp_reward(self.argument_batch(windows), self.outer, self.beta, self.offset)
-
-    # ---- one window
-
-    def reward(self, window: Any) -> float:
-        return float(self.reward_batch(self._one(window))[0])
-
-    def rb(self, window: Any) -> int:
-        return int(self.rb_batch(self._one(window))[0])
-
-    def rho_delayed(self, window: Any) -> float:
-        return float(self.rho_delayed_batch(self._one(window))[0])
-
-    def _one(self, window: Any) -> Array:
-        w = np.asarray(window, dtype=np.float64)
-        if w.ndim != 2:
-            raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
-        return w
 
     def reward_range(self) -> Bounds:
         """[low, high] of the step reward."""

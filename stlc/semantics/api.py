@@ -167,6 +167,21 @@ def _cap(theta: Array, max_shift: int | None) -> Array:
     return capped
 
 
+def _theta(
+    formula: FormulaLike,
+    trace: Mapping[str, Any],
+    t: int,
+    side: str,
+    max_shift: int | None,
+    variant: str,
+) -> tuple[Array, int]:
+    _check_theta_options(side, variant, max_shift)
+    phi = as_formula(formula)
+    cols = _columns(phi, trace)
+    t = _check_time(phi, trace_length(cols), t)
+    return _cap(_theta_signal(phi, cols, side, variant == "first_change"), max_shift), t
+
+
 def temporal_robustness_signal(
     formula: FormulaLike,
     trace: Mapping[str, Any],
@@ -175,11 +190,7 @@ def temporal_robustness_signal(
     variant: str = "definition2",
 ) -> Array:
     """theta- (or theta+) at every sample, in one linear-time pass over the trace."""
-    _check_theta_options(side, variant, max_shift)
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    _check_time(phi, trace_length(cols), 0)
-    return _cap(_theta_signal(phi, cols, side, variant == "first_change"), max_shift)
+    return _theta(formula, trace, 0, side, max_shift, variant)[0]
 
 
 def temporal_robustness_batch(
@@ -190,11 +201,8 @@ def temporal_robustness_batch(
     max_shift: int | None = None,
     variant: str = "definition2",
 ) -> Array:
-    _check_theta_options(side, variant, max_shift)
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    t = _check_time(phi, trace_length(cols), t)
-    return _cap(_theta_signal(phi, cols, side, variant == "first_change")[..., t], max_shift)
+    signal, t = _theta(formula, trace, t, side, max_shift, variant)
+    return signal[..., t]
 
 
 def temporal_robustness(
