@@ -98,3 +98,32 @@ def test_installed_cli_reports_errors_with_exit_1(installed, tmp_path):
     assert out.returncode == 1
     assert "bad.stl:1:18: error: unexpected '&'" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_installed_reproduce_finds_the_bundled_configs(installed, tmp_path):
+    env_dir, _ = installed
+    out = subprocess.run(
+        [
+            str(env_dir / "bin" / "stlc"),
+            "reproduce",
+            "--seeds",
+            "1",
+            "--states",
+            "tau",
+            "--jobs",
+            "2",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=True,
+    )
+    rows = json.loads(out.stdout)["rows"]
+    assert [(r["problem"], r["task"]) for r in rows] == [
+        ("1A", "reach"),
+        ("2A", "reach"),
+        ("1A", "patrol"),
+        ("2A", "patrol"),
+    ]
+    assert all(r["paper"] for r in rows)
