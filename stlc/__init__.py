@@ -1,9 +1,14 @@
 """stlc: Signal Temporal Logic specs, monitors and temporally-robust reward plug-ins."""
 
-from stlc.check import Spec, SpecFormula, hrz, load_spec, loads_spec
+from stlc._version import __version__
+from stlc.check import Spec, SpecFormula, load_spec, loads_spec
+from stlc.compiler.plugin import load_plugin
+from stlc.compiler.product import compile_exact
+from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
 from stlc.semantics.api import (
     delayed_robustness,
+    formula_hrz as hrz,
     robustness,
     robustness_signal,
     satisfied,
@@ -14,16 +19,17 @@ from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text
 from stlc.trace import load_csv
 
-__version__ = "0.1.0"
-
 __all__ = [
     "Spec",
     "SpecFormula",
     "StlcError",
     "__version__",
+    "compile_exact",
+    "compile_reward",
     "delayed_robustness",
     "hrz",
     "load_csv",
+    "load_plugin",
     "load_spec",
     "loads_spec",
     "parse",

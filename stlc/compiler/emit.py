@@ -16,7 +16,7 @@ import inspect
 import math
 from typing import Any
 
-from stlc import __version__
+from stlc._version import __version__
 from stlc.compiler import runtime
 from stlc.compiler.reward import Reward
 from stlc.errors import PluginError

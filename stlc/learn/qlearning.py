@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc import __version__
+from stlc._version import __version__
 from stlc.errors import ConfigError
 from stlc.fileio import write_atomic
 from stlc.learn.mdp import LearningMDP

@@ -43,6 +43,11 @@ def as_formula(formula: FormulaLike) -> A.Formula:
     raise StlcError(f"expected a formula (text, AST or SpecFormula), got {type(formula).__name__}")
 
 
+def formula_hrz(formula: FormulaLike) -> int:
+    """hrz of a formula given as text, AST or SpecFormula (samples it reads per instant)."""
+    return hrz(as_formula(formula))
+
+
 def _columns(phi: A.Formula, trace: Mapping[str, Any]) -> dict[str, Array]:
     cols = as_trace(trace, batched=True)
     atoms, variables = A.names(phi)
