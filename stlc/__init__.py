@@ -8,13 +8,13 @@ from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
 from stlc.semantics.api import (
     delayed_robustness,
-    formula_hrz as hrz,
     robustness,
     robustness_signal,
     satisfied,
     temporal_robustness,
     temporal_robustness_signal,
 )
+from stlc.semantics.api import formula_hrz as hrz
 from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text
 from stlc.trace import load_csv
