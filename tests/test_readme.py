@@ -30,3 +30,39 @@ def test_ci_runs_the_readme_commands():
     ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
     assert "python3 -m venv .venv && .venv/bin/pip install -q -e '.[test]'" in ci
     assert ".venv/bin/pytest" in ci
+
+
+def _console_blocks():
+    """(command, expected output) of every README console block of check, monitor, compile."""
+    blocks = []
+    for chunk in README.split("```console\n")[1:]:
+        body = chunk.split("```", 1)[0].rstrip("\n").splitlines()
+        if body and body[0].startswith(("$ stlc check specs", "$ stlc monitor", "$ stlc compile")):
+            blocks.append((body[0][len("$ stlc ") :], "\n".join(body[1:])))
+    return blocks
+
+
+def test_readme_console_output_is_current(tmp_path, monkeypatch, capsys):
+    import shutil
+
+    from stlc.cli import main
+
+    root = Path(__file__).resolve().parents[1]
+    shutil.copytree(root / "specs", tmp_path / "specs")
+    shutil.copytree(root / "examples", tmp_path / "examples")
+    monkeypatch.chdir(tmp_path)
+    blocks = _console_blocks()
+    assert len(blocks) == 3
+    for command, expected in blocks:
+        assert main(command.split()) == 0, command
+        assert capsys.readouterr().out.rstrip("\n") == expected, command
+
+
+def test_readme_error_example():
+    spec = "signal x, y\nspec s := F[0,3) xs > 1\n"
+    try:
+        stlc.loads_spec(spec, "bad.stl")
+    except stlc.StlcError as err:
+        shown = err.format()
+    block = README.split("$ stlc check bad.stl\n", 1)[1].split("```", 1)[0].rstrip("\n")
+    assert shown == block
