@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from stlc.experiment import build_world, load_config, load_formula
+from stlc.fileio import write_atomic
 from stlc.semantics.api import robustness_batch, temporal_robustness_batch
 from stlc.semantics.robustness import sat_signal
 
@@ -51,8 +53,10 @@ def write_plots(result: dict[str, Any], out: Path, configs: dict[str, Path]) -> 
         axes[2].legend()
         fig.tight_layout()
         path = out / f"{name}.png"
-        fig.savefig(path, dpi=90)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=90)
         plt.close(fig)
+        write_atomic(path, buffer.getvalue())
         written.append(path)
     return written
 

@@ -4,6 +4,7 @@ beside the paper's numbers and the exact optimum, for the paper's tau state and 
 from __future__ import annotations
 
 import os
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,7 @@ def reproduce(
     jobs: int | None = None,
     preset: str | None = None,
     keep_plots: bool = False,
+    progress: bool | None = None,
 ) -> dict[str, Any]:
     """Run every config x state option x seed; aggregate per row."""
     paths = configs or table_i_configs()
@@ -58,11 +60,14 @@ def reproduce(
         for s in range(seeds)
     ]
     jobs = jobs or min(len(tasks), os.cpu_count() or 1)
+    bar = _progress(len(tasks), progress)
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            results = list(pool.map(_one, tasks))
+            results = [_tick(bar, r) for r in pool.map(_one, tasks)]
     else:
-        results = [_one(t) for t in tasks]
+        results = [_tick(bar, _one(t)) for t in tasks]
+    if bar is not None:
+        bar.close()
     rows = []
     for p in paths:
         config = load_config(p)
@@ -94,6 +99,22 @@ def reproduce(
                 row["_curve"], row["_paths"] = first["curve"], first["paths"]
             rows.append(row)
     return {"rows": rows}
+
+
+def _progress(total: int, progress: bool | None) -> Any:
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="run", desc="training and evaluating", leave=False)
+
+
+def _tick(bar: Any, result: dict[str, Any]) -> dict[str, Any]:
+    if bar is not None:
+        bar.update(1)
+    return result
 
 
 def _cell(row: dict[str, Any], key: str, digits: int, paper_key: str | None = None) -> str:

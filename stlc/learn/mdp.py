@@ -16,7 +16,6 @@ For 2A the reward normalisation uses the exact range of min_d rho over the reach
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -154,13 +153,4 @@ def exact_value(mdp: LearningMDP, world: World, policy: NDArray[np.int64]) -> fl
     return exact_policy_value(mdp.base, world, mdp.objective, policy)
 
 
-def describe(mdp: LearningMDP) -> dict[str, Any]:
-    return {
-        "state": mdp.state,
-        "states": mdp.n_states,
-        "actions": mdp.n_actions,
-        "horizon": mdp.horizon,
-    }
-
-
-__all__ = ["STATE_OPTIONS", "LearningMDP", "build_mdp", "exact_value", "window_values"]
+__all__ = ["STATE_OPTIONS", "LearningMDP", "build_mdp", "exact_value"]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -53,15 +52,6 @@ class World:
     def trace(self, path: NDArray[np.int64]) -> dict[str, NDArray[np.float64]]:
         """The signals along node-index paths of shape (..., T+1)."""
         return {s: self.labels[path, j] for j, s in enumerate(self.signals)}
-
-    def describe(self) -> dict[str, Any]:
-        return {
-            "nodes": self.n_nodes,
-            "actions": list(self.actions),
-            "start": str(self.nodes[self.start]),
-            "signals": list(self.signals),
-            "slip": self.slip.name,
-        }
 
 
 def world_from_graph(
