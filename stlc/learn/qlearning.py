@@ -187,86 +187,76 @@ def train(
     at the end; `resume=True` continues from it. `stop_after` ends the run early after that
     many episodes (as if killed right after a checkpoint), for testing resumption.
     """
-    n_actions, horizon = mdp.n_actions, mdp.horizon
-    rng = np.random.default_rng(seed)
-    draws = rng.random((config.episodes, horizon, 3))
+    # every random number of the run, drawn up front: a resumed run replays the same ones
+    draws = np.random.default_rng(seed).random((config.episodes, mdp.horizon, 3))
     q: dict[int, list[float]] = {}
     returns = np.zeros(config.episodes)
-    paths = np.zeros((config.episodes, horizon + 1), dtype=np.int64)
-    start = 0
-    fingerprint = mdp.fingerprint()
+    paths = np.zeros((config.episodes, mdp.horizon + 1), dtype=np.int64)
+    start, fingerprint = 0, mdp.fingerprint()
     if resume and checkpoint is not None and Path(checkpoint).exists():
         start, q, returns, paths = _load_checkpoint(Path(checkpoint), config, seed, fingerprint)
-    sim = _Simulator(mdp)
-    node = mdp.node.tolist()
-    gamma, rewards, terminal, potential = config.gamma, sim.reward, sim.terminal, sim.potential
-    shaped = bool(mdp.potential.any())
-    zeros = [0.0] * n_actions
+    episode = _Episode(mdp, config, q)
     bar = _progress(config.episodes, start, progress)
     end = config.episodes if stop_after is None else min(config.episodes, start + stop_after)
     for ep in range(start, end):
-        alpha, eps = config.alpha(ep), config.epsilon_at(ep)
-        s, total = mdp.initial, 0.0
-        path = [node[s]]
-        for k, (u_explore, u_pick, u_move) in enumerate(draws[ep].tolist()):
-            row = q.get(s)
-            if row is None:
-                row = q[s] = [0.0] * n_actions
-            if u_explore < eps:
-                pool = (
-                    [a for a in range(n_actions) if row[a] == 0.0]
-                    if config.explore == "untried-first"
-                    else []
-                )
-                pool = pool or list(range(n_actions))
-                a = pool[int(u_pick * len(pool))]
-            else:
-                a = row.index(max(row))
-            s2 = sim.step(s, a, u_move)
-            r = rewards[s2]
-            total += r
-            if shaped:  # potential-based shaping: leaves optimal policies unchanged
-                r += gamma * potential[s2] - potential[s]
-            last = k == horizon - 1 and not config.bootstrap_last
-            target = r if terminal[s2] or last else r + gamma * max(q.get(s2, zeros))
-            row[a] += alpha * (target - row[a])
-            path.append(node[s2])
-            s = s2
-        returns[ep] = total
-        paths[ep] = path
+        returns[ep], paths[ep] = episode.run(ep, draws[ep].tolist())
         if bar is not None:
             bar.update(1)
         done = ep + 1
         if checkpoint is not None and (done % checkpoint_every == 0 or done == end):
-            _save_checkpoint(
-                Path(checkpoint),
-                config,
-                seed,
-                fingerprint,
-                done,
-                q,
-                returns,
-                paths,
-                mdp.n_states,
-                n_actions,
-                mdp.state,
-            )
+            _save_checkpoint(Path(checkpoint), config, seed, fingerprint, done, q, returns,
+                             paths, mdp.n_states, mdp.n_actions, mdp.state)  # fmt: skip
     if bar is not None:
         bar.close()
-    table = np.zeros((mdp.n_states, n_actions))
+    table = np.zeros((mdp.n_states, mdp.n_actions))
     visited = np.zeros(mdp.n_states, dtype=bool)
     for s, row in q.items():
-        table[s] = row
-        visited[s] = True
-    return TrainResult(
-        q=table,
-        visited=visited,
-        returns=returns[:end],
-        paths=paths[:end],
-        config=config,
-        seed=seed,
-        fingerprint=fingerprint,
-    )
+        table[s], visited[s] = row, True
+    return TrainResult(q=table, visited=visited, returns=returns[:end], paths=paths[:end],
+                       config=config, seed=seed, fingerprint=fingerprint)  # fmt: skip
+
+
+class _Episode:
+    """One episode of epsilon-greedy Q-learning; the Q table `q` is updated in place."""
+
+    def __init__(self, mdp: LearningMDP, config: QLearningConfig, q: dict[int, list[float]]):
+        self.mdp, self.config, self.q = mdp, config, q
+        self.sim = _Simulator(mdp)
+        self.node = mdp.node.tolist()
+        self.shaped = bool(mdp.potential.any())
+
+    def run(self, ep: int, draws: list[list[float]]) -> tuple[float, list[int]]:
+        """Returns the episode's return (unshaped) and its world nodes s_0..s_T."""
+        cfg, sim, q, n_actions = self.config, self.sim, self.q, self.mdp.n_actions
+        gamma, rewards, terminal, potential = cfg.gamma, sim.reward, sim.terminal, sim.potential
+        alpha, eps = cfg.alpha(ep), cfg.epsilon_at(ep)
+        last_step = -1 if cfg.bootstrap_last else self.mdp.horizon - 1
+        untried_first, zeros = cfg.explore == "untried-first", [0.0] * n_actions
+        s, total = self.mdp.initial, 0.0
+        path = [self.node[s]]
+        for k, (u_explore, u_pick, u_move) in enumerate(draws):
+            row = q.get(s)
+            if row is None:
+                row = q[s] = [0.0] * n_actions
+            if u_explore < eps:  # explore: among untried actions first (the authors' rule)
+                pool = [a for a in range(n_actions) if row[a] == 0.0] if untried_first else []
+                pool = pool or list(range(n_actions))
+                a = pool[int(u_pick * len(pool))]
+            else:  # exploit: the first best action, as MATLAB's max
+                a = row.index(max(row))
+            s2 = sim.step(s, a, u_move)
+            r = rewards[s2]
+            total += r
+            if self.shaped:  # potential-based shaping: leaves optimal policies unchanged
+                r += gamma * potential[s2] - potential[s]
+            if terminal[s2] or k == last_step:
+                target = r  # the episode ends here: no bootstrapping past the horizon
+            else:
+                target = r + gamma * max(q.get(s2, zeros))
+            row[a] += alpha * (target - row[a])  # the Q-learning update
+            path.append(self.node[s2])
+            s = s2
+        return total, path
 
 
 def _progress(total: int, start: int, progress: bool | None) -> Any:
