@@ -249,10 +249,9 @@ class _Episode:
             total += r
             if self.shaped:  # potential-based shaping: leaves optimal policies unchanged
                 r += gamma * potential[s2] - potential[s]
-            if terminal[s2] or k == last_step:
-                target = r  # the episode ends here: no bootstrapping past the horizon
-            else:
-                target = r + gamma * max(q.get(s2, zeros))
+            # where the episode ends there is no bootstrapping past the horizon
+            ends = terminal[s2] or k == last_step
+            target = r if ends else r + gamma * max(q.get(s2, zeros))
             row[a] += alpha * (target - row[a])  # the Q-learning update
             path.append(self.node[s2])
             s = s2
