@@ -153,3 +153,37 @@ def delayed(trace: Mapping[str, Sequence[float]], d: int) -> dict[str, list[floa
     """The trace delayed by d samples: s0 repeated d times, then the trace without its last d."""
     n = len(next(iter(trace.values())))
     return {k: [float(v[0])] * d + [float(x) for x in v[: n - d]] for k, v in trace.items()}
+
+
+def synchronous(phi: A.Formula, s: Sample, t: int, side: str, limit: int) -> float:
+    """Rodionova et al.'s recursive time robustness, literally: predicates by Definition 2,
+    then the robustness recursion."""
+    match phi:
+        case A.Const(value=v):
+            return math.inf if v else -math.inf
+        case A.Atom() | A.Compare():
+            return theta(phi, s, t, side, limit + abs(t))
+        case A.Not(arg=a):
+            return -synchronous(a, s, t, side, limit)
+        case A.And(left=l, right=r):
+            return min(synchronous(l, s, t, side, limit), synchronous(r, s, t, side, limit))
+        case A.Or(left=l, right=r):
+            return max(synchronous(l, s, t, side, limit), synchronous(r, s, t, side, limit))
+        case A.Implies(left=l, right=r):
+            return max(-synchronous(l, s, t, side, limit), synchronous(r, s, t, side, limit))
+        case A.Iff(left=l, right=r):
+            x, y = synchronous(l, s, t, side, limit), synchronous(r, s, t, side, limit)
+            return max(min(x, y), min(-x, -y))
+        case A.Eventually(interval=i, arg=a):
+            return max(synchronous(a, s, k, side, limit) for k in range(t + i.start, t + i.end))
+        case A.Always(interval=i, arg=a):
+            return min(synchronous(a, s, k, side, limit) for k in range(t + i.start, t + i.end))
+        case A.Until(interval=i, left=l, right=r):
+            return max(
+                min(
+                    synchronous(r, s, k, side, limit),
+                    min((synchronous(l, s, j, side, limit) for j in range(t, k)), default=math.inf),
+                )
+                for k in range(t + i.start, t + i.end)
+            )
+    raise TypeError(phi)

@@ -306,3 +306,23 @@ def test_chunked_nan_error_reports_the_global_sample(monkeypatch):
     y[21] = 0.0
     with pytest.raises(TraceError, match="at sample 21"):
         stlc.robustness_signal("x / y > 0", {"x": np.zeros(30), "y": y})
+
+
+@given(formula_and_trace(max_leaves=4, max_bound=3, extra=5), st.sampled_from(["left", "right"]))
+def test_synchronous_time_robustness_matches_reference(case, side):
+    phi, trace = case
+    s = ref.hold(trace)
+    n, h = len(trace["x"]), hrz(phi)
+    signal = stlc.temporal_robustness_signal(phi, trace, side=side, variant="synchronous")
+    for t in range(n):
+        assert signal[t] == ref.synchronous(phi, s, t, side, n + h + 2)
+
+
+def test_synchronous_golden_and_difference_from_definition_2():
+    # a single predicate: both variants agree
+    assert stlc.temporal_robustness("x > 2", X, 5, variant="synchronous") == 1
+    # F[0,2) over chi(x > 2) = [+, -, +, -, +, +, -, +]: Definition 2 shifts the whole formula,
+    # which holds everywhere (theta- = inf); the synchronous one takes max of the predicate's
+    # own theta over the window: at t = 1, max(theta-(1), theta-(2)) = max(0, 0) = 0
+    assert stlc.temporal_robustness("F[0,2) x > 2", X, 1) == math.inf
+    assert stlc.temporal_robustness("F[0,2) x > 2", X, 1, variant="synchronous") == 0

@@ -19,12 +19,13 @@ from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.semantics.temporal import chi, theta_from_chi
 from stlc.syntax import ast as A
 from stlc.syntax.printer import to_text
+from stlc.syntax.transform import map_children
 from stlc.trace import as_trace, require_signals, trace_length
 
 Array = NDArray[np.float64]
 FormulaLike: TypeAlias = "str | A.Formula | SpecFormula"
 SIDES = ("left", "right")
-VARIANTS = ("definition2", "first_change")
+VARIANTS = ("definition2", "first_change", "synchronous")
 
 
 @lru_cache(maxsize=256)
@@ -154,6 +155,30 @@ def _theta_signal(
     return theta_from_chi(chi(sat_signal(phi, ext)), "right", first_change)[..., :n]
 
 
+def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) -> Array:
+    """The recursive (synchronous) time robustness of Rodionova et al.: every atomic
+    predicate is replaced by its own Definition 2 value (the run length of its chi), then the
+    spatial recursion (not, min, max, windowed max/min, until) combines them. It differs from
+    Definition 2 applied to the whole formula, which shifts the formula's verdict as one."""
+    n = trace_length(cols)
+    extra = hrz(phi) - 1  # evaluate on the trace extended by holding its last sample
+    ext = {k: np.concatenate([v, np.repeat(v[..., -1:], extra, axis=-1)], axis=-1)
+           for k, v in cols.items()}  # fmt: skip
+    leaves: dict[str, Array] = {}
+    names: dict[A.Formula, str] = {}
+
+    def rewrite(node: A.Formula) -> A.Formula:
+        if isinstance(node, A.Compare | A.Atom):
+            if node not in names:
+                names[node] = f" leaf{len(names)}"  # a space: never a user's signal name
+                leaves[names[node]] = _theta_signal(node, ext, side, False)
+            return A.Atom(names[node])
+        return map_children(node, rewrite)
+
+    shape = next(iter(ext.values())).shape
+    return rho_signal(rewrite(phi), leaves, shape)[..., :n]
+
+
 def _check_theta_options(side: str, variant: str, max_shift: int | None) -> None:
     if side not in SIDES:
         raise StlcError(f"side must be 'left' or 'right', got {side!r}")
@@ -184,6 +209,8 @@ def _theta(
     phi = as_formula(formula)
     cols = _columns(phi, trace)
     t = _check_time(phi, trace_length(cols), t)
+    if variant == "synchronous":
+        return _cap(_synchronous_signal(phi, cols, side), max_shift), t
     return _cap(_theta_signal(phi, cols, side, variant == "first_change"), max_shift), t
 
 
@@ -222,6 +249,8 @@ def temporal_robustness(
 
     `max_shift` caps |theta|. `variant="first_change"` is the Table I variant of the authors'
     code (first shift that changes the verdict, zero padding), for comparison only.
+    `variant="synchronous"` is the recursive time robustness of Rodionova et al. (each
+    predicate's own theta, combined by the robustness recursion): a different quantity.
     """
     return float(temporal_robustness_batch(formula, _one(trace), t, side, max_shift, variant))
 
