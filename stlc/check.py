@@ -15,6 +15,11 @@ from types import MappingProxyType
 from stlc.errors import FragmentError, SpecError, SpecWarning, StlcError, did_you_mean
 from stlc.syntax import ast as A
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Module, location, parse_module
+
+#: The largest formula, counted as a tree after inlining predicates. Specs that share
+#: predicates exponentially (p2 := p1 & p1, p3 := p2 & p2, ...) are refused here instead of
+#: making every later pass exponential.
+MAX_NODES = 10_000
 from stlc.syntax.printer import to_text
 from stlc.syntax.transform import substitute_atoms
 
@@ -184,7 +189,7 @@ class _Checker:
             self.declare(signal.name, signal.span)
         for definition in self.m.definitions:
             self.declare(definition.name, definition.span)
-        for name in self.pred_bodies:
+        for name in self.dependency_order():
             self.expand_pred(name, ())
         formulas: dict[str, SpecFormula] = {}
         entries = [(d.name, d.body) for d in self.m.definitions if d.kind == "spec"]
@@ -211,6 +216,47 @@ class _Checker:
             raise self.error(f"'{name}' is already declared{where}", span)
         self.declared[name] = span
 
+    def dependency_order(self) -> list[str]:
+        """Predicates, each after the predicates its body uses (Kahn's algorithm, iterative);
+        a cycle is reported as an error naming it."""
+        uses = {
+            name: {
+                n.name
+                for n in A.walk(d.body)
+                if isinstance(n, A.Atom) and n.name in self.pred_bodies
+            }
+            for name, d in self.pred_bodies.items()
+        }
+        waiting = {name: len(deps) for name, deps in uses.items()}
+        users: dict[str, list[str]] = {name: [] for name in uses}
+        for name, deps in uses.items():
+            for dep in deps:
+                users[dep].append(name)
+        ready = [name for name, count in waiting.items() if count == 0]
+        order: list[str] = []
+        while ready:
+            name = ready.pop()
+            order.append(name)
+            for user in users[name]:
+                waiting[user] -= 1
+                if waiting[user] == 0:
+                    ready.append(user)
+        if len(order) < len(uses):
+            start = next(name for name in self.pred_bodies if name not in order)
+            cycle, seen = [start], {start}
+            while True:
+                step = next(d for d in sorted(uses[cycle[-1]]) if d not in order)
+                if step in seen:
+                    cycle = [*cycle[cycle.index(step) :], step]
+                    break
+                cycle.append(step)
+                seen.add(step)
+            raise self.error(
+                f"predicate '{cycle[0]}' refers to itself ({' -> '.join(cycle)})",
+                self.pred_bodies[cycle[0]].span,
+            )
+        return order
+
     def expand_pred(self, name: str, chain: tuple[str, ...]) -> A.Formula:
         if name in self.expanded:
             return self.expanded[name]
@@ -234,10 +280,18 @@ class _Checker:
                         if isinstance(e, A.Var):
                             self.resolve_var(e)
         expanded = substitute_atoms(body, bodies)
-        if A.depth(expanded) > MAX_DEPTH:
+        size, depth = A.size_and_depth(expanded)
+        if depth > MAX_DEPTH:
             raise self.error(
                 f"after inlining predicates the formula nests more than {MAX_DEPTH} levels",
                 body.span,
+            )
+        if size > MAX_NODES:
+            raise self.error(
+                f"after inlining predicates the formula has {size} nodes (the limit is "
+                f"{MAX_NODES})",
+                body.span,
+                hint="a predicate used twice in another is copied twice; restructure the spec",
             )
         return expanded
 

@@ -147,3 +147,29 @@ def test_every_bundled_spec_checks_clean(path):
 def test_bundled_specs_cover_the_case_studies_and_more():
     names = {p.stem for p in SPECS}
     assert {"reach", "patrol", "reach_avoid", "sequence", "settle"} <= names
+
+
+def test_exponential_predicate_sharing_is_refused_quickly():
+    """p_i := p_{i-1} & p_{i-1} inlines to 2^60 nodes: refused at the first too-large one."""
+    lines = ["signal x", "pred p0 := x > 0"]
+    lines += [f"pred p{i} := p{i - 1} & p{i - 1}" for i in range(1, 60)]
+    lines.append("spec s := F[0,2) p59")
+    with pytest.raises(SpecError, match="has 16383 nodes") as info:
+        stlc.loads_spec("\n".join(lines))
+    assert info.value.location.line == 15
+
+
+def test_long_predicate_chains_in_any_order():
+    """Predicates declared after their users expand without recursion; depth is still bounded."""
+    ok = ["signal x", *[f"pred p{i} := F[0,2) p{i - 1}" for i in range(250, 0, -1)]]
+    ok += ["pred p0 := x > 0", "spec s := F[0,2) p250"]
+    assert stlc.loads_spec("\n".join(ok)).select().hrz == 252
+    deep = ["signal x", *[f"pred p{i} := !p{i - 1}" for i in range(1999, 0, -1)]]
+    deep += ["pred p0 := x > 0", "spec s := F[0,2) p1999"]
+    with pytest.raises(SpecError, match="nests more than 300 levels"):
+        stlc.loads_spec("\n".join(deep))
+
+
+def test_cycles_through_several_predicates():
+    with pytest.raises(SpecError, match=r"refers to itself \(A -> B -> C -> A\)"):
+        stlc.loads_spec("pred A := B\npred B := C\npred C := A\nspec s := A")

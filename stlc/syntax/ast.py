@@ -206,6 +206,29 @@ def depth(node: Formula) -> int:
     return best
 
 
+def size_and_depth(node: Formula) -> tuple[int, int]:
+    """Number of nodes and nesting depth of the formula as a tree, computed over the shared
+    structure (memoised by identity): linear in the distinct nodes even when a formula built by
+    inlining predicates shares sub-formulas exponentially often."""
+    memo: dict[int, tuple[int, int]] = {}
+    stack: list[tuple[Formula, bool]] = [(node, False)]
+    while stack:
+        current, ready = stack.pop()
+        if id(current) in memo:
+            continue
+        kids = children(current)
+        if ready or not kids:
+            sizes = [memo[id(c)] for c in kids]
+            memo[id(current)] = (
+                1 + sum(s for s, _ in sizes),
+                1 + max((d for _, d in sizes), default=0),
+            )
+        else:
+            stack.append((current, True))
+            stack.extend((c, False) for c in kids if id(c) not in memo)
+    return memo[id(node)]
+
+
 def walk(node: Formula) -> list[Formula]:
     """All sub-formulas, parents before children, without recursion."""
     out: list[Formula] = []
