@@ -16,14 +16,15 @@ from stlc.errors import FragmentError, SpecError, SpecWarning, StlcError, did_yo
 from stlc.syntax import ast as A
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Module, location, parse_module
 
-#: The largest formula, counted as a tree after inlining predicates. Specs that share
-#: predicates exponentially (p2 := p1 & p1, p3 := p2 & p2, ...) are refused here instead of
-#: making every later pass exponential.
-MAX_NODES = 10_000
 from stlc.syntax.printer import to_text
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
+
+#: The largest formula, counted as a tree after inlining predicates. Specs that share
+#: predicates exponentially (p2 := p1 & p1, p3 := p2 & p2, ...) are refused here instead of
+#: making every later pass exponential.
+MAX_NODES = 10_000
 
 
 def hrz(formula: A.Formula) -> int:
