@@ -15,7 +15,6 @@ from types import MappingProxyType
 from stlc.errors import FragmentError, SpecError, SpecWarning, StlcError, did_you_mean
 from stlc.syntax import ast as A
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Module, location, parse_module
-
 from stlc.syntax.printer import to_text
 from stlc.syntax.transform import substitute_atoms
 
