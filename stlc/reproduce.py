@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from stlc.bundled import table_i_configs
-from stlc.experiment import build_world, load_config, load_formula
+from stlc.experiment import build_world, load_config, load_formula, setup
 from stlc.learn.optimum import optimum
 from stlc.run import learning_curve, run
 
@@ -31,13 +31,12 @@ METRICS = (
 def _one(task: tuple[str, int, str, str | None, bool]) -> dict[str, Any]:
     path, seed, state, preset, keep = task
     config = load_config(path)
-    result = run(config, seed=seed, state=state, preset=preset, progress=False)
+    prepared = setup(config, state)
+    result = run(config, seed=seed, state=state, preset=preset, progress=False, prepared=prepared)
     out = result.row()
     out["preset_episodes"] = result.learning.episodes
     if keep:  # material for the plots, from the first seed only
-        from stlc.experiment import setup
-
-        out["curve"] = learning_curve(setup(config, state), result.train)
+        out["curve"] = learning_curve(prepared, result.train)
         out["paths"] = result.evaluation.paths[:200]
     return out
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.compiler.reward import SpecLike, spec_formula
+from stlc.compiler.reward import SpecLike, fragment
 from stlc.errors import StlcError
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
@@ -99,21 +99,17 @@ def compile_exact(
     """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
     if problem not in EXACT_PROBLEMS:
         raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
-    f = spec_formula(spec, name)
-    f.require_fragment()
-    f.tau(delta)  # validates delta
-    assert f.outer is not None and f.H is not None and f.hrz_inner is not None
-    assert f.inner_expanded is not None
+    frag = fragment(spec, delta, name)
     return ExactObjective(
         problem=problem,
-        name=f.name,
-        formula=to_text(f.formula),
-        inner=f.inner_expanded,
-        outer=f.outer,
-        H=f.H,
-        hrz_inner=f.hrz_inner,
+        name=frag.formula.name,
+        formula=to_text(frag.formula.formula),
+        inner=frag.inner,
+        outer=frag.outer,
+        H=frag.H,
+        hrz_inner=frag.hrz_inner,
         delta=delta,
-        signals=f.signals,
+        signals=frag.formula.signals,
     )
 
 

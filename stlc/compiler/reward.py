@@ -140,14 +140,20 @@ class Reward(SingleWindow):
         return np.min(self.rho_by_delay(windows), axis=1)
 
     def argument_batch(self, windows: Any) -> Array:
-        """What the reward exponentiates: rb (1A) or rho_delayed clipped to its bounds (2A)."""
+        """What the reward exponentiates: rb (1A) or rho_delayed (2A, clipped by reward_of)."""
         if self.problem == "1A":
             return self.rb_batch(windows).astype(np.float64)
-        return np.clip(self.rho_delayed_batch(windows), self.rho_low, self.rho_high)
+        return self.rho_delayed_batch(windows)
 
     def reward_batch(self, windows: Any) -> Array:
         """The step reward of each window: shape (n,)."""
-        return K.exp_reward(self.argument_batch(windows), self.outer, self.beta, self.offset)
+        return self.reward_of(self.argument_batch(windows))
+
+    def reward_of(self, argument: Array) -> Array:
+        """Step rewards from the argument: rb (1A), or min_d rho (2A, clipped to its bounds)."""
+        if self.problem == "2A":
+            argument = np.clip(argument, self.rho_low, self.rho_high)
+        return K.exp_reward(argument, self.outer, self.beta, self.offset)
 
     def reward_range(self) -> Bounds:
         """[low, high] of the step reward."""
@@ -194,6 +200,28 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
     return spec.select(name)
 
 
+@dataclass(frozen=True)
+class Fragment:
+    """A checked formula of the fragment F[0,H) phi / G[0,H) phi, with delta validated."""
+
+    formula: SpecFormula
+    outer: str
+    H: int
+    hrz_inner: int
+    inner: A.Formula
+    tau: int
+
+
+def fragment(spec: SpecLike, delta: int, name: str | None = None) -> Fragment:
+    """The named (or only) formula, refused with a located error outside the fragment."""
+    f = spec_formula(spec, name)
+    f.require_fragment()
+    tau = f.tau(delta)
+    assert f.outer is not None and f.H is not None and f.hrz_inner is not None
+    assert f.inner_expanded is not None
+    return Fragment(f, f.outer, f.H, f.hrz_inner, f.inner_expanded, tau)
+
+
 def compile_reward(
     spec: SpecLike,
     problem: str,
@@ -213,11 +241,8 @@ def compile_reward(
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0 < beta < math.inf):
         raise StlcError(f"beta must be a finite number > 0, got {beta!r}")
-    f = spec_formula(spec, name)
-    f.require_fragment()
-    tau = f.tau(delta)
-    assert f.outer is not None and f.H is not None and f.hrz_inner is not None
-    assert f.inner_expanded is not None
+    frag = fragment(spec, delta, name)
+    f = frag.formula
     ranges = {**f.signal_ranges(), **(signal_ranges or {})}
     if problem == "2A" and rho_bounds is not None:
         lo, hi = (float(rho_bounds[0]), float(rho_bounds[1]))
@@ -226,16 +251,16 @@ def compile_reward(
     else:
         lo, hi = reward_argument_bounds(f, problem, ranges)
     norm = normalization_for(lo, hi, normalize)
-    offset = (hi if f.outer == "F" else lo) if norm == "shift" else 0.0
+    offset = (hi if frag.outer == "F" else lo) if norm == "shift" else 0.0
     return Reward(
         problem=problem,
         name=f.name,
         formula=to_text(f.formula),
-        inner=f.inner_expanded,
-        outer=f.outer,
-        H=f.H,
-        hrz_inner=f.hrz_inner,
-        tau=tau,
+        inner=frag.inner,
+        outer=frag.outer,
+        H=frag.H,
+        hrz_inner=frag.hrz_inner,
+        tau=frag.tau,
         delta=delta,
         beta=float(beta),
         signals=f.signals,

@@ -73,14 +73,15 @@ def step_reward_for_world(
     """Compile the step reward with bounds taken from the reachable windows; reward them all."""
     labels = world.labels[:, [world.signals.index(s) for s in f.signals]]
     batch = labels[windows]
-    bounds: tuple[float, float] | None = None
-    if problem == "2A":
-        raw = compile_reward(f, problem, delta, beta=beta, normalize="none")
-        rho = raw.rho_delayed_batch(batch)
-        finite = rho[np.isfinite(rho)]
-        bounds = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
-    reward = compile_reward(f, problem, delta, beta=beta, rho_bounds=bounds, normalize="auto")
-    return reward, reward.reward_batch(batch)
+    if problem == "1A":
+        reward = compile_reward(f, problem, delta, beta=beta)
+        return reward, reward.reward_batch(batch)
+    # 2A: rho over every reachable window once; its exact range fixes the normalisation
+    rho = compile_reward(f, problem, delta, beta=beta, normalize="none").rho_delayed_batch(batch)
+    finite = rho[np.isfinite(rho)]
+    bounds = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
+    reward = compile_reward(f, problem, delta, beta=beta, rho_bounds=bounds)
+    return reward, reward.reward_of(rho)
 
 
 def build_mdp(
