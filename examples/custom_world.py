@@ -13,10 +13,11 @@ from dataclasses import replace
 import networkx as nx
 
 import stlc
-from stlc.evaluate import evaluate
+from stlc.learn.evaluate import evaluate
 from stlc.learn.mdp import build_mdp
 from stlc.learn.optimum import optimum
-from stlc.learn.qlearning import PRESETS, train
+from stlc.learn.protocols import PROTOCOLS
+from stlc.learn.qlearning import train
 from stlc.worlds.slip import uniform_slip
 from stlc.worlds.world import world_from_graph
 
@@ -37,13 +38,14 @@ def loop_world() -> nx.MultiDiGraph:
     return g  # "wait" has no edge: the robot stays
 
 
-def main(episodes: int = 3000) -> dict[str, float]:
+def main(episodes: int = 20_000) -> dict[str, float]:
     actions = ("forward", "back", "wait")
     world = world_from_graph(loop_world(), "dock", actions, uniform_slip(0.1, actions))
     f = stlc.loads_spec(SPEC).select()
-    mdp = build_mdp(world, f, "1A", delta=1, state="tau")
-    result = train(mdp, replace(PRESETS["paper"], episodes=episodes), seed=0, progress=False)
-    ev = evaluate(mdp, world, f, 1, result.policy, result.q_entries, n=1000, seed=0)
+    config = replace(PROTOCOLS["long"], episodes=episodes)
+    mdp = build_mdp(world, f, "1A", delta=1, state="product")
+    result = train(mdp, config, seed=0, progress=False)
+    ev = evaluate(mdp, result.table, config, n=1000, seed=0)
     best = optimum(world, f, delta=1)
     print(
         f"learned: Pr(sat) {ev.metrics.pr_sat:.3f}, Pr(theta- >= 1) {ev.metrics.pr_robust:.3f},"

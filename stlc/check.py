@@ -1,6 +1,6 @@
 """Name resolution, declarations, the F[0,H)/G[0,H) fragment and horizons: Module -> Spec.
 
-hrz counts samples (PAPER-NOTES.md): hrz(atom) = 1, Boolean operators take the max of their
+hrz counts samples (docs/paper-notes.md 2): hrz(atom) = 1, Boolean operators take the max of their
 children, F[a,b)/G[a,b) give b - 1 + hrz(arg), U[a,b) gives b - 1 + max(hrz(left), hrz(right)).
 For Phi = F[0,H) phi or G[0,H) phi the tau-MDP needs tau = hrz(phi) + delta samples.
 """

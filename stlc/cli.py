@@ -8,14 +8,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from stlc.errors import StlcError
+from stlc.learn.config import STATE_OPTIONS
+from stlc.learn.protocols import PROTOCOLS
 
 
 class _UsageError(Exception):
@@ -28,14 +32,27 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
-    if args.json:
-        print(json.dumps(payload, indent=2, allow_nan=False, default=_json_default))
-    else:
-        print(text)
+    print(_json_text(payload) if args.json else text)
 
 
-def _json_default(value: Any) -> Any:
-    raise TypeError(f"not JSON serialisable: {value!r}")
+def _json_text(payload: Any) -> str:
+    """One line of JSON; JSON has no infinities or NaN, so they are the strings "inf", "-inf"
+    and "nan" (the one place that encodes them)."""
+    return json.dumps(_plain(payload), allow_nan=False)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    return value
 
 
 def _nonneg_int(text: str) -> int:
@@ -177,28 +194,23 @@ def _add_run_options(p: Any) -> None:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from stlc.experiment import load_config, setup
+    from stlc.experiments.config import load_config
+    from stlc.experiments.run import learning_curve, prepare, run_experiment, write_curve
+    from stlc.fileio import run_directory, write_atomic
     from stlc.report import run_report
-    from stlc.run import learning_curve, run, write_curve
 
     config = load_config(args.config)
     state = args.state or config.state
     seed = config.seed if args.seed is None else args.seed
     out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
-    out.mkdir(parents=True, exist_ok=True)
-    prepared = setup(config, state)
-    result = run(
-        config,
-        seed=seed,
-        state=state,
-        preset=args.preset,
-        episodes=args.episodes,
-        checkpoint=out / "checkpoint.npz",
-        resume=args.resume,
-        prepared=prepared,
-    )
-    write_curve(out / "curve.csv", learning_curve(prepared, result.train))
-    payload, text = run_report(result, out)
+    experiment = prepare(config, state, args.protocol, args.episodes)
+    with run_directory(out, resume=args.resume, force=args.force):
+        result = run_experiment(
+            experiment, seed, checkpoint=out / "checkpoint.npz", resume=args.resume
+        )
+        write_curve(out / "curve.csv", learning_curve(result.training))
+        payload, text = run_report(result, out)
+        write_atomic(out / "eval.json", _json_text(payload) + "\n")
     _emit(args, payload, text)
     return 0
 
@@ -207,38 +219,46 @@ def _add_train(sub: Any) -> None:
     p = sub.add_parser("train", help="train a Q-learning policy for an experiment config")
     _add_run_options(p)
     p.add_argument("--seed", type=_nonneg_int, help="random seed (default: the config's)")
-    p.add_argument("--state", choices=["tau", "tau+time", "product"], help="state option")
-    p.add_argument("--preset", choices=["paper", "long", "decay"], help="learning preset")
+    p.add_argument("--state", choices=STATE_OPTIONS, help="state option")
+    p.add_argument("--protocol", choices=list(PROTOCOLS), help="learning protocol")
     p.add_argument("--episodes", type=_positive_int, help="override the number of episodes")
     p.add_argument("--out", help="output directory (default runs/CONFIG-STATE-seedS)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.npz")
+    p.add_argument("--force", action="store_true", help="replace a run already in OUT")
     p.set_defaults(run=_cmd_train)
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from stlc.evaluate import evaluate
-    from stlc.experiment import load_config, setup
-    from stlc.learn.qlearning import load_q, read_checkpoint
+    from stlc.experiments.config import load_config
+    from stlc.experiments.run import evaluation_seed, prepare
+    from stlc.learn.checkpoint import load_checkpoint, read_meta
+    from stlc.learn.evaluate import evaluate
+    from stlc.learn.qlearning import QTable
     from stlc.report import eval_report
 
     config = load_config(args.config)
-    state = read_checkpoint(args.checkpoint)["meta"].get("state", config.state)
-    s = setup(config, state)
-    q, visited, meta = load_q(args.checkpoint, s.mdp)
-    policy = np.argmax(q, axis=1).astype(np.int64)
-    ev = evaluate(
-        s.mdp,
-        s.world,
-        s.formula,
-        config.delta,
-        policy,
-        int(visited.sum()),
-        n=args.rollouts or config.rollouts,
-        seed=args.seed,
-    )
-    payload, text = eval_report(config, state, meta, ev)
+    meta = read_meta(args.checkpoint)
+    learning = learning_of_checkpoint(meta, args.checkpoint)
+    experiment = prepare(config, meta["state"], learning=learning)
+    mdp = experiment.mdp
+    state = load_checkpoint(args.checkpoint, mdp.n_actions, mdp.fingerprint())
+    table = QTable.from_rows(state.keys, state.q, state.acted, state.visits)
+    if args.seed is not None:
+        config = replace(config, eval_seed=args.seed)
+    seed = evaluation_seed(config, meta["seed"])
+    ev = evaluate(mdp, table, learning, n=args.rollouts or config.rollouts, seed=seed)
+    payload, text = eval_report(config, meta["state"], meta, ev)
     _emit(args, payload, text)
     return 0
+
+
+def learning_of_checkpoint(meta: dict[str, Any], path: str) -> Any:
+    from stlc.learn.config import QLearningConfig
+
+    try:
+        return QLearningConfig(**meta["config"])
+    except (TypeError, StlcError) as exc:
+        raise StlcError(f"checkpoint {path}: its learning config is malformed ({exc})") from None
 
 
 def _add_eval(sub: Any) -> None:
@@ -246,25 +266,21 @@ def _add_eval(sub: Any) -> None:
     _add_run_options(p)
     p.add_argument("checkpoint", help="checkpoint.npz written by stlc train")
     p.add_argument("--rollouts", type=_positive_int, help="rollouts (default: the config's)")
-    p.add_argument("--seed", type=_nonneg_int, default=12345, help="rollout seed")
+    p.add_argument(
+        "--seed", type=_nonneg_int, help="rollout seed (default: the config's [evaluation] seed)"
+    )
     p.set_defaults(run=_cmd_eval)
 
 
 def _cmd_optimum(args: argparse.Namespace) -> int:
-    from stlc.experiment import build_world, load_config, load_formula
+    from stlc.experiments.config import build_world, load_config, load_formula
     from stlc.learn.optimum import optimum
+    from stlc.report import optimum_report
 
     config = load_config(args.config)
     best = optimum(build_world(config), load_formula(config), config.delta)
-    text = "\n".join(
-        [
-            f"{config.label}: exact optimum over all policies (dynamic programming, known model)",
-            f"  max Pr[theta- >= {config.delta}]   {best.pr_robust:.6f}   (Problem 1)",
-            f"  max E[rho_delta]       {best.rho_delta:.6f}   (Problem 2, delta = {config.delta})",
-            f"  max Pr[sat]            {best.pr_sat:.6f}",
-        ]
-    )
-    _emit(args, best.to_json(), text)
+    payload, text = optimum_report(config, best)
+    _emit(args, payload, text)
     return 0
 
 
@@ -276,11 +292,12 @@ def _add_optimum(sub: Any) -> None:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from stlc.bundled import table_i_configs
-    from stlc.reproduce import reproduce, table
+    from stlc.experiments.reproduce import reproduce
+    from stlc.report import ablation_report, reproduce_report
 
     states = tuple(s.strip() for s in args.states.split(","))
     for s in states:
-        if s not in ("tau", "tau+time", "product"):
+        if s not in STATE_OPTIONS:
             raise _UsageError(f"stlc reproduce: error: unknown state option {s!r}")
     configs = [Path(c) for c in args.configs] if args.configs else table_i_configs()
     result = reproduce(
@@ -288,40 +305,49 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         states=states,
         configs=configs,
         jobs=args.jobs,
-        preset=args.preset,
+        protocol=args.protocol,
         keep_plots=args.plots is not None,
+        ablations=args.ablations,
     )
     notes = []
     if args.plots is not None:
-        from stlc.plots import write_plots
+        from stlc.experiments.plots import write_plots
 
-        written = write_plots(result, Path(args.plots), {p.stem: p for p in configs})
+        written = write_plots(result, Path(args.plots))
         notes.append(f"plots: {', '.join(str(p) for p in written)}")
     for row in result["rows"]:
         row.pop("_curve", None)
         row.pop("_paths", None)
-    _emit(args, result, "\n".join([table(result), *notes]))
+    text = [reproduce_report(result)]
+    if args.ablations:
+        text += ["", ablation_report(result)]
+    _emit(args, result, "\n".join([*text, *notes]))
     return 0
 
 
 def _add_reproduce(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
-    p.add_argument("--seeds", type=_positive_int, default=5, help="seeds per row (default 5)")
+    p.add_argument("--seeds", type=_positive_int, default=20, help="seeds per row (default 20)")
     p.add_argument(
         "--states",
         default="tau,product",
         help="state options, comma-separated (tau, tau+time, product)",
     )
     p.add_argument(
-        "--preset",
-        choices=["paper", "long", "decay"],
-        help="one learning preset for every state (default: paper for tau, long else)",
+        "--protocol",
+        choices=list(PROTOCOLS),
+        help="one learning protocol for every row (default: authors for tau, long else)",
     )
     p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores)")
     p.add_argument(
         "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
     )
     p.add_argument("--configs", nargs="+", help="other experiment configs instead of Table I")
+    p.add_argument(
+        "--ablations",
+        action="store_true",
+        help="also the authors' protocol with one choice changed at a time (tau state)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_cmd_reproduce)
 

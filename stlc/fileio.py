@@ -1,12 +1,35 @@
-"""Atomic file writes: a reader sees the old file or the new one, never half of one."""
+"""Files stlc writes: atomically (a reader sees the old file or the new one, never half of one),
+with the permissions a user expects, never over something that is not a regular file; and the
+run directory of `stlc train`, locked against a second writer."""
 
 from __future__ import annotations
 
+import fcntl
 import os
+import stat
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from stlc.errors import StlcError
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+def _mode_for(target: Path) -> int:
+    """An existing file keeps its mode; a new one gets 0o666 minus the umask."""
+    try:
+        info = target.lstat()
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+    if not stat.S_ISREG(info.st_mode):
+        raise StlcError(f"cannot write {target}: it exists and is not a regular file")
+    return stat.S_IMODE(info.st_mode)
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
@@ -16,17 +39,59 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
         raise StlcError(f"cannot write {target}: the directory {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    mode = _mode_for(target)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise StlcError(f"cannot write {target}: {_reason(exc)}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
             fh.flush()
+            os.fchmod(fh.fileno(), mode)
             os.fsync(fh.fileno())
         os.replace(tmp, target)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
-        raise StlcError(f"cannot write {target}: {exc}") from None
+        raise StlcError(f"cannot write {target}: {_reason(exc)}") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
+
+
+LOCK_NAME = ".stlc-lock"
+
+
+@contextmanager
+def run_directory(path: Path, resume: bool = False, force: bool = False) -> Iterator[Path]:
+    """The output directory of a training run, created if needed and locked while in use.
+
+    A directory that already holds a run is refused unless `resume` (continue it) or `force`
+    (replace it) is given; a second writer gets a clear error instead of silently losing a run.
+    """
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise StlcError(f"cannot write {path}: it exists and is not a directory") from None
+    except OSError as exc:
+        raise StlcError(f"cannot write {path}: {_reason(exc)}") from None
+    lock = path / LOCK_NAME
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise StlcError(f"cannot write {path}: {_reason(exc)}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StlcError(f"{path} is in use by another stlc train (it holds {lock})") from None
+        held = sorted(p.name for p in path.iterdir() if p.name != LOCK_NAME)
+        if held and not (resume or force):
+            raise StlcError(
+                f"{path} already holds a run ({', '.join(held)})",
+                hint="pass --resume to continue it, --force to replace it, or another --out",
+            )
+        yield path
+    finally:
+        os.close(fd)

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from stlc.check import Spec, SpecFormula
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # types only: `stlc check` must not import the learning stack
     from stlc.compiler.reward import Reward
+    from stlc.experiments.config import ExperimentConfig
+    from stlc.experiments.run import RunResult
+    from stlc.learn.evaluate import Evaluation
+    from stlc.learn.optimum import Optimum
 
 
 def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dict[str, Any], str]:
@@ -145,48 +150,151 @@ def _metric_lines(m: dict[str, Any], delta: int) -> list[str]:
         f"  mean theta-        {m['mean_theta']:.3f}   (capped at {m['theta_cap']}; "
         f"first-change variant {m['mean_theta_first_change']:.3f})",
         f"  mean rho_delta     {m['mean_rho_delta']:.3f}",
-        f"  #Q entries         {m['q_entries']}",
+        f"  #Q entries         {m['q_entries']}   (states seen in training)",
         f"  exact value        {m['exact_value']:.6f}   (of the problem's objective, no sampling)",
     ]
 
 
-def run_report(result: Any, out: Any) -> tuple[dict[str, Any], str]:
+def _objective(problem: str) -> str:
+    return "Pr[theta- >= delta]" if problem == "1A" else "E[rho_delta]"
+
+
+def run_report(result: RunResult, out: Path) -> tuple[dict[str, Any], str]:
     """`stlc train`: what was trained, where it was written, how the greedy policy scores."""
     ev = result.evaluation.to_json()
+    config = result.experiment.config
     payload = {
-        "config": str(result.config.path),
-        "state": result.state,
+        "config": str(config.path),
+        "state": result.experiment.state,
+        "protocol": result.experiment.protocol,
         "seed": result.seed,
-        "episodes": result.learning.episodes,
+        "episodes": result.training.episodes_done,
         "output": str(out),
         **ev,
     }
-    objective = "Pr[theta- >= delta]" if result.config.problem == "1A" else "E[rho_delta]"
     lines = [
-        f"trained {result.config.label} (Problem {result.config.problem}, delta = "
-        f"{result.config.delta}) with state '{result.state}', seed {result.seed}, "
-        f"{result.learning.episodes} episodes",
-        f"  wrote {out}/checkpoint.npz and {out}/curve.csv",
-        f"greedy policy over {ev['rollouts']} rollouts (exact value = {objective}):",
-        *_metric_lines(ev, result.config.delta),
+        f"trained {config.label} (Problem {config.problem}, delta = {config.delta}) with state "
+        f"'{result.experiment.state}', protocol '{result.experiment.protocol}', seed "
+        f"{result.seed}, {result.training.episodes_done} episodes",
+        f"  wrote {out / 'checkpoint.npz'}, {out / 'curve.csv'} and {out / 'eval.json'}",
+        f"greedy policy over {ev['rollouts']} rollouts (exact value = "
+        f"{_objective(config.problem)}):",
+        *_metric_lines(ev, config.delta),
     ]
     return payload, "\n".join(lines)
 
 
 def eval_report(
-    config: Any, state: str, meta: dict[str, Any], ev: Any
+    config: ExperimentConfig, state: str, meta: dict[str, Any], ev: Evaluation
 ) -> tuple[dict[str, Any], str]:
     data = ev.to_json()
     payload = {
         "config": str(config.path),
         "state": state,
-        "seed": meta.get("seed"),
-        "episodes_done": meta.get("episodes_done"),
+        "seed": meta["seed"],
+        "episodes_done": meta["episodes_done"],
         **data,
     }
     lines = [
-        f"{config.label}, state '{state}', trained {meta.get('episodes_done')} episodes "
-        f"(seed {meta.get('seed')}):",
+        f"{config.label}, state '{state}', trained {meta['episodes_done']} episodes "
+        f"(seed {meta['seed']}); greedy policy over {data['rollouts']} rollouts:",
         *_metric_lines(data, config.delta),
     ]
     return payload, "\n".join(lines)
+
+
+def optimum_report(config: ExperimentConfig, best: Optimum) -> tuple[dict[str, Any], str]:
+    text = "\n".join(
+        [
+            f"{config.label}: exact optimum over all policies (dynamic programming, known model)",
+            f"  max Pr[theta- >= {config.delta}]   {best.pr_robust:.6f}   (Problem 1)",
+            f"  max E[rho_delta]       {best.rho_delta:.6f}   (Problem 2, delta = {config.delta})",
+            f"  max Pr[sat]            {best.pr_sat:.6f}",
+        ]
+    )
+    return best.to_json(), text
+
+
+# ---------------------------------------------------------------- stlc reproduce
+
+_COLUMNS = (
+    ("#Q entries", "q_entries", 0),
+    ("Pr(sat)", "pr_sat", 3),
+    ("Pr(θ≥δ)", "pr_robust", 3),
+    ("mean ρ", "mean_rho", 3),
+    ("mean θ (Table I)", "mean_theta_first_change", 2),
+)
+
+
+def _cell(row: dict[str, Any], key: str, digits: int) -> str:
+    text = f"{row[key]:.{digits}f}±{row['spread'][key]:.{digits}f}"
+    beside = row["paper_beside"].get(key)
+    if beside is None:
+        return text
+    z = beside["z"]
+    shown = "" if z is None else f" {z:+.1f}"
+    return f"{text} ({beside['paper']:g}{shown})"
+
+
+def reproduce_report(result: dict[str, Any]) -> str:
+    """The rows as a text table: ours mean±sd (paper, z) | exact value, optimum and ratio."""
+    rows = result["rows"]
+    cells = [[_cell(r, key, digits) for _, key, digits in _COLUMNS] for r in rows]
+    widths = [
+        max([len(title), *(len(c[i]) for c in cells)]) for i, (title, _, _) in enumerate(_COLUMNS)
+    ]
+    head = f"{'prob':4} {'task':6} δ {'state':7} {'protocol':10} " + " ".join(
+        f"{title:>{w}}" for (title, _, _), w in zip(_COLUMNS, widths, strict=True)
+    )
+    head += f" {'exact':>7} {'optimum':>7} {'ratio':>6}"
+    lines = [head, "-" * len(head)]
+    for r, c in zip(rows, cells, strict=True):
+        target = r["optimum_pr_robust"] if r["problem"] == "1A" else r["optimum_rho_delta"]
+        ratio = "-" if r["value_over_optimum"] is None else f"{r['value_over_optimum']:.3f}"
+        lines.append(
+            f"{r['problem']:4} {r['task']:6} {r['delta']} {r['state']:7} {r['protocol']:10} "
+            + " ".join(f"{x:>{w}}" for x, w in zip(c, widths, strict=True))
+            + f" {r['exact_value']:7.3f} {target:7.3f} {ratio:>6}"
+        )
+    caps = ", ".join(sorted({f"{r['task']} {r['theta_cap']}" for r in rows}))
+    lines += [
+        "",
+        f"ours: mean±sd over {result['seeds']} seeds of 1000 rollouts each; (paper's Table I and "
+        "z = (paper - ours) / (sd·√(1+1/n)),",
+        "  the standard errors of one run that separate them). Pr(θ≥δ) uses Definition 2; mean θ "
+        f"is Table I's first-change variant (capped at T+hrz(φ): {caps}).",
+        "exact: the learned policy's exact value of its problem's objective (Pr[θ≥δ] for 1A, "
+        "E[ρ_δ] for 2A); optimum: dynamic programming;",
+        "  ratio = exact / optimum. states: tau = the paper's tau-MDP; product = (step, last "
+        "hrz(φ)-1 nodes, running max/min per delay).",
+        "protocols: authors = the authors' scripts step for step; long = stlc's schedule for "
+        "the product state with the exact objective.",
+    ]
+    return "\n".join(lines)
+
+
+def ablation_report(result: dict[str, Any]) -> str:
+    """The authors' protocol with one choice changed at a time: the exact value of the
+    learned policies per row, mean±sd over the seeds, beside the protocol itself."""
+    base = {(r["problem"], r["task"]): r for r in result["rows"] if r["protocol"] == "authors"}
+    variants: dict[str, dict[tuple[str, str], dict[str, Any]]] = {}
+    for r in result["ablations"]:
+        variants.setdefault(r["protocol"].split(", ", 1)[1], {})[(r["problem"], r["task"])] = r
+    names = ["authors", *variants]
+    width = max(14, *(len(n) for n in names))
+    lines = [
+        "the authors' protocol with one choice changed at a time: exact value of the learned "
+        f"policies (mean±sd over {result['seeds']} seeds)",
+        f"{'prob':4} {'task':6} " + " ".join(f"{n:>{width}}" for n in names) + f" {'optimum':>8}",
+    ]
+    for key, row in base.items():
+        cells = [row, *(variants[n].get(key) for n in variants)]
+        shown = [
+            "-" if c is None else f"{c['exact_value']:.3f}±{c['spread']['exact_value']:.3f}"
+            for c in cells
+        ]
+        target = row["optimum_pr_robust"] if row["problem"] == "1A" else row["optimum_rho_delta"]
+        lines.append(
+            f"{key[0]:4} {key[1]:6} " + " ".join(f"{x:>{width}}" for x in shown) + f" {target:8.3f}"
+        )
+    return "\n".join(lines)

@@ -345,7 +345,7 @@ def test_exact_objectives_match_brute_force(case):
 
 
 def test_proposition_1_fails_for_eventually():
-    """PAPER-NOTES item 1: max_t rb can be 0 while theta(F[0,H) phi) >= delta."""
+    """docs/paper-notes.md 3.1: max_t rb can be 0 while theta(F[0,H) phi) >= delta."""
     f = stlc.loads_spec("spec s := F[0,4) p > 0").select()
     trace = {"p": np.array([-1.0, 1.0, -1.0, 1.0])}
     assert stlc.temporal_robustness(f, trace) >= 1

@@ -1,8 +1,10 @@
 """Learning: tables, the exact optimum against brute force, exact evaluation, Q-learning runs."""
 
+import fcntl
 import functools
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,16 +13,24 @@ import stlc
 from stlc.cli import main
 from stlc.compiler.product import compile_exact
 from stlc.errors import ConfigError
-from stlc.evaluate import evaluate, rollouts
-from stlc.experiment import load_config, setup
-from stlc.learn.mdp import build_mdp, exact_value
+from stlc.experiments.config import load_config
+from stlc.experiments.reproduce import labels, reproduce
+from stlc.experiments.run import prepare, run_experiment
+from stlc.fileio import LOCK_NAME
+from stlc.learn.checkpoint import load_checkpoint, read_meta
+from stlc.learn.config import QLearningConfig
+from stlc.learn.evaluate import evaluate, exact_value, rollouts
+from stlc.learn.mdp import build_mdp
 from stlc.learn.optimum import optimum, optimum_value
 from stlc.learn.product import chain_value, optimal_values, product_tables
-from stlc.learn.qlearning import PRESETS, QLearningConfig, load_q, train
+from stlc.learn.protocols import PROTOCOLS
+from stlc.learn.qlearning import train
 from stlc.learn.tables import build_window_tables
+from stlc.learn.windows import digits, phi_windows
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import no_slip, uniform_slip
 from tests.reference import delayed
+from tests.reference_learning import reachable_windows as reachable
 
 TINY = stlc.loads_spec(
     "signal x in [0, 3], y in [0, 3]\npred Goal := 2 < x < 3 & 2 < y < 3\n"
@@ -75,10 +85,16 @@ def test_dp_optimal_policy_scores_its_value_exactly_and_when_sampled():
     tables = product_tables(base, world, objective)
     values, policy = optimal_values(tables)
     assert np.isclose(chain_value(tables, policy), values[0])
-    mdp = build_mdp(world, f, "1A", 1, "product")
-    assert np.isclose(exact_value(mdp, world, policy), values[0])
-    paths = rollouts(mdp, policy, 4000, seed=1)
-    trace = world.trace(paths)
+    rng = np.random.default_rng(1)
+    s = np.zeros(4000, dtype=np.int64)
+    path = [base.newest[tables.base_state[s]]]
+    cum = np.cumsum(tables.prob, axis=2)
+    for _ in range(tables.horizon):
+        c = cum[s, policy[s]]
+        j = np.sum(rng.random(len(s))[:, None] * c[:, -1:] >= c, axis=1)
+        s = tables.next_state[s, policy[s], j]
+        path.append(base.newest[tables.base_state[s]])
+    trace = world.trace(np.stack(path, axis=1))
     sampled = np.mean(stlc.semantics.api.temporal_robustness_batch(f, trace) >= 1)
     assert abs(sampled - values[0]) < 4 * np.sqrt(values[0] * (1 - values[0]) / 4000)
 
@@ -92,43 +108,59 @@ def test_case_study_optima_are_stable():
     assert np.isclose(patrol.rho_delta, 0.039065, atol=1e-6)
 
 
-@pytest.mark.parametrize("state", ["tau", "tau+time", "product"])
-def test_exact_value_of_a_policy_matches_sampling(state):
+@pytest.mark.parametrize(
+    ("state", "protocol", "problem"),
+    [
+        ("tau", "authors", "2A"),
+        ("tau", "normalized", "1A"),
+        ("tau+time", "long", "2A"),
+        ("product", "long", "1A"),
+        ("product", "long", "2A"),
+    ],
+)
+def test_exact_value_of_a_learned_policy_matches_sampling(state, protocol, problem):
     world = grid_world(4, (2, 2))
     f = stlc.load_spec("specs/patrol.stl").select()
-    mdp = build_mdp(world, f, "2A", 1, state)
-    policy = np.random.default_rng(0).integers(0, mdp.n_actions, mdp.n_states)
-    exact = exact_value(mdp, world, policy)
-    paths = rollouts(mdp, policy, 4000, seed=2)
-    sampled = stlc.semantics.api.delayed_robustness_batch(f, world.trace(paths), 1)
-    assert abs(sampled.mean() - exact) < 4 * sampled.std() / np.sqrt(4000)
+    config = replace(PROTOCOLS[protocol], episodes=300)
+    mdp = build_mdp(world, f, problem, 1, state, rewards=config.rewards)
+    result = train(mdp, config, seed=0, progress=False, curve=False)
+    exact = exact_value(mdp, result.table, config)
+    paths = rollouts(mdp, result.table, config, 6000, seed=2)[:, : f.hrz]
+    trace = world.trace(paths)
+    if problem == "2A":
+        sampled = stlc.semantics.api.delayed_robustness_batch(f, trace, 1)
+    else:
+        sampled = stlc.semantics.api.temporal_robustness_batch(f, trace) >= 1
+    se = max(float(np.std(sampled)), 1e-3) / np.sqrt(len(sampled))
+    assert abs(float(np.mean(sampled)) - exact) < 4.5 * se
 
 
-def test_tau_tables_hold_the_last_tau_nodes():
-    world = grid_world(4, (2, 2))
-    tables = build_window_tables(world, 4, 13, timed=False)
-    assert tables.windows[tables.initial].tolist() == [world.start] * 4
-    for s in range(0, tables.n_states, 97):
-        for a in range(world.n_actions):
-            for j, p in zip(tables.next_state[s, a], tables.prob[s, a], strict=True):
-                if j >= 0:
-                    assert tables.windows[j, :-1].tolist() == tables.windows[s, 1:].tolist()
-                    assert (
-                        np.isclose(
-                            world.transition[tables.windows[s, -1], a, tables.windows[j, -1]], p
-                        )
-                        or p > 0
-                    )
+def test_phi_windows_are_the_reachable_windows_with_their_values():
+    world = grid_world(4, (2, 2), obstacles=[(0, 0)])
+    f = stlc.load_spec("specs/patrol.stl").select()
+    windows = phi_windows(world, f.inner_expanded, f.signals, f.hrz_inner, boolean=False)
+    expected = reachable(world, f.hrz_inner)
+    assert windows.count == len(expected)
+    nodes = digits(windows.codes, world.n_nodes, f.hrz_inner)
+    assert {tuple(w) for w in nodes.tolist()} == expected
+    for w, i in zip(nodes[::37].tolist(), windows.ids[::37], strict=True):
+        trace = {s: world.labels[w, j] for j, s in enumerate(world.signals)}
+        assert windows.values[i] == stlc.robustness(f.inner_expanded, trace)
 
 
 def test_seeded_training_is_repeatable_bit_for_bit():
     world = grid_world(4, (2, 2))
-    mdp = build_mdp(world, stlc.load_spec("specs/patrol.stl").select(), "1A", 1, "tau")
-    config = replace(PRESETS["paper"], episodes=500)
+    patrol = stlc.load_spec("specs/patrol.stl").select()
+    mdp = build_mdp(world, patrol, "1A", 1, "tau", rewards="authors")
+    config = replace(PROTOCOLS["authors"], episodes=500)
     a, b = train(mdp, config, seed=4, progress=False), train(mdp, config, seed=4, progress=False)
-    assert np.array_equal(a.q, b.q) and np.array_equal(a.paths, b.paths)
+    n = a.table.n
+    assert n == b.table.n
+    assert np.array_equal(a.table.q[:n], b.table.q[:n])
+    assert np.array_equal(a.table.keys[:n], b.table.keys[:n])
+    assert np.array_equal(a.returns, b.returns) and np.array_equal(a.satisfied, b.satisfied)
     c = train(mdp, config, seed=5, progress=False)
-    assert not np.array_equal(a.q, c.q)
+    assert not np.array_equal(a.returns, c.returns)
 
 
 def test_a_tiny_world_learns_to_reach_its_goal():
@@ -137,47 +169,91 @@ def test_a_tiny_world_learns_to_reach_its_goal():
     for state in ("tau", "product"):
         mdp = build_mdp(world, f, "1A", 0, state)
         # one winning action sequence (NE, NE, then stay); epsilon decaying from 1 finds it
-        result = train(mdp, replace(PRESETS["decay"], episodes=1000), seed=0, progress=False)
-        assert exact_value(mdp, world, result.policy) == 1.0
+        config = replace(PROTOCOLS["decay"], episodes=3000)
+        result = train(mdp, config, seed=0, progress=False)
+        assert exact_value(mdp, result.table, config) == 1.0
 
 
-def test_checkpoint_kill_and_resume_gives_the_uninterrupted_q_table(tmp_path):
+@pytest.mark.parametrize("state", ["tau", "product"])
+def test_checkpoint_kill_and_resume_gives_the_uninterrupted_run(tmp_path, state):
     world = grid_world(4, (2, 2))
-    mdp = build_mdp(world, stlc.load_spec("specs/patrol.stl").select(), "2A", 1, "tau")
-    config = replace(PRESETS["paper"], episodes=600)
+    protocol = "authors" if state == "tau" else "long"
+    config = replace(PROTOCOLS[protocol], episodes=600)
+    patrol = stlc.load_spec("specs/patrol.stl").select()
+    mdp = build_mdp(world, patrol, "2A", 1, state, rewards=config.rewards)
     whole = train(mdp, config, seed=1, progress=False)
     ckpt = tmp_path / "ck.npz"
-    train(
-        mdp, config, seed=1, checkpoint=ckpt, checkpoint_every=100, stop_after=250, progress=False
-    )
-    _, _, meta = load_q(ckpt, mdp)
-    assert meta["episodes_done"] == 250
-    resumed = train(
-        mdp, config, seed=1, checkpoint=ckpt, checkpoint_every=100, resume=True, progress=False
-    )
-    assert np.array_equal(resumed.q, whole.q)
+    every = {"checkpoint": ckpt, "checkpoint_every": 100, "progress": False}
+    train(mdp, config, seed=1, stop_after=250, **every)
+    assert read_meta(ckpt)["episodes_done"] == 250
+    resumed = train(mdp, config, seed=1, resume=True, **every)
+    n = whole.table.n
+    assert resumed.table.n == n
+    assert np.array_equal(resumed.table.q[:n], whole.table.q[:n])
+    assert np.array_equal(resumed.table.keys[:n], whole.table.keys[:n])
     assert np.array_equal(resumed.returns, whole.returns)
-    assert json.loads(json.dumps(meta))["state"] == "tau"
+    assert np.array_equal(resumed.satisfied, whole.satisfied)
 
 
 def test_corrupt_and_mismatched_checkpoints(tmp_path):
     world = grid_world(4, (2, 2))
     f = stlc.load_spec("specs/patrol.stl").select()
     mdp = build_mdp(world, f, "1A", 1, "tau")
-    config = replace(PRESETS["paper"], episodes=50)
+    config = replace(PROTOCOLS["normalized"], episodes=50)
     ckpt = tmp_path / "ck.npz"
     train(mdp, config, seed=0, checkpoint=ckpt, progress=False)
     other = build_mdp(world, f, "2A", 1, "tau")
     with pytest.raises(ConfigError, match="other tables"):
-        load_q(ckpt, other)
+        load_checkpoint(ckpt, 9, other.fingerprint())
     with pytest.raises(ConfigError, match="another learning config or seed"):
         train(mdp, config, seed=9, checkpoint=ckpt, resume=True, progress=False)
     bad = tmp_path / "bad.npz"
     bad.write_bytes(ckpt.read_bytes()[:100])
     with pytest.raises(ConfigError, match="corrupt"):
-        load_q(bad, mdp)
+        load_checkpoint(bad, 9, mdp.fingerprint())
     with pytest.raises(ConfigError, match="does not exist"):
-        load_q(tmp_path / "none.npz", mdp)
+        load_checkpoint(tmp_path / "none.npz", 9, mdp.fingerprint())
+
+
+def _crafted(tmp_path, source, **changes):
+    with np.load(source) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"][()]))
+    meta.update(changes.pop("meta", {}))
+    arrays["meta"] = np.array(json.dumps(meta))
+    arrays.update(changes)
+    path = tmp_path / "crafted.npz"
+    np.savez(path, **arrays)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda a: {"keys": np.where(a["keys"] == 0, -1, a["keys"])}, "non-negative"),
+        (lambda a: {"q": np.full_like(a["q"], np.nan)}, "NaN or infinite"),
+        (lambda a: {"q": a["q"].astype(np.complex128)}, "'q' must be float64"),
+        (lambda a: {"q": a["q"][:, :3]}, "'q' must be float64 of shape"),
+        (lambda a: {"keys": np.concatenate([a["keys"], a["keys"][:1]])}, "must be"),
+        (lambda a: {"meta": {"episodes_done": "ten"}}, "'episodes_done' must be an integer"),
+        (lambda a: {"meta": {"episodes_done": 10**9}}, "must be"),
+        (lambda a: {"meta": {"rng": {"bit_generator": "nope"}}}, "generator state"),
+        (lambda a: {"meta": {"schedule": [0.5, float("nan")]}}, "schedule"),
+        (lambda a: {"meta": {"format": 1}}, "has format 1"),
+        (lambda a: {"visits": -a["visits"] - 1}, "counts"),
+    ],
+)
+def test_crafted_checkpoints_are_refused(tmp_path, change, message):
+    world = grid_world(4, (2, 2))
+    mdp = build_mdp(world, stlc.load_spec("specs/patrol.stl").select(), "1A", 1, "tau")
+    config = replace(PROTOCOLS["normalized"], episodes=20)
+    ckpt = tmp_path / "ck.npz"
+    train(mdp, config, seed=0, checkpoint=ckpt, progress=False)
+    with np.load(ckpt) as data:
+        arrays = {k: data[k] for k in data.files}
+    path = _crafted(tmp_path, ckpt, **change(arrays))
+    with pytest.raises(ConfigError, match=message):
+        load_checkpoint(path, 9, mdp.fingerprint(), config, 0)
 
 
 @pytest.mark.parametrize(
@@ -198,8 +274,8 @@ def test_corrupt_and_mismatched_checkpoints(tmp_path):
         ),
         (
             "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n[task]\nspec='patrol.stl'\nproblem='1A'\n"
-            "delta=1\n[learning]\npreset='fast'\n",
-            "unknown preset 'fast'",
+            "delta=1\n[learning]\nprotocol='fast'\n",
+            "learning.protocol: expected one of",
         ),
         (
             "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n[task]\nspec='patrol.stl'\nproblem='1A'\n"
@@ -234,21 +310,24 @@ def test_config_with_a_world_that_lacks_the_signals(tmp_path):
         "[world]\nkind='grid'\nsize=3\nstart=[0,0]\n[task]\nspec='s.stl'\nproblem='1A'\ndelta=1\n"
     )
     with pytest.raises(ConfigError, match="reads \\['z'\\]"):
-        setup(load_config(path))
+        prepare(load_config(path))
 
 
 def test_config_learning_overrides_apply():
     config = load_config("specs/corridor.toml")
     assert config.learning.episodes == 3000 and config.state == "tau"
-    assert QLearningConfig.from_dict({"preset": "long", "episodes": 7}).episodes == 7
+    long = PROTOCOLS["long"]
+    assert QLearningConfig.from_dict({"episodes": 7}, long).episodes == 7
 
 
 def test_evaluation_reports_every_metric():
-    s = setup(load_config("specs/reach-1A.toml"))
-    result = train(s.mdp, replace(PRESETS["paper"], episodes=300), seed=0, progress=False)
-    ev = evaluate(s.mdp, s.world, s.formula, 2, result.policy, result.q_entries, n=200, seed=0)
+    experiment = prepare(load_config("specs/reach-1A.toml"), episodes=300)
+    ev = run_experiment(experiment, 0, progress=False).evaluation
+    table = train(experiment.mdp, experiment.learning, seed=0, progress=False).table
+    again = evaluate(experiment.mdp, table, experiment.learning, n=1000, seed=[12345, 0])
+    assert again.to_json() == ev.to_json()  # a run is its training and evaluation, no more
     data = ev.to_json()
-    assert data["theta_cap"] == 14 and data["rollouts"] == 200
+    assert data["theta_cap"] == 14 and data["rollouts"] == 1000
     assert set(data) >= {
         "pr_sat",
         "pr_robust",
@@ -299,8 +378,8 @@ def test_cli_reproduce_json_contract(capsys):
             "tau,tau+time",
             "--jobs",
             "1",
-            "--preset",
-            "paper",
+            "--protocol",
+            "normalized",
             "--json",
         ]
     )
@@ -336,3 +415,39 @@ def test_cli_config_errors_exit_1(tmp_path, capsys):
     bad.write_text("[world]\nkind='hex'\n[task]\nspec='x.stl'\nproblem='1A'\ndelta=1\n")
     assert main(["optimum", str(bad)]) == 1
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_reproduce_rows_do_not_depend_on_the_number_of_jobs():
+    configs = [Path("specs/corridor.toml")]
+    one = reproduce(seeds=3, states=("tau",), configs=configs, jobs=1, progress=False)
+    two = reproduce(seeds=3, states=("tau",), configs=configs, jobs=2, progress=False)
+    assert one == two
+    assert one["rows"][0]["seeds"] == 3 and one["rows"][0]["protocol"] == "normalized"
+
+
+def test_reproduce_refuses_the_same_config_twice_and_labels_clashing_stems(tmp_path):
+    with pytest.raises(ConfigError, match="twice"):
+        labels([Path("specs/corridor.toml"), Path("specs/corridor.toml")])
+    other = tmp_path / "corridor.toml"
+    assert labels([Path("specs/corridor.toml"), other]) == {
+        "specs/corridor.toml": "specs/corridor",
+        str(other): f"{tmp_path.name}/corridor",
+    }
+
+
+def test_cli_train_refuses_a_used_run_directory_and_a_locked_one(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "specs/corridor.toml", "--episodes", "50", "--out", str(out)]
+    assert main(args) == 0
+    assert json.loads((out / "eval.json").read_text())["episodes"] == 50
+    capsys.readouterr()
+    assert main(args) == 1
+    assert "already holds a run" in capsys.readouterr().err
+    assert main([*args, "--force"]) == 0
+    with open(out / LOCK_NAME) as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        assert main([*args, "--resume"]) == 1
+        assert "in use by another" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert main([*args[:-1], str(tmp_path / "file")]) == 1
+    assert "not a directory" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""The exact objectives of Problems 1 and 2 over a product state (PAPER-NOTES.md item 7).
+"""The exact objectives of Problems 1 and 2 over a product state (docs/paper-notes.md 6).
 
 Let Phi = F[0,H) phi (or G), h = hrz(phi), T = H + h - 2 the index of the last sample. Under a
 delay d the trace reads s_{t-d} (s_0 before the start), so phi at formula time t = 0..H-1 is

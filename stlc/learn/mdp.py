@@ -1,21 +1,25 @@
-"""Learner MDPs for the three state options, as integer tables.
+"""The learner's MDP for one row: a world, a fragment formula, a problem, delta, a state option.
 
-- `tau`: the paper's tau-MDP, states = the last tau nodes (no time index), the step reward of
-  Problem 1A/2A on entering a state, computed for every reachable window in one call.
-- `tau+time`: the same windows with the step index k; states of the last layer are terminal.
-- `product`: (k, last hrz(phi) nodes, M_0..M_delta) with the exact objective of Problem 1 (for
-  1A) or 2 (for 2A) as a sparse terminal reward, plus potential-based shaping
-  gamma * Phi(s') - Phi(s) (Ng, Harada & Russell 1999) with Phi(s) the mean over d of M_d
-  clipped to the range of phi's values, and Phi = 0 in the last layer. Along any episode the
-  shaping terms telescope to -Phi(s0), a constant, so optimal policies are unchanged while
-  violations and progress are rewarded when they happen, not only at the horizon.
+Nothing here enumerates the learner's states. The kernels (stlc.learn.kernels) move through
+integer window codes and look phi's value up in the table of the world's reachable windows of
+h = hrz(phi) nodes (stlc.learn.windows); a learner state gets a row when it is first seen.
 
-For 2A the reward normalisation uses the exact range of min_d rho over the reachable windows.
+- `tau`: the paper's tau-MDP, the last tau = h + delta nodes and no time index. Entering a state
+  pays the step reward of Problem 1A or 2A on it: a function of the smallest of phi's values on
+  its delta + 1 sub-windows, either the authors' constants or the normalised paper definitions.
+- `tau+time`: the step k with the same window; the last layer is terminal.
+- `product`: (k, the last max(h - 1, 1) nodes, M_0..M_delta) with the exact objective of Problem 1
+  (for 1A rows) or 2 (for 2A rows) as a sparse terminal reward, plus potential-based shaping
+  gamma Phi(s') - Phi(s) (Ng, Harada & Russell 1999) with Phi the mean over d of M_d clipped to
+  the range of phi's values and Phi = 0 in the last layer: along any episode the shaping terms
+  telescope to -Phi(s0), a constant, so optimal policies are unchanged.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,68 +28,129 @@ from stlc.check import SpecFormula
 from stlc.compiler.product import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
-from stlc.learn.product import ProductTables, product_tables, window_values
-from stlc.learn.tables import WindowTables, build_window_tables
+from stlc.learn import kernels as K
+from stlc.learn.config import STATE_OPTIONS, QLearningConfig
+from stlc.learn.protocols import authors_reward
+from stlc.learn.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.worlds.world import World
 
-STATE_OPTIONS = ("tau", "tau+time", "product")
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
 EXACT_OF = {"1A": "1", "2A": "2"}
+_KINDS = {"tau": K.TAU, "tau+time": K.TAU_TIME, "product": K.PRODUCT}
 
 
 @dataclass(frozen=True, eq=False)
 class LearningMDP:
-    """What a learner's simulator needs, plus what the evaluation needs to map states back."""
+    """What the kernels need to simulate, learn and evaluate one row."""
 
     state: str
-    next_state: NDArray[np.int64]  # (S, A, K), -1 where none
-    prob: NDArray[np.float64]  # (S, A, K)
-    reward: NDArray[np.float64]  # (S,) reward on entering a state
-    potential: NDArray[np.float64]  # (S,) shaping potential (0 for the tau options)
-    terminal: NDArray[np.bool_]  # (S,) no bootstrapping from these
-    node: NDArray[np.int64]  # (S,) the current world node of each state
-    initial: int
-    horizon: int  # T actions per episode
-    base: WindowTables | ProductTables
-    reward_fn: Reward | None  # the step reward (tau options)
-    objective: ExactObjective  # the exact objective of the row's problem
+    problem: str
+    rewards: str  # "authors" | "normalized" (tau states) | "exact" (product)
+    world: World
+    formula: SpecFormula
+    objective: ExactObjective
+    reward_fn: Reward | None  # the compiled normalised step reward (tau states)
+    windows: PhiWindows
+    window: int  # nodes in a learner state's window
+    reward_by_mid: Array  # (V + 2,) step reward of a tau state by its smallest sub-window value
+    terminal_by_mid: Array  # (V + 2,) the product learner's terminal reward by min_d M_d
+    objective_by_mid: Array  # (V + 2,) the exact objective by min_d M_d
+    settle: int  # min_d M_d at or beyond which (up for F, down for G) the objective is fixed
+    potential: Array  # (V + 2,) the shaping potential of one M_d
+    active: NDArray[np.bool_]  # (T + 1, delta + 1): the window ending at e counts for delay d
+    cumulative: Array  # (N, A, K) cumulative successor probabilities of the world
+    lookup: tuple[IntArray, IntArray]  # phi's id by window code: (codes, ids), or dense ((), ids)
 
     @property
-    def n_states(self) -> int:
-        return int(self.next_state.shape[0])
+    def horizon(self) -> int:
+        """T = hrz(Phi) - 1: the actions the formula's trajectory s_0..s_T needs."""
+        return self.objective.last
+
+    @property
+    def delta(self) -> int:
+        return self.objective.delta
 
     @property
     def n_actions(self) -> int:
-        return int(self.next_state.shape[1])
+        return self.world.n_actions
+
+    def steps(self, config: QLearningConfig) -> int:
+        """Actions per training episode and evaluation rollout."""
+        if config.episode_length == "horizon":
+            return self.horizon
+        if self.state != "tau":
+            raise ConfigError(
+                f"episode_length 'T+h' runs past the horizon, which the time-indexed state "
+                f"'{self.state}' ends at; use episode_length = 'horizon'"
+            )
+        return self.objective.H + self.objective.hrz_inner
+
+    def parameters(self, config: QLearningConfig) -> tuple[IntArray, Array]:
+        """The integer and float parameter arrays of the kernels."""
+        ip = np.zeros(K.N_IP, dtype=np.int64)
+        ip[K.KIND] = _KINDS[self.state]
+        ip[K.BITS] = node_bits(self.world.n_nodes)
+        ip[K.WINDOW] = self.window
+        ip[K.HRZ] = self.objective.hrz_inner
+        ip[K.DELTA] = self.delta
+        ip[K.LAST] = self.horizon
+        ip[K.RADIX] = self.windows.values.shape[0] + 2
+        ip[K.START] = self.world.start
+        ip[K.MAXIMUM] = 1 if self.objective.outer == "F" else 0
+        ip[K.STEPS] = self.steps(config)
+        ip[K.EXPLORE_UNTRIED] = config.explore == "untried-first"
+        ip[K.TIES_RANDOM] = config.ties == "random"
+        ip[K.BOOTSTRAP_LAST] = config.bootstrap_last
+        ip[K.DECAY_BEFORE] = config.decay_before
+        ip[K.BACKWARD] = config.backward
+        alpha_decay, eps_decay = config.decays()
+        fp = np.zeros(K.N_FP)
+        fp[K.GAMMA] = config.gamma
+        fp[K.ALPHA_DECAY], fp[K.ALPHA_MIN] = alpha_decay, config.alpha_min
+        fp[K.EPS_DECAY], fp[K.EPS_MIN] = eps_decay, config.epsilon_min
+        fp[K.ALPHA_POWER] = config.alpha_visits_power or 0.0
+        return ip, fp
+
+    def model(self) -> tuple[Any, ...]:
+        """The world and phi's tables as the learning kernel takes them."""
+        return (
+            self.world.successors,
+            self.cumulative,
+            *self.lookup,
+            self.active,
+            self.reward_by_mid,
+            self.terminal_by_mid,
+            self.potential,
+        )
 
     def fingerprint(self) -> str:
-        """Identifies the tables (for checkpoints): shapes and a digest of the content."""
-        import hashlib
-
-        h = hashlib.sha256()
-        for arr in (self.next_state, self.prob, self.reward, self.potential, self.terminal):
-            h.update(np.ascontiguousarray(arr).tobytes())
-        return f"{self.state}:{self.n_states}x{self.n_actions}:{h.hexdigest()[:16]}"
-
-
-def step_reward_for_world(
-    world: World, f: SpecFormula, problem: str, delta: int, beta: float, windows: NDArray[np.int64]
-) -> tuple[Reward, NDArray[np.float64]]:
-    """Compile the step reward with bounds taken from the reachable windows; reward them all."""
-    labels = world.labels[:, [world.signals.index(s) for s in f.signals]]
-    batch = labels[windows]
-    if problem == "1A":
-        reward = compile_reward(f, problem, delta, beta=beta)
-        return reward, reward.reward_batch(batch)
-    # 2A: rho over every reachable window once; its exact range fixes the normalisation
-    rho = compile_reward(f, problem, delta, beta=beta, normalize="none").rho_delayed_batch(batch)
-    finite = rho[np.isfinite(rho)]
-    bounds = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
-    reward = compile_reward(f, problem, delta, beta=beta, rho_bounds=bounds)
-    return reward, reward.reward_of(rho)
+        """Identifies the MDP for checkpoints: the world, phi's windows, rewards and state."""
+        digest = hashlib.sha256(self.state.encode())
+        for arr in (
+            self.world.successors,
+            self.world.probabilities,
+            self.windows.codes,
+            self.windows.ids,
+            self.windows.values,
+            self.reward_by_mid,
+            self.terminal_by_mid,
+            self.potential,
+            self.active,
+        ):
+            digest.update(np.ascontiguousarray(arr).tobytes())
+        return f"{self.state}:{self.window}:{digest.hexdigest()[:16]}"
 
 
 def build_mdp(
-    world: World, f: SpecFormula, problem: str, delta: int, state: str, beta: float = 50.0
+    world: World,
+    f: SpecFormula,
+    problem: str,
+    delta: int,
+    state: str,
+    beta: float = 50.0,
+    rewards: str = "normalized",
 ) -> LearningMDP:
     """The learner's MDP for one row (world, formula, problem, delta) and state option."""
     if state not in STATE_OPTIONS:
@@ -99,59 +164,119 @@ def build_mdp(
             hint="label every node with the signals the spec uses",
         )
     objective = compile_exact(f, EXACT_OF[problem], delta)
-    horizon = objective.last
-    if state == "product":
-        base = build_window_tables(world, objective.hrz_inner, horizon, timed=True)
-        tables = product_tables(base, world, objective)
-        return LearningMDP(
-            state=state,
-            next_state=tables.next_state,
-            prob=tables.prob,
-            reward=tables.reward,
-            potential=_potential(tables, window_values(base, world, objective)),
-            terminal=tables.layer == horizon,
-            node=base.newest[tables.base_state],
-            initial=tables.initial,
-            horizon=horizon,
-            base=tables,
-            reward_fn=None,
-            objective=objective,
+    h = objective.hrz_inner
+    window = h + delta if state != "product" else max(h - 1, 1)
+    _check_codes(world.n_nodes, window, objective.last, state)
+    windows = phi_windows(world, objective.inner, objective.signals, h, problem == "1A")
+    values = windows.values
+    if float(values.shape[0] + 2) ** (delta + 1) >= 2.0**MAX_BITS:
+        raise ConfigError(
+            f"phi takes {values.shape[0]} distinct values on this world: the product state's "
+            f"M_0..M_{delta} do not fit an int64 code",
+            hint="use a smaller delta",
         )
-    timed = state == "tau+time"
-    tables_w = build_window_tables(world, f.tau(delta), horizon, timed=timed)
-    reward_fn, rewards = step_reward_for_world(world, f, problem, delta, beta, tables_w.windows)
-    terminal = tables_w.layer == horizon if timed else np.zeros(tables_w.n_states, dtype=bool)
+    finite = values[np.isfinite(values)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
+    padded = np.concatenate([[-np.inf], values, [np.inf]])
+    reward_fn, step = None, np.zeros(values.shape[0])
+    if state == "product":
+        rewards = "exact"
+    elif rewards == "authors":
+        step = authors_reward(values, problem, objective.outer, beta)
+        if not np.all(np.isfinite(step)):
+            raise ConfigError(
+                f"the authors' reward constants overflow for this spec with beta = {beta:g} "
+                f"(phi's values reach {hi:g})",
+                hint="use protocol 'normalized' or a smaller beta",
+            )
+    elif rewards == "normalized":
+        reward_fn, step = _normalized(f, problem, delta, beta, values, (lo, hi))
+    else:
+        raise ConfigError(f"rewards must be 'authors' or 'normalized', got {rewards!r}")
+    exact = padded if problem == "2A" else (padded > 0).astype(np.float64)
     return LearningMDP(
         state=state,
-        next_state=tables_w.next_state,
-        prob=tables_w.prob,
-        reward=rewards,
-        potential=np.zeros(tables_w.n_states),
-        terminal=terminal,
-        node=tables_w.newest,
-        initial=tables_w.initial,
-        horizon=horizon,
-        base=tables_w,
-        reward_fn=reward_fn,
+        problem=problem,
+        rewards=rewards,
+        world=world,
+        formula=f,
         objective=objective,
+        reward_fn=reward_fn,
+        windows=windows,
+        window=window,
+        reward_by_mid=np.concatenate([[0.0], step, [0.0]]),
+        terminal_by_mid=np.clip(exact, lo, hi) if problem == "2A" else exact,
+        objective_by_mid=exact,
+        settle=_settle(exact, objective.outer),
+        potential=np.clip(padded, lo, hi),
+        active=_active(objective),
+        cumulative=np.cumsum(world.probabilities, axis=2),
+        lookup=_lookup(windows),
     )
 
 
-def _potential(tables: ProductTables, values: NDArray[np.float64]) -> NDArray[np.float64]:
-    finite = values[np.isfinite(values)]
-    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
-    phi: NDArray[np.float64] = np.mean(np.clip(tables.m, lo, hi), axis=1)
-    phi[tables.layer == tables.horizon] = 0.0
-    return phi
+#: Window codes below this many are looked up in a dense table instead of by binary search.
+DENSE_LOOKUP = 1 << 22
 
 
-def exact_value(mdp: LearningMDP, world: World, policy: NDArray[np.int64]) -> float:
-    """The exact value of the row's objective under a deterministic policy of this MDP."""
-    from stlc.learn.product import chain_value, exact_policy_value
+def _lookup(windows: PhiWindows) -> tuple[IntArray, IntArray]:
+    space = int(windows.codes[-1]) + 1
+    if space > DENSE_LOOKUP:
+        return windows.codes, windows.ids
+    dense = np.full(space, -1, dtype=np.int64)
+    dense[windows.codes] = windows.ids
+    return np.zeros(0, dtype=np.int64), dense
 
-    if isinstance(mdp.base, ProductTables):
-        return chain_value(mdp.base, policy)
-    return exact_policy_value(mdp.base, world, mdp.objective, policy)
+
+def _normalized(
+    f: SpecFormula,
+    problem: str,
+    delta: int,
+    beta: float,
+    values: Array,
+    bounds: tuple[float, float],
+) -> tuple[Reward, Array]:
+    """The compiled reward, normalised by the range of phi over the world's windows."""
+    if problem == "1A":
+        reward = compile_reward(f, problem, delta, beta=beta)
+        return reward, reward.reward_of((values > 0).astype(np.float64))
+    reward = compile_reward(f, problem, delta, beta=beta, rho_bounds=bounds)
+    return reward, reward.reward_of(values)
 
 
-__all__ = ["STATE_OPTIONS", "LearningMDP", "build_mdp", "exact_value"]
+def _settle(objective_by_mid: Array, outer: str) -> int:
+    """The mid from which the objective stays constant in the direction M moves: M_d only grow
+    under F (max) and only shrink under G (min), and the objective depends on min_d M_d."""
+    real = objective_by_mid[1:-1]
+    size = real.shape[0]
+    if outer == "F":
+        m = size
+        while m > 1 and real[m - 2] == real[size - 1]:
+            m -= 1
+        return m
+    m = 1
+    while m < size and real[m] == real[0]:
+        m += 1
+    return m
+
+
+def _active(objective: ExactObjective) -> NDArray[np.bool_]:
+    h, delta = objective.hrz_inner, objective.delta
+    table = np.zeros((objective.last + 1, delta + 1), dtype=bool)
+    table[0] = np.arange(delta + 1) >= h - 1  # windows ending at e <= 0 read only s0
+    for e in range(1, objective.last + 1):
+        table[e] = objective.active(e)
+    return table
+
+
+def _check_codes(n_nodes: int, window: int, last: int, state: str) -> None:
+    bits = code_bits(n_nodes, window, "learner windows")
+    if state != "tau" and bits + last.bit_length() > MAX_BITS:
+        raise ConfigError(
+            f"the time-indexed states of {window} nodes over {n_nodes} world nodes and "
+            f"{last + 1} steps do not fit an int64 code",
+            hint="use a smaller world or a shorter horizon",
+        )
+
+
+__all__ = ["EXACT_OF", "STATE_OPTIONS", "LearningMDP", "build_mdp"]

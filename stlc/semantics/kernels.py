@@ -47,9 +47,9 @@ def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
 
     The padded signal is cut into blocks of w samples; a window meets at most two blocks, so
     y is ufunc(suffix scan of its first block, prefix scan of its second): O(n) whatever w.
-    The scans run column by column across all blocks (w vectorised steps) while blocks are
-    many, and with ufunc.accumulate along the rows once rows are longer than they are many:
-    at most ~sqrt(n) Python-level steps either way.
+    The scans run column by column across all blocks of all batch rows (w vectorised steps)
+    while blocks are many, and with ufunc.accumulate along the rows once rows are longer than
+    they are many: at most ~sqrt(n) Python-level steps either way.
     """
     if w == 1:
         return x
@@ -59,7 +59,8 @@ def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
     pad = blocks * w - n
     z = np.concatenate([x, np.repeat(x[..., -1:], pad, axis=-1)], axis=-1)
     z = z.reshape(*batch, blocks, w)
-    if w > blocks:
+    rows = blocks * int(np.prod(batch))
+    if w > rows:
         prefix = ufunc.accumulate(z, axis=-1)
         suffix = ufunc.accumulate(z[..., ::-1], axis=-1)[..., ::-1]
     else:

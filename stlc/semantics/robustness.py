@@ -43,6 +43,7 @@ def sat_signal(
 #: Long traces are evaluated in blocks of this many samples (times the batch size), which
 #: overlap by hrz - 1 samples: rho at t reads only [t, t + hrz - 1], so every block's first
 #: CHUNK outputs are exact, every temporary stays cache-sized, and memory use is bounded.
+#: Many short traces are evaluated in groups of about CHUNK samples for the same reason.
 CHUNK = 1 << 16
 
 
@@ -51,6 +52,21 @@ def _evaluate(
 ) -> Array:
     if shape is None:
         shape = next(iter(columns.values())).shape
+    n, batch = shape[-1], int(np.prod(shape[:-1]))
+    rows = max(1, CHUNK // max(n, 1))
+    if batch <= 2 * rows:
+        return _evaluate_rows(formula, columns, boolean, shape)
+    flat = {k: np.broadcast_to(v, shape).reshape(batch, n) for k, v in columns.items()}
+    out = np.empty((batch, n))
+    for r in range(0, batch, rows):
+        piece = {k: v[r : r + rows] for k, v in flat.items()}
+        out[r : r + rows] = _evaluate_rows(formula, piece, boolean, (min(rows, batch - r), n))
+    return out.reshape(shape)
+
+
+def _evaluate_rows(
+    formula: A.Formula, columns: Mapping[str, Array], boolean: bool, shape: tuple[int, ...]
+) -> Array:
     n, batch = shape[-1], int(np.prod(shape[:-1]))
     overlap = hrz(formula) - 1
     step = max(CHUNK // max(batch, 1), 4 * overlap, 1)

@@ -6,7 +6,7 @@ its first value before the trace and its last value after it. Before t' = 1 - hr
 window reads only s_0, and from t' = n - 1 on only s_{n-1}, so chi is constant beyond both ends
 of the range computed here: a run that reaches either end is unbounded and theta is +-inf.
 
-`first_change` is the variant of the authors' code behind Table I (PAPER-NOTES.md item 5): the
+`first_change` is the variant of the authors' code behind Table I (docs/paper-notes.md 3.5): the
 first shift at which the verdict changes, with zero padding instead of hold padding. Where a
 change occurs under the same padding it is Definition 2's value plus one.
 """

@@ -1,6 +1,6 @@
 """Slip models: the probability that intending action a executes action b.
 
-`paper_slip` is the authors' model (PAPER-NOTES.md item 2): with probability
+`paper_slip` is the authors' model (docs/paper-notes.md 3.2): with probability
 p = 1 - Phi(0.91) = 0.18141 (the code slips when a standard normal exceeds 0.91) the intended
 action is replaced by one of three listed actions, drawn uniformly (a repeated entry counts
 twice). `uniform_slip(p)` replaces it by a uniformly drawn action; `no_slip` never slips.
@@ -71,6 +71,9 @@ def paper_slip(p: float = PAPER_SLIP_PROBABILITY) -> SlipModel:
         for b in replacements:
             m[index[a], index[b]] += p / 3
     return SlipModel("paper", COMPASS, m)
+
+
+SLIP_MODELS = ("paper", "uniform", "none")
 
 
 def slip_from_config(kind: str, p: float | None, actions: Sequence[str]) -> SlipModel:

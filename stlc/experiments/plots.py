@@ -8,13 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from stlc.experiment import build_world, load_config, load_formula
+from stlc.experiments.config import build_world, load_config, load_formula
 from stlc.fileio import write_atomic
 from stlc.semantics.api import robustness_batch, temporal_robustness_batch
 from stlc.semantics.robustness import sat_signal
 
 
-def write_plots(result: dict[str, Any], out: Path, configs: dict[str, Path]) -> list[Path]:
+def write_plots(result: dict[str, Any], out: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -23,9 +23,9 @@ def write_plots(result: dict[str, Any], out: Path, configs: dict[str, Path]) -> 
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for row in result["rows"]:
-        config = load_config(configs[row["config"]])
+        config = load_config(row["path"])
         world, f = build_world(config), load_formula(config)
-        name = f"{row['config']}-{row['state'].replace('+', '_')}"
+        name = f"{row['config'].replace('/', '-')}-{row['state'].replace('+', '_')}"
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
         _trajectories(axes[0], world, f, row["_paths"])
         axes[0].set_title(f"{row['problem']} {row['task']}: sample trajectories ({row['state']})")

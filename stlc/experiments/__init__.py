@@ -1,0 +1,1 @@
+"""Experiments: configs (TOML), one run (train, evaluate, value exactly), the paper's Table I."""

@@ -1,0 +1,230 @@
+"""Experiment configs: one TOML file per experiment, validated completely before anything runs.
+
+[world]       kind = "grid": size, start = [column, row], slip = "paper" | "uniform" | "none",
+              slip_probability, obstacles = [[column, row], ...]
+              kind = "graph": start, actions, slip, slip_probability,
+              [world.nodes] NAME = { signal = value, ... }, [[world.edges]] from, to, action
+[task]        spec (a path relative to the config), name, problem ("1A" | "2A"), delta, beta
+[learning]    protocol ("authors" | "normalized" | "long" | "decay"), state ("tau" | "tau+time" |
+              "product"), seed, and any QLearningConfig field as an override
+[evaluation]  rollouts, seed
+[paper]       the paper's numbers for this row (shown beside ours by `stlc reproduce`)
+
+Every key is checked for its type; an unknown key or section is an error that names the file,
+the section and the key (a typo such as `obstacle = ...` must not silently run without
+obstacles).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+
+from stlc.check import SpecFormula, load_spec
+from stlc.errors import ConfigError
+from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
+from stlc.learn.protocols import PROTOCOLS
+from stlc.worlds.grid import grid_world
+from stlc.worlds.slip import COMPASS, SLIP_MODELS, slip_from_config
+from stlc.worlds.world import World, world_from_graph
+
+SECTIONS = ("world", "task", "learning", "evaluation", "paper")
+PAPER_KEYS = ("q_entries", "pr_sat", "pr_robust", "mean_rho", "mean_theta")
+DEFAULT_EVAL_SEED = 12345
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment: a world, a task, a learning protocol and an evaluation."""
+
+    path: Path
+    world: dict[str, Any]
+    spec_path: Path
+    spec_name: str | None
+    problem: str
+    delta: int
+    beta: float
+    state: str
+    protocol: str
+    seed: int
+    learning: QLearningConfig
+    rollouts: int
+    eval_seed: int
+    paper: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        return self.path.stem
+
+
+class _Section:
+    """Typed access to one TOML table; remembers which keys were read."""
+
+    def __init__(self, table: Any, where: str) -> None:
+        if not isinstance(table, dict):
+            raise ConfigError(f"{where}: expected a table, got {table!r}")
+        self.table, self.where = table, where
+        self.read: set[str] = set()
+
+    def get(self, key: str, check: Callable[[Any], bool], expected: str, default: Any = ...) -> Any:
+        self.read.add(key)
+        if key not in self.table:
+            if default is ...:
+                raise ConfigError(f"{self.where}: missing key '{key}'")
+            return default
+        value = self.table[key]
+        if not check(value):
+            raise ConfigError(f"{self.where}.{key}: expected {expected}, got {value!r}")
+        return value
+
+    def done(self, also: tuple[str, ...] = ()) -> None:
+        unknown = sorted(set(self.table) - self.read - set(also))
+        if unknown:
+            known = sorted(self.read | set(also))
+            raise ConfigError(f"{self.where}: unknown keys {unknown} (known: {known})")
+
+
+def _str(v: Any) -> bool:
+    return isinstance(v, str)
+
+
+def _nonneg_int(v: Any) -> bool:
+    return is_int(v) and v >= 0
+
+
+def _cell(v: Any) -> bool:
+    return isinstance(v, list) and len(v) == 2 and all(_nonneg_int(c) for c in v)
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    """Read and validate an experiment config; every error names the file and key."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read config {p}: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: not valid TOML: nested too deeply") from None
+    unknown = sorted(set(data) - set(SECTIONS))
+    if unknown:
+        raise ConfigError(f"{p}: unknown sections {unknown} (known: {list(SECTIONS)})")
+    for name in ("world", "task"):
+        if not isinstance(data.get(name), dict):
+            raise ConfigError(f"{p}: missing section [{name}]")
+    task = _Section(data["task"], f"{p}: task")
+    problem = task.get("problem", lambda v: v in ("1A", "2A"), "'1A' or '2A'")
+    delta = task.get("delta", _nonneg_int, "an integer >= 0")
+    beta = task.get("beta", lambda v: is_number(v) and 0 < v < float("inf"), "a number > 0", 50.0)
+    spec = task.get("spec", _str, "a path")
+    name = task.get("name", _str, "a formula name", None)
+    task.done()
+    learning, state, protocol, seed = _learning(data.get("learning", {}), f"{p}: learning")
+    evaluation = _Section(data.get("evaluation", {}), f"{p}: evaluation")
+    rollouts = evaluation.get("rollouts", lambda v: is_int(v) and v >= 1, "an integer >= 1", 1000)
+    eval_seed = evaluation.get("seed", _nonneg_int, "an integer >= 0", DEFAULT_EVAL_SEED)
+    evaluation.done()
+    paper = _Section(data.get("paper", {}), f"{p}: paper")
+    numbers = {k: paper.get(k, is_number, "a number", None) for k in PAPER_KEYS}
+    paper.done()
+    config = ExperimentConfig(
+        path=p,
+        world=data["world"],
+        spec_path=p.parent / spec,
+        spec_name=name,
+        problem=problem,
+        delta=delta,
+        beta=float(beta),
+        state=state,
+        protocol=protocol,
+        seed=seed,
+        learning=learning,
+        rollouts=rollouts,
+        eval_seed=eval_seed,
+        paper={k: float(v) for k, v in numbers.items() if v is not None},
+    )
+    _check_world(config)
+    return config
+
+
+def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int]:
+    section = _Section(table, where)
+    options = f"one of {list(STATE_OPTIONS)}"
+    state = section.get("state", lambda v: v in STATE_OPTIONS, options, "tau")
+    protocol = section.get(
+        "protocol", lambda v: v in PROTOCOLS, f"one of {list(PROTOCOLS)}", default_protocol(state)
+    )
+    seed = section.get("seed", _nonneg_int, "an integer >= 0", 0)
+    overrides = {k: v for k, v in section.table.items() if k not in ("state", "protocol", "seed")}
+    return QLearningConfig.from_dict(overrides, PROTOCOLS[protocol], where), state, protocol, seed
+
+
+def default_protocol(state: str) -> str:
+    """The authors' protocol for the paper's tau state, `long` for the time-indexed ones."""
+    return "authors" if state == "tau" else "long"
+
+
+def _check_world(config: ExperimentConfig) -> None:
+    """Validate [world] fully (types and unknown keys) without building it."""
+    section = _Section(config.world, f"{config.path}: world")
+    kind = section.get("kind", lambda v: v in ("grid", "graph"), "'grid' or 'graph'")
+    section.get("slip", lambda v: v in SLIP_MODELS, f"one of {list(SLIP_MODELS)}", None)
+    probability = "a number in [0, 1]"
+    section.get("slip_probability", lambda v: is_number(v) and 0 <= v <= 1, probability, None)
+    if kind == "grid":
+        section.get("size", lambda v: is_int(v) and v >= 1, "an integer >= 1")
+        section.get("start", _cell, "[column, row] of integers")
+        obstacles = section.get("obstacles", lambda v: isinstance(v, list), "a list", [])
+        for c in obstacles:
+            if not _cell(c):
+                raise ConfigError(f"{section.where}.obstacles: expected [column, row], got {c!r}")
+    else:
+        section.get("start", _str, "a node name")
+        section.get("actions", _actions, "a list of distinct action names")
+        nodes = section.get("nodes", lambda v: isinstance(v, dict) and bool(v), "a table of nodes")
+        for node, labels in nodes.items():
+            if not isinstance(labels, dict) or not labels or not all(
+                is_number(v) for v in labels.values()
+            ):
+                raise ConfigError(f"{section.where}.nodes.{node}: expected signal = number")
+        edges = section.get("edges", lambda v: isinstance(v, list), "a list of tables", [])
+        for i, e in enumerate(edges):
+            if not isinstance(e, dict) or set(e) != {"from", "to", "action"}:
+                raise ConfigError(f"{section.where}.edges[{i}]: expected from, to and action")
+    section.done()
+
+
+def _actions(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(map(_str, v)) and len(set(v)) == len(v)
+
+
+def build_world(config: ExperimentConfig) -> World:
+    w, where = config.world, f"{config.path}: world"
+    slip_kind = w.get("slip", "paper" if w["kind"] == "grid" else "none")
+    p = w.get("slip_probability")
+    if w["kind"] == "grid":
+        cells = [(c[0], c[1]) for c in w.get("obstacles", [])]
+        slip = slip_from_config(slip_kind, p, COMPASS)
+        return grid_world(w["size"], (w["start"][0], w["start"][1]), slip, cells)
+    g = nx.MultiDiGraph()
+    for name, labels in w["nodes"].items():
+        g.add_node(name, labels={k: float(v) for k, v in labels.items()})
+    for i, e in enumerate(w.get("edges", [])):
+        for end in ("from", "to"):
+            if e[end] not in g:
+                raise ConfigError(f"{where}.edges[{i}].{end}: unknown node {e[end]!r}")
+        g.add_edge(e["from"], e["to"], action=e["action"])
+    actions = w["actions"]
+    return world_from_graph(g, w["start"], actions, slip_from_config(slip_kind, p, actions))
+
+
+def load_formula(config: ExperimentConfig) -> SpecFormula:
+    f = load_spec(config.spec_path).select(config.spec_name)
+    f.require_fragment()
+    return f

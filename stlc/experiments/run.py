@@ -1,0 +1,156 @@
+"""One run of an experiment: train with a seed, evaluate the greedy policy, value it exactly."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.check import SpecFormula
+from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
+from stlc.fileio import write_atomic
+from stlc.learn.config import QLearningConfig
+from stlc.learn.evaluate import Evaluation, evaluate
+from stlc.learn.mdp import LearningMDP, build_mdp
+from stlc.learn.protocols import PROTOCOLS
+from stlc.learn.qlearning import TrainResult, train
+from stlc.worlds.world import World
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """What a run needs, built once from a config: the world, the formula, the protocol, the MDP."""
+
+    config: ExperimentConfig
+    state: str
+    protocol: str
+    learning: QLearningConfig
+    world: World
+    formula: SpecFormula
+    mdp: LearningMDP
+
+
+def choose_learning(
+    config: ExperimentConfig, state: str, protocol: str | None, episodes: int | None
+) -> tuple[str, QLearningConfig]:
+    """The config's own protocol and overrides for its own state option; otherwise the named
+    protocol, or the default of the state option (authors for tau, long for the others)."""
+    if protocol is None and state == config.state:
+        name, learning = config.protocol, config.learning
+    else:
+        name = protocol or default_protocol(state)
+        own = name == config.protocol and state == config.state
+        learning = config.learning if own else PROTOCOLS[name]
+    if episodes is not None:
+        learning = replace(learning, episodes=episodes)
+    return name, learning
+
+
+def prepare(
+    config: ExperimentConfig,
+    state: str | None = None,
+    protocol: str | None = None,
+    episodes: int | None = None,
+    learning: QLearningConfig | None = None,
+) -> Experiment:
+    """Build the world, load the formula and build the learner's MDP; `learning` replaces the
+    protocol's configuration (as when a checkpoint is evaluated with the config it was
+    trained with)."""
+    state = state or config.state
+    name, chosen = choose_learning(config, state, protocol, episodes)
+    learning = learning or chosen
+    world, f = build_world(config), load_formula(config)
+    mdp = build_mdp(world, f, config.problem, config.delta, state, config.beta, learning.rewards)
+    mdp.steps(learning)  # refuse an episode length the state option cannot run, before training
+    return Experiment(config, state, name, learning, world, f, mdp)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    experiment: Experiment
+    seed: int
+    training: TrainResult
+    evaluation: Evaluation
+
+    def row(self) -> dict[str, Any]:
+        config = self.experiment.config
+        return {
+            "task": config.label,
+            "problem": config.problem,
+            "delta": config.delta,
+            "state": self.experiment.state,
+            "protocol": self.experiment.protocol,
+            "seed": self.seed,
+            "episodes": self.training.episodes_done,
+            **self.evaluation.to_json(),
+        }
+
+
+def evaluation_seed(config: ExperimentConfig, seed: int) -> list[int]:
+    """The rollout generator's seed of a run: the config's [evaluation] seed and the training
+    seed together, so `stlc train` and `stlc eval` score a checkpoint with the same rollouts."""
+    return [config.eval_seed, seed]
+
+
+def run_experiment(
+    experiment: Experiment,
+    seed: int,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    progress: bool | None = None,
+    curve: bool = True,
+) -> RunResult:
+    """Train with `seed`, then evaluate the greedy policy (rollouts and exact value)."""
+    trained = train(
+        experiment.mdp,
+        experiment.learning,
+        seed=seed,
+        checkpoint=checkpoint,
+        resume=resume,
+        progress=progress,
+        curve=curve,
+    )
+    config = experiment.config
+    ev = evaluate(
+        experiment.mdp,
+        trained.table,
+        experiment.learning,
+        n=config.rollouts,
+        seed=evaluation_seed(config, seed),
+    )
+    return RunResult(experiment=experiment, seed=seed, training=trained, evaluation=ev)
+
+
+def learning_curve(result: TrainResult, window: int = 100) -> dict[str, Array]:
+    """Episodic return and satisfaction of the training episodes, with rolling means."""
+    if result.satisfied is None:
+        raise ValueError("the run was trained without scoring its learning curve")
+    sat = result.satisfied.astype(np.float64)
+    kernel = np.ones(window) / window
+
+    def rolling(x: Array) -> Array:
+        counts = np.minimum(np.arange(1, len(x) + 1), window)
+        out: Array = np.convolve(x, kernel, mode="full")[: len(x)] * window / counts
+        return out
+
+    return {
+        "episode": np.arange(len(sat), dtype=np.float64),
+        "return": result.returns,
+        "satisfied": sat,
+        "rolling_return": rolling(result.returns),
+        "rolling_satisfied": rolling(sat),
+    }
+
+
+def write_curve(path: Path, curve: dict[str, Array]) -> None:
+    """The learning curve as CSV (episode, return, satisfied, rolling means), atomically."""
+    keys = list(curve)
+    columns = np.stack([curve[k] for k in keys], axis=1)
+    rows = [",".join(keys)]
+    rows += [",".join(f"{v:.10g}" for v in row) for row in columns.tolist()]
+    write_atomic(path, "\n".join(rows) + "\n")

@@ -1,0 +1,99 @@
+"""Named learning protocols: the authors' scripts step for step, and stlc's own.
+
+`authors` is what the MATLAB scripts behind the paper's Table I run (`code/tasks/task*.m` and
+`code/learning/*.m` of the authors' repository; docs/paper-notes.md has the details):
+
+- tau = hrz(phi) + delta, the episode starts at s0 s0 ... s0 and runs T + h = H + hrz(phi)
+  actions (14 for reachability, 15 for patrolling);
+- before each episode eps = max((1 - 1e-4) eps, 0.1), starting from MATLAB's eps = 2.2e-16, so
+  epsilon is 0.1 throughout, and alpha = max(0.999 alpha, 1e-4), starting from 0.95;
+  gamma = 0.9999;
+- an action: draw u; if u > eps, greedy with ties broken uniformly at random; else uniformly
+  among the actions whose Q is exactly 0, or among all 9 if there are none;
+- the reward of entering s_tau' is the scripts' per-task constant form (`authors_reward`) of
+  rb = min_d sat (sat in {-1, +1}) or rho_d = min_d rho, d = 0..delta;
+- the update q(a) += alpha (r + gamma max Q(s_tau') - q(a)) at every step, the last included;
+- a state becomes a key of the table when it is queried (s_tau and s_tau' alike); "#Q entries"
+  is the number of keys;
+- evaluation: rollouts of T + h steps, greedy with random ties (uniform where unseen).
+
+`normalized` is stlc's own variant of the paper's protocol: the paper's reward definitions
+(rb in {0, 1}) shifted into [-1, 1], episodes of hrz(Phi) - 1 actions, no bootstrapping past the
+last one, first-best ties. `long` is for the time-indexed states (the exact product state above
+all): 2 x 10^5 episodes without discounting; visit-count learning rates (1 + n(s, a))^-0.7,
+which average the noise of the slip away where a per-episode schedule leaves a floor of it;
+each episode's updates applied from its end back to its start, so a terminal reward reaches the
+first state at once; and epsilon decaying from 1 to 0.3 over the first 30 % of the run, then
+held: the learned policy is greedy, so exploring costs only samples, and a low epsilon starves
+the rarely chosen actions of the states that matter. `decay` is a plain decaying epsilon-greedy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.learn.config import QLearningConfig
+
+#: MATLAB's built-in `eps`, the value the scripts' never-initialised epsilon starts from.
+MATLAB_EPS = 2.220446049250313e-16
+
+PROTOCOLS: dict[str, QLearningConfig] = {
+    "authors": QLearningConfig(
+        episodes=10_000,
+        episode_length="T+h",
+        rewards="authors",
+        alpha0=0.95,
+        alpha_decay=0.999,
+        alpha_min=1e-4,
+        gamma=0.9999,
+        epsilon=MATLAB_EPS,
+        epsilon_decay=1 - 1e-4,
+        epsilon_min=0.1,
+        decay_before=True,
+        explore="untried-first",
+        ties="random",
+        bootstrap_last=True,
+    ),
+    "normalized": QLearningConfig(),
+    "long": QLearningConfig(
+        episodes=200_000,
+        alpha_visits_power=0.7,
+        gamma=1.0,
+        epsilon=1.0,
+        epsilon_min=0.3,
+        epsilon_floor_at=0.3,
+        explore="uniform",
+        backward=True,
+    ),
+    "decay": QLearningConfig(
+        epsilon=1.0, epsilon_min=0.05, epsilon_floor_at=0.8, explore="uniform"
+    ),
+}
+
+
+# ---------------------------------------------------------------- getReward.m's constants
+
+#: The scripts' step rewards, per problem and outer operator, as text (for reports).
+AUTHORS_REWARDS = {
+    ("1A", "F"): "100 / e^beta * e^(beta * rb) - 1",
+    ("1A", "G"): "-100 / e^beta * e^(-beta * rb) + 10",
+    ("2A", "F"): "100 / e^(beta / 2) * e^(beta * rho_d) - 1",
+    ("2A", "G"): "rho_d - 0.40",
+}
+
+
+def authors_reward(
+    x: NDArray[np.float64], problem: str, outer: str, beta: float
+) -> NDArray[np.float64]:
+    """The step reward of the authors' getReward.m for x = rb in {-1, +1} (Problem 1) or
+    x = rho_d (Problem 2). The scripts have one constant per task (reachability is F-outer,
+    patrolling G-outer); other specs get the constants of their outer operator."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if problem == "1A" and outer == "F":
+            return 100 / np.exp(beta) * np.exp(beta * x) - 1
+        if problem == "1A":
+            return -100 / np.exp(beta) * np.exp(-beta * x) + 10
+        if outer == "F":
+            return 100 / np.exp(beta / 2) * np.exp(beta * x) - 1
+        return x - 0.40
