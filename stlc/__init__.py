@@ -1,9 +1,9 @@
 """stlc: Signal Temporal Logic specs, monitors and temporally-robust reward plug-ins."""
 
 from stlc._version import __version__
-from stlc.check import Spec, SpecFormula, load_spec, loads_spec
+from stlc.spec import Spec, SpecFormula, load_spec, loads_spec
 from stlc.compiler.plugin import load_plugin
-from stlc.compiler.product import compile_exact
+from stlc.compiler.exact import compile_exact
 from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
 from stlc.semantics.api import (
@@ -17,7 +17,7 @@ from stlc.semantics.api import (
 from stlc.semantics.api import formula_hrz as hrz
 from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text
-from stlc.trace import load_csv
+from stlc.semantics.trace import load_csv
 
 __all__ = [
     "Spec",

@@ -86,7 +86,7 @@ def _positive_float(text: str) -> float:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from stlc.check import load_spec
+    from stlc.spec import load_spec
     from stlc.report import check_report
 
     spec = load_spec(args.file)
@@ -110,9 +110,9 @@ def _add_check(sub: Any) -> None:
 
 
 def _cmd_monitor(args: argparse.Namespace) -> int:
-    from stlc.check import load_spec
+    from stlc.spec import load_spec
     from stlc.report import monitor_report
-    from stlc.trace import load_csv
+    from stlc.semantics.trace import load_csv
 
     spec = load_spec(args.file)
     trace = load_csv(args.trace)
@@ -138,7 +138,7 @@ def _add_monitor(sub: Any) -> None:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-    from stlc.check import load_spec
+    from stlc.spec import load_spec
     from stlc.compiler.plugin import write_plugin
     from stlc.compiler.reward import compile_reward
     from stlc.report import compile_report

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from stlc.check import Spec, SpecFormula
+from stlc.spec import Spec, SpecFormula
 
 if TYPE_CHECKING:  # types only: `stlc check` must not import the learning stack
     from stlc.compiler.reward import Reward

@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.check import hrz
+from stlc.syntax.horizon import hrz
 from stlc.compiler.emit import checksum, emit_plugin
 from stlc.compiler.plugin import load_plugin, write_plugin
-from stlc.compiler.product import OnlineMonitor, compile_exact
+from stlc.compiler.exact import OnlineMonitor, compile_exact
 from stlc.compiler.reward import compile_reward
 from stlc.errors import FragmentError, PluginError, StlcError
 from stlc.syntax.printer import to_text

@@ -11,7 +11,7 @@ import pytest
 
 import stlc
 from stlc.cli import main
-from stlc.compiler.product import compile_exact
+from stlc.compiler.exact import compile_exact
 from stlc.errors import ConfigError
 from stlc.experiments.config import load_config
 from stlc.experiments.reproduce import labels, reproduce

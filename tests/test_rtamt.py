@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.check import hrz
+from stlc.syntax.horizon import hrz
 from stlc.syntax import ast as A
 from stlc.syntax.printer import number_text
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.check import hrz
+from stlc.syntax.horizon import hrz
 from stlc.errors import StlcError, TraceError
 from stlc.semantics.api import satisfied_signal
 from stlc.syntax import ast as A

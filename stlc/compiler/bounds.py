@@ -11,7 +11,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from stlc.check import SpecFormula
+from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
 
 Bounds = tuple[float, float]

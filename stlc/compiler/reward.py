@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.check import Spec, SpecFormula, load_spec, loads_spec
+from stlc.spec import Spec, SpecFormula, load_spec, loads_spec
 from stlc.compiler import runtime
 from stlc.compiler.bounds import Bounds, reward_argument_bounds
 from stlc.errors import StlcError

@@ -25,7 +25,7 @@ from typing import Any
 
 import networkx as nx
 
-from stlc.check import SpecFormula, load_spec
+from stlc.spec import SpecFormula, load_spec
 from stlc.errors import ConfigError
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
 from stlc.learn.protocols import PROTOCOLS

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.check import SpecFormula
+from stlc.spec import SpecFormula
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.fileio import write_atomic
 from stlc.learn.config import QLearningConfig

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.check import SpecFormula
+from stlc.spec import SpecFormula
 from stlc.learn import kernels as K
 from stlc.learn.config import QLearningConfig
 from stlc.learn.mdp import LearningMDP

@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.check import SpecFormula
-from stlc.compiler.product import ExactObjective, compile_exact
+from stlc.spec import SpecFormula
+from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
 from stlc.learn import kernels as K

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from stlc.check import SpecFormula
-from stlc.compiler.product import compile_exact
+from stlc.spec import SpecFormula
+from stlc.compiler.exact import compile_exact
 from stlc.learn.product import optimal_values, product_tables
 from stlc.learn.tables import build_window_tables
 from stlc.worlds.world import World

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.compiler.product import ExactObjective
+from stlc.compiler.exact import ExactObjective
 from stlc.learn.tables import WindowTables
 from stlc.worlds.world import World
 
@@ -31,7 +31,7 @@ def window_values(base: WindowTables, world: World, objective: ExactObjective) -
 
 
 def _labels(world: World, signals: tuple[str, ...]) -> Array:
-    from stlc.trace import require_signals
+    from stlc.semantics.trace import require_signals
 
     require_signals({s: None for s in world.signals}, list(signals))
     cols = [world.signals.index(s) for s in signals]

@@ -13,14 +13,15 @@ from typing import Any, TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.check import SpecFormula, hrz, loads_spec
+from stlc.syntax.horizon import hrz
+from stlc.spec import SpecFormula, loads_spec
 from stlc.errors import StlcError, TraceError
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.semantics.temporal import chi, theta_from_chi
 from stlc.syntax import ast as A
 from stlc.syntax.printer import to_text
 from stlc.syntax.transform import map_children
-from stlc.trace import as_trace, require_signals, trace_length
+from stlc.semantics.trace import as_trace, require_signals, trace_length
 
 Array = NDArray[np.float64]
 FormulaLike: TypeAlias = "str | A.Formula | SpecFormula"

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.check import hrz
+from stlc.syntax.horizon import hrz
 from stlc.errors import TraceError
 from stlc.semantics import kernels as K
 from stlc.syntax import ast as A

@@ -1,8 +1,7 @@
 """Name resolution, declarations, the F[0,H)/G[0,H) fragment and horizons: Module -> Spec.
 
-hrz counts samples (docs/paper-notes.md 2): hrz(atom) = 1, Boolean operators take the max of their
-children, F[a,b)/G[a,b) give b - 1 + hrz(arg), U[a,b) gives b - 1 + max(hrz(left), hrz(right)).
-For Phi = F[0,H) phi or G[0,H) phi the tau-MDP needs tau = hrz(phi) + delta samples.
+For Phi = F[0,H) phi or G[0,H) phi the tau-MDP needs tau = hrz(phi) + delta samples, with hrz
+from stlc.syntax.horizon.
 """
 
 from __future__ import annotations
@@ -16,6 +15,7 @@ from stlc.errors import FragmentError, SpecError, SpecWarning, StlcError, did_yo
 from stlc.syntax import ast as A
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Module, location, parse_module
 from stlc.syntax.printer import to_text
+from stlc.syntax.horizon import hrz
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
@@ -24,24 +24,6 @@ BARE_NAME = "main"
 #: predicates exponentially (p2 := p1 & p1, p3 := p2 & p2, ...) are refused here instead of
 #: making every later pass exponential.
 MAX_NODES = 10_000
-
-
-def hrz(formula: A.Formula) -> int:
-    """The number of consecutive samples `formula` reads to decide its value at one instant."""
-    match formula:
-        case A.Const() | A.Atom() | A.Compare():
-            return 1
-        case A.Not(arg=a):
-            return hrz(a)
-        case A.And(left=l, right=r) | A.Or(left=l, right=r) | A.Implies(left=l, right=r):
-            return max(hrz(l), hrz(r))
-        case A.Iff(left=l, right=r):
-            return max(hrz(l), hrz(r))
-        case A.Eventually(interval=i, arg=a) | A.Always(interval=i, arg=a):
-            return i.end - 1 + hrz(a)
-        case A.Until(interval=i, left=l, right=r):
-            return i.end - 1 + max(hrz(l), hrz(r))
-    raise TypeError(f"not a formula: {formula!r}")
 
 
 @dataclass(frozen=True, slots=True)

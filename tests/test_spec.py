@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 import stlc
-from stlc.check import hrz
+from stlc.syntax.horizon import hrz
 from stlc.errors import FragmentError, SpecError, StlcError
 from stlc.syntax.parser import parse
 
