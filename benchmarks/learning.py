@@ -62,8 +62,8 @@ def plain_run(row: str, seed: int, episodes: int, rollouts: int) -> float:
     world = grid_world(n, start)
     begin = time.perf_counter()
     rng = random.Random(seed)
-    h, beta, gamma = f.hrz_inner, 50.0, 0.9999
-    tau, steps = h + delta, f.H + h
+    h, beta, gamma = f.require_fragment().hrz_inner, 50.0, 0.9999
+    tau, steps = h + delta, f.require_fragment().H + h
     actions = range(len(COMPASS))
     slips = [[COMPASS.index(b) for b in PAPER_REPLACEMENTS[a]] for a in COMPASS]
     moves = [STEPS[a] for a in COMPASS]
@@ -78,14 +78,14 @@ def plain_run(row: str, seed: int, episodes: int, rollouts: int) -> float:
             w = np.array([labels[c] for c in window])
             if problem == "1A":
                 rb = 1.0 if reward_fn.rb(w) else -1.0
-                if f.outer == "F":
+                if f.require_fragment().outer == "F":
                     r = 100 / np.exp(beta) * np.exp(beta * rb) - 1
                 else:
                     r = -100 / np.exp(beta) * np.exp(-beta * rb) + 10
             else:
                 rho = reward_fn.rho_delayed(w)
                 scripts_2a = 100 / np.exp(beta / 2) * np.exp(beta * rho) - 1
-                r = scripts_2a if f.outer == "F" else rho - 0.40
+                r = scripts_2a if f.require_fragment().outer == "F" else rho - 0.40
             cache[window] = r = float(r)
         return r
 
@@ -155,7 +155,7 @@ def throughput(runs: int, episodes: int, rollouts: int) -> None:
     stlc_run("1A patrol", 0, 10, 10)  # load the compiled kernels once
     for row in ROWS:
         f = stlc.load_spec(ROOT / "specs" / ROWS[row][0]).select()
-        steps = (episodes + rollouts) * (f.H + f.hrz_inner)
+        steps = (episodes + rollouts) * (f.require_fragment().H + f.require_fragment().hrz_inner)
         timed = [stlc_run(row, s, episodes, rollouts) for s in range(runs)]
         ours = statistics.median(t for t, _ in timed)
         exact = statistics.median(t for _, t in timed)

@@ -9,6 +9,25 @@ rtamt is the discrete-time offline monitor. Every result is checked against the 
 their conventions overlap (rtamt truncates windows at the end of the trace).
 Goals (issue 3): at 10^6 samples stlc >= 50x rtamt and >= the numpy baseline; theta- within 2x
 of rho's cost.
+
+Online (issue 12), in the same run: stlc's `Monitor` against rtamt's online monitor
+(`StlDiscreteTimeSpecification`, declared variables, `parse()` then `pastify()`, `update(t,
+[('x', x), ('y', y)])` per sample). Why the comparison is fair:
+- the same formula and the same random samples, in one process, measured back to back, best of
+  `--repeat` runs, after a warm-up (stlc's compiled engine is loaded from numba's cache once,
+  outside the timing; rtamt's spec is parsed and pastified outside the timing too);
+- both loops hand over one sample per call from Python and read the robustness that the call
+  returns; `push` returns the verdict for t = i - hrz + 1 = i - 108 at sample i. Both are checked:
+  stlc's against the offline semantics, rtamt's against what its pastified spec computes. rtamt
+  0.4.10's pastifier delays y twice (`once[9,9]((once[9,9](y)) < 0.8)`, the predicate bug of
+  nickovic/rtamt pull request 188), so its value at step i is that of
+  G[0,100)(F[9,19)(x > 0.5) & y < 0.8) at t = i - 117: the same operators and windows plus
+  one 10-sample delay buffer, O(1) per update, so the cost comparison stands;
+- stlc does more per sample: `push` computes rho, the Boolean verdict and theta- (rtamt: rho);
+- `push_many` (chunks of `--chunk` samples, then `finish()`) is compared with the offline
+  monitor on the whole trace, for rho alone and for the same outputs (rho, sat, theta-).
+Goals (issue 12): push >= 10x rtamt's update (50x aimed for); push_many >= 10^6 samples/s
+(the offline speed aimed for).
 """
 
 from __future__ import annotations
@@ -21,9 +40,13 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 import stlc
+from stlc.semantics.api import satisfied_signal
+from stlc.semantics.online import Monitor, Verdicts
 
 FORMULA = "G[0,100) (F[0,10) (x > 0.5) & y < 0.8)"
 HRZ = 109
+#: what rtamt's online monitor of FORMULA computes (see the docstring), RTAMT_LAG samples late
+RTAMT_PASTIFIED, RTAMT_LAG = "G[0,100) (F[9,19) (x > 0.5) & y < 0.8)", 117
 
 
 def numpy_baseline(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -61,6 +84,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[10**4, 10**5, 10**6])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--no-rtamt", action="store_true", help="skip rtamt (slow at 10^6)")
+    parser.add_argument("--push-samples", type=int, default=50_000, help="online, per sample")
+    parser.add_argument("--rtamt-samples", type=int, default=10_000, help="rtamt online updates")
+    parser.add_argument("--stream", type=int, default=10**6, help="online push_many samples")
+    parser.add_argument("--chunk", type=int, default=10_000, help="push_many chunk size")
     args = parser.parse_args(argv)
     phi = stlc.parse(FORMULA)
     header = (
@@ -72,6 +99,8 @@ def main(argv: list[str] | None = None) -> None:
     print("-" * len(header))
     for n in args.sizes:
         print(row(phi, n, args.repeat, not args.no_rtamt))
+    print()
+    online(args)
 
 
 def row(phi: stlc.syntax.ast.Formula, n: int, repeat: int, with_rtamt: bool) -> str:
@@ -93,6 +122,115 @@ def row(phi: stlc.syntax.ast.Formula, n: int, repeat: int, with_rtamt: bool) -> 
     return (
         f"{n:>9} | {n / t_ours:11.3g} {n / t_np:11.3g} {rt_text:>11} | "
         f"{ratio_rt:>8} {t_np / t_ours:7.1f}x | {n / t_theta:13.3g} {t_theta / t_ours:13.2f}x"
+    )
+
+
+# ---------------------------------------------------------------- online (issue 12)
+
+
+def rtamt_online(xs: list[float], ys: list[float]) -> tuple[float, list[float]]:
+    """rtamt's online monitor, one update per sample: (seconds, robustness per update)."""
+    import rtamt
+
+    spec = rtamt.StlDiscreteTimeSpecification()
+    spec.declare_var("x", "float")
+    spec.declare_var("y", "float")
+    spec.spec = "always[0,99]((eventually[0,9](x > 0.5)) and (y < 0.8))"
+    spec.parse()
+    spec.pastify()
+    update, out = spec.update, []
+    start = time.perf_counter()
+    for i, (x, y) in enumerate(zip(xs, ys, strict=True)):
+        out.append(update(i, [("x", x), ("y", y)]))
+    return time.perf_counter() - start, out
+
+
+def stlc_push(samples: list[dict[str, float]]) -> tuple[float, list[float]]:
+    """stlc's online monitor, one push per sample: (seconds, robustness of each verdict)."""
+    push, out = Monitor(FORMULA).push, []
+    start = time.perf_counter()
+    for sample in samples:
+        v = push(sample)
+        if len(v):
+            out.append(v.robustness[0])
+    return time.perf_counter() - start, out
+
+
+def stlc_chunks(x: np.ndarray, y: np.ndarray, chunk: int) -> Verdicts:
+    monitor = Monitor(FORMULA)
+    parts = [
+        monitor.push_many({"x": x[s : s + chunk], "y": y[s : s + chunk]})
+        for s in range(0, len(x), chunk)
+    ]
+    return Verdicts.concat([*parts, monitor.finish()])
+
+
+def best_of(fn: Callable[[], tuple[float, list[float]]], repeat: int) -> tuple[float, list[float]]:
+    runs = [fn() for _ in range(repeat)]
+    return min(r[0] for r in runs), runs[0][1]
+
+
+def online(args: argparse.Namespace) -> None:
+    """The online table: per-sample push vs rtamt's update, push_many vs offline."""
+    rng = np.random.default_rng(12)
+    n = max(args.push_samples, args.rtamt_samples)
+    x, y = rng.random(n), rng.random(n)
+    xs, ys = x.tolist(), y.tolist()
+    samples = [{"x": a, "y": b} for a, b in zip(xs, ys, strict=True)]
+    stlc_push(samples[:1000])  # warm-up: load the compiled engine
+    t_push, ours = best_of(lambda: stlc_push(samples[: args.push_samples]), args.repeat)
+    print(f"online: {FORMULA}, hrz = {HRZ}; verdict t is returned with sample t + {HRZ - 1}")
+    print(
+        f"  stlc Monitor.push        {args.push_samples / t_push:11.3g} samples/s"
+        f"  ({t_push / args.push_samples * 1e6:.2f} us per sample: rho, sat, theta-)"
+    )
+    offline = stlc.robustness_signal(FORMULA, {"x": x, "y": y})
+    assert np.array_equal(ours, offline[: len(ours)]), "online and offline disagree"
+    if not args.no_rtamt:
+        m = args.rtamt_samples
+        t_rt, theirs = best_of(lambda: rtamt_online(xs[:m], ys[:m]), args.repeat)
+        expected = stlc.robustness_signal(RTAMT_PASTIFIED, {"x": x, "y": y})
+        assert np.allclose(theirs[RTAMT_LAG:], expected[: m - RTAMT_LAG]), "rtamt is off"
+        print(
+            f"  rtamt update (pastified) {m / t_rt:11.3g} samples/s"
+            f"  ({t_rt / m * 1e6:.2f} us per sample: rho)"
+        )
+        ratio = (t_rt / m) / (t_push / args.push_samples)
+        print(f"  push vs rtamt update     {ratio:10.1f}x  (goal >= 10x, aim 50x)")
+    chunks(args)
+
+
+def chunks(args: argparse.Namespace) -> None:
+    """push_many in chunks (then finish) vs the offline monitor on the whole trace."""
+    rng = np.random.default_rng(13)
+    n, chunk = args.stream, args.chunk
+    x, y = rng.random(n), rng.random(n)
+    trace = {"x": x, "y": y}
+    t_many, v = best_time(lambda: stlc_chunks(x, y, chunk), args.repeat)
+    t_rho, rho = best_time(lambda: stlc.robustness_signal(FORMULA, trace), args.repeat)
+
+    def same_outputs() -> tuple[object, ...]:
+        return (
+            stlc.robustness_signal(FORMULA, trace),
+            satisfied_signal(FORMULA, trace),
+            stlc.temporal_robustness_signal(FORMULA, trace),
+        )
+
+    t_all, (_, sat, theta) = best_time(same_outputs, args.repeat)  # type: ignore[misc]
+    assert isinstance(v, Verdicts)
+    assert np.array_equal(v.robustness, rho) and np.array_equal(v.satisfied, sat)
+    assert np.array_equal(v.theta_left, theta), "online and offline disagree"
+    print(
+        f"  stlc push_many ({chunk}/chunk, {n} samples) {n / t_many:11.3g} samples/s"
+        f" (rho, sat, theta-; goal >= 1e6)"
+    )
+    print(
+        f"  offline rho_signal                      {n / t_rho:11.3g} samples/s"
+        f"   push_many / offline: {t_rho / t_many:.2f}x"
+    )
+    print(
+        f"  offline rho + sat + theta-              {n / t_all:11.3g} samples/s"
+        f"   push_many / offline: {t_all / t_many:.2f}x"
     )
 
 

@@ -1,9 +1,8 @@
 """stlc: Signal Temporal Logic specs, monitors and temporally-robust reward plug-ins."""
 
 from stlc._version import __version__
-from stlc.spec import Spec, SpecFormula, load_spec, loads_spec
-from stlc.compiler.plugin import load_plugin
 from stlc.compiler.exact import compile_exact
+from stlc.compiler.plugin import load_plugin
 from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
 from stlc.semantics.api import (
@@ -15,14 +14,18 @@ from stlc.semantics.api import (
     temporal_robustness_signal,
 )
 from stlc.semantics.api import formula_hrz as hrz
+from stlc.semantics.online import Monitor, Verdicts
+from stlc.semantics.trace import load_csv
+from stlc.spec import Spec, SpecFormula, load_spec, loads_spec
 from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text
-from stlc.semantics.trace import load_csv
 
 __all__ = [
+    "Monitor",
     "Spec",
     "SpecFormula",
     "StlcError",
+    "Verdicts",
     "__version__",
     "compile_exact",
     "compile_reward",

@@ -7,16 +7,15 @@ stderr, nothing on stdout), 2 on a usage error. No traceback reaches the user fo
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from stlc._version import __version__
 from stlc.errors import StlcError
 from stlc.learn.config import STATE_OPTIONS
 from stlc.learn.protocols import PROTOCOLS
@@ -32,65 +31,50 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
-    print(_json_text(payload) if args.json else text)
+    from stlc.report import json_text
+
+    print(json_text(payload) if args.json else text)
 
 
-def _json_text(payload: Any) -> str:
-    """One line of JSON; JSON has no infinities or NaN, so they are the strings "inf", "-inf"
-    and "nan" (the one place that encodes them)."""
-    return json.dumps(_plain(payload), allow_nan=False)
+def _number(kind: type, low: float, strict: bool) -> Callable[[str], Any]:
+    """An argparse type: a finite number of `kind` (int or float) >= low (> low if strict)."""
+    noun = "an integer" if kind is int else "a finite number"
+    words = f"{noun} {'>' if strict else '>='} {low:g}"
+
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {words}, got {text!r}") from None
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise argparse.ArgumentTypeError(f"expected {words}, got {text}")
+        return value
+
+    return convert
 
 
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    return value
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    value = _nonneg_int(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("expected an integer >= 1, got 0")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
-    return value
+_nonneg_int = _number(int, 0, False)
+_positive_int = _number(int, 1, False)
+_positive_float = _number(float, 0, True)
 
 
 # ---------------------------------------------------------------- stlc check
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from stlc.spec import load_spec
+    from stlc.compiler.bounds import reward_ranges
     from stlc.report import check_report
+    from stlc.spec import load_spec
 
     spec = load_spec(args.file)
-    payload, text = check_report(spec, args.delta, args.beta)
+    ranges = {}
+    if args.delta is not None:
+        ranges = {
+            f.name: reward_ranges(f, args.delta, args.beta, f.signal_ranges())
+            for f in spec
+            if f.fragment is not None
+        }
+    payload, text = check_report(spec, args.delta, ranges)
     for warning in spec.warnings:
         print(warning.format("warning"), file=sys.stderr)
     _emit(args, payload, text)
@@ -110,14 +94,48 @@ def _add_check(sub: Any) -> None:
 
 
 def _cmd_monitor(args: argparse.Namespace) -> int:
-    from stlc.spec import load_spec
     from stlc.report import monitor_report
+    from stlc.semantics.api import measures
     from stlc.semantics.trace import load_csv
+    from stlc.spec import load_spec
 
     spec = load_spec(args.file)
-    trace = load_csv(args.trace)
-    payload, text = monitor_report(spec, trace, args.spec, args.delta, args.at)
+    if args.follow:
+        return _follow(args, spec)
+    if args.trace == "-":
+        raise _UsageError("stlc monitor: error: TRACE '-' (standard input) needs --follow")
+    formulas = [spec.select(args.spec)] if args.spec is not None else list(spec)
+    trace = load_csv(args.trace, {s for f in formulas for s in f.signals})
+    results = [measures(f, trace, args.at, args.delta) for f in formulas]
+    payload, text = monitor_report(results, args.delta)
     _emit(args, payload, text)
+    return 0
+
+
+def _follow(args: argparse.Namespace, spec: Any) -> int:
+    """`stlc monitor SPEC TRACE --follow`: online, each verdict printed as soon as it is final."""
+    from stlc.semantics.stream import follow
+
+    if args.at != 0:
+        raise _UsageError("stlc monitor: error: --at does not apply with --follow")
+    from stlc.report import verdict_lines
+
+    formulas = {args.spec: spec.select(args.spec)} if args.spec else dict(spec.formulas)
+
+    def write(name: str, verdicts: Any) -> None:
+        for line in verdict_lines(name, verdicts, args.json):
+            print(line, flush=True)
+
+    try:
+        if args.trace == "-":
+            follow(formulas, args.delta, sys.stdin, write)
+        else:
+            with open(args.trace, newline="", encoding="utf-8") as fh:
+                follow(formulas, args.delta, fh, write, source=args.trace)
+    except BrokenPipeError:  # main() handles it
+        raise
+    except OSError as exc:
+        raise StlcError(f"cannot read trace {args.trace}: {exc.strerror or exc}") from None
     return 0
 
 
@@ -131,6 +149,12 @@ def _add_monitor(sub: Any) -> None:
         "--at", type=_nonneg_int, default=0, help="time index to evaluate at (default 0)"
     )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument(
+        "--follow",
+        action="store_true",
+        help="online: read CSV rows from TRACE ('-' = stdin) as they arrive and print each "
+        "verdict the moment it is final, one line per sample (JSON lines with --json)",
+    )
     p.set_defaults(run=_cmd_monitor)
 
 
@@ -138,11 +162,13 @@ def _add_monitor(sub: Any) -> None:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-    from stlc.spec import load_spec
     from stlc.compiler.plugin import write_plugin
     from stlc.compiler.reward import compile_reward
     from stlc.report import compile_report
+    from stlc.spec import load_spec
 
+    if _same_file(args.output, args.file):
+        raise StlcError(f"cannot write {args.output}: it is the spec file being compiled")
     spec = load_spec(args.file)
     bounds = tuple(args.rho_bounds) if args.rho_bounds else None
     reward = compile_reward(
@@ -158,6 +184,14 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     payload, text = compile_report(reward, str(path))
     _emit(args, payload, text)
     return 0
+
+
+def _same_file(a: str, b: str) -> bool:
+    """Whether two paths name one file (through links too)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()
 
 
 def _add_compile(sub: Any) -> None:
@@ -197,7 +231,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from stlc.experiments.config import load_config
     from stlc.experiments.run import learning_curve, prepare, run_experiment, write_curve
     from stlc.fileio import run_directory, write_atomic
-    from stlc.report import run_report
+    from stlc.report import json_text, run_report
 
     config = load_config(args.config)
     state = args.state or config.state
@@ -210,7 +244,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         )
         write_curve(out / "curve.csv", learning_curve(result.training))
         payload, text = run_report(result, out)
-        write_atomic(out / "eval.json", _json_text(payload) + "\n")
+        write_atomic(out / "eval.json", json_text(payload) + "\n")
     _emit(args, payload, text)
     return 0
 
@@ -241,7 +275,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     learning = learning_of_checkpoint(meta, args.checkpoint)
     experiment = prepare(config, meta["state"], learning=learning)
     mdp = experiment.mdp
-    state = load_checkpoint(args.checkpoint, mdp.n_actions, mdp.fingerprint())
+    state = load_checkpoint(args.checkpoint, mdp.world.n_actions, mdp.fingerprint())
     table = QTable.from_rows(state.keys, state.q, state.acted, state.visits)
     if args.seed is not None:
         config = replace(config, eval_seed=args.seed)
@@ -274,19 +308,34 @@ def _add_eval(sub: Any) -> None:
 
 def _cmd_optimum(args: argparse.Namespace) -> int:
     from stlc.experiments.config import build_world, load_config, load_formula
-    from stlc.learn.optimum import optimum
-    from stlc.report import optimum_report
+    from stlc.learn.optimum import Plan, optimum, plan, programs, tqdm_progress
+    from stlc.report import optimum_report, plans_report
 
     config = load_config(args.config)
-    best = optimum(build_world(config), load_formula(config), config.delta)
-    payload, text = optimum_report(config, best)
-    _emit(args, payload, text)
+    world, f = build_world(config), load_formula(config)
+    progress = tqdm_progress if sys.stderr.isatty() else None
+    if args.dry_run:
+        plans = [plan(world, f, p, d, progress) for p, d in programs(config.delta)]
+        _emit(args, *plans_report(plans))
+        return 0
+
+    def report(p: Plan) -> None:
+        if not args.json:
+            print(p.text(), file=sys.stderr)
+
+    best = optimum(world, f, config.delta, progress, report)
+    _emit(args, *optimum_report(config, best))
     return 0
 
 
 def _add_optimum(sub: Any) -> None:
     p = sub.add_parser("optimum", help="the exact optimum of Problems 1 and 2 and of Pr[sat]")
     _add_run_options(p)
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="only build the reachable product states and print their sizes and memory",
+    )
     p.set_defaults(run=_cmd_optimum)
 
 
@@ -365,6 +414,7 @@ _COMMANDS: list[Callable[[Any], None]] = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="stlc", description="Signal Temporal Logic toolkit")
+    parser.add_argument("--version", action="version", version=f"stlc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for add in _COMMANDS:
         add(sub)
@@ -393,6 +443,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stlc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader left (| head): stop quietly, as a pipeline expects
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     return code
 
 

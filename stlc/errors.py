@@ -32,18 +32,22 @@ class StlcError(Exception):
         self.hint = hint
 
     def format(self, kind: str = "error") -> str:
-        """The full diagnostic: position, message, source line with caret, hint."""
+        """The full diagnostic: position, message, source line with caret, hint. Control and
+        other unprintable characters (a terminal's escape sequences among them) are shown
+        escaped, never sent to the terminal raw."""
         loc = self.location
-        head = f"{kind}: {self.message}"
+        head = f"{kind}: {escape(self.message)}"
         if loc is not None:
-            head = f"{loc.filename}:{loc.line}:{loc.column}: {head}"
+            head = f"{escape(loc.filename)}:{loc.line}:{loc.column}: {head}"
         lines = [head]
         if loc is not None and loc.source_line:
-            text, caret = _window(loc.source_line.rstrip("\n").expandtabs(1), loc.column - 1)
+            raw = loc.source_line.rstrip("\n").expandtabs(1)
+            column = len(escape(raw[: max(loc.column - 1, 0)]))
+            text, caret = _window(escape(raw), column)
             lines.append(f"    {text}")
             lines.append("    " + " " * caret + "^")
         if self.hint:
-            lines.append(f"  hint: {self.hint}")
+            lines.append(f"  hint: {escape(self.hint)}")
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -79,6 +83,14 @@ class PluginError(StlcError):
 
 class ConfigError(StlcError):
     """An experiment config or checkpoint is malformed or does not match."""
+
+
+def escape(text: str) -> str:
+    """`text` with every unprintable character (controls, escapes, bidi overrides) written as
+    a Python escape, e.g. ESC as \\x1b."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _window(text: str, caret: int, width: int = 100) -> tuple[str, int]:

@@ -1,23 +1,36 @@
-"""Human-readable and JSON reports of `stlc check` (one place that formats a checked spec)."""
+"""Every text and JSON report of the CLI, rendered from computed results (nothing is computed
+here; the CLI's emitter encodes the JSON, infinities included)."""
 
 from __future__ import annotations
 
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from stlc.semantics.api import Measures
+from stlc.semantics.verdicts import Verdicts
 from stlc.spec import Spec, SpecFormula
+from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:  # types only: `stlc check` must not import the learning stack
     from stlc.compiler.reward import Reward
     from stlc.experiments.config import ExperimentConfig
     from stlc.experiments.run import RunResult
     from stlc.learn.evaluate import Evaluation
-    from stlc.learn.optimum import Optimum
+    from stlc.learn.optimum import Optimum, Plan
 
 
-def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dict[str, Any], str]:
-    """The `stlc check` JSON payload and its text rendering."""
-    entries = [_entry(f, delta, beta) for f in spec]
+def check_report(
+    spec: Spec, delta: int | None, ranges: Mapping[str, Mapping[str, Any]]
+) -> tuple[dict[str, Any], str]:
+    """The `stlc check` JSON payload and its text; `ranges` holds the reward ranges of each
+    fragment formula (with --delta), as stlc.compiler.bounds.reward_ranges computes them."""
+    entries = [_entry(f, delta, ranges.get(f.name)) for f in spec]
     payload = {
         "file": spec.filename,
         "specs": entries,
@@ -33,32 +46,41 @@ def check_report(spec: Spec, delta: int | None, beta: float = 50.0) -> tuple[dic
     return payload, "\n".join(lines)
 
 
-def _entry(f: SpecFormula, delta: int | None, beta: float) -> dict[str, Any]:
-    entry = f.summary(delta)
-    if delta is not None and f.outer is not None:
-        from stlc.compiler.bounds import reward_ranges
-
-        ranges = reward_ranges(f, delta, beta, f.signal_ranges())
-        entry["reward_range"] = {
-            problem: {k: _finite(v) if isinstance(v, float) else v for k, v in r.items()}
-            for problem, r in ranges.items()
-        }
+def _entry(
+    f: SpecFormula, delta: int | None, reward_range: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    frag = f.fragment
+    entry: dict[str, Any] = {
+        "name": f.name,
+        "formula": to_text(f.formula),
+        "outer": None if frag is None else frag.outer,
+        "H": None if frag is None else frag.H,
+        "inner": None if frag is None else to_text(frag.inner),
+        "hrz_inner": None if frag is None else frag.hrz_inner,
+        "hrz": f.hrz,
+        "tau": None if frag is None or delta is None else frag.tau(delta),
+        "signals": list(f.signals),
+        "predicates": list(f.predicates),
+    }
+    if reward_range is not None:
+        entry["reward_range"] = {problem: dict(r) for problem, r in reward_range.items()}
     return entry
 
 
 def _text(f: SpecFormula, entry: dict[str, Any], delta: int | None) -> list[str]:
     rows = [f"{f.name} := {entry['formula']}"]
-    if f.outer is None:
-        assert f.fragment_issue is not None
-        rows.append(f"  fragment    none ({f.fragment_issue.message})")
+    frag = f.fragment
+    if frag is None:
+        reason = f.fragment_issue.message if f.fragment_issue is not None else "-"
+        rows.append(f"  fragment    none ({reason})")
     else:
-        rows.append(f"  fragment    {f.outer}[0,H) phi with H = {f.H}")
+        rows.append(f"  fragment    {frag.outer}[0,H) phi with H = {frag.H}")
         rows.append(f"  inner phi   {entry['inner']}")
-        rows.append(f"  hrz(phi)    {f.hrz_inner} samples")
+        rows.append(f"  hrz(phi)    {frag.hrz_inner} samples")
     rows.append(f"  hrz(Phi)    {f.hrz} samples (a trace needs this many)")
-    if f.outer is not None and delta is not None:
+    if frag is not None and delta is not None:
         rows.append(f"  tau         {entry['tau']} = hrz(phi) + delta, delta = {delta}")
-        for problem, r in entry["reward_range"].items():
+        for problem, r in entry.get("reward_range", {}).items():
             what = "rb" if problem == "1A" else "min_d rho"
             rows.append(
                 f"  reward {problem}   [{_num(r['low'])}, {_num(r['high'])}] per step "
@@ -69,55 +91,79 @@ def _text(f: SpecFormula, entry: dict[str, Any], delta: int | None) -> list[str]
     return rows
 
 
-def monitor_report(
-    spec: Spec,
-    trace: dict[str, Any],
-    name: str | None,
-    delta: int | None,
-    t: int,
-) -> tuple[dict[str, Any], str]:
+def monitor_report(results: list[Measures], delta: int | None) -> tuple[dict[str, Any], str]:
     """The `stlc monitor` JSON payload and text: every measure of each formula at time t."""
-    from stlc.semantics.api import delayed_robustness, robustness, temporal_robustness
-
-    formulas = [spec.select(name)] if name is not None else list(spec)
     rows = []
-    for f in formulas:
-        row: dict[str, Any] = {"name": f.name, "t": t}
-        rho = robustness(f, trace, t)
-        row["satisfied"] = rho > 0
-        row["robustness"] = _finite(rho)
-        row["temporal_robustness"] = _finite(temporal_robustness(f, trace, t))
-        row["temporal_robustness_right"] = _finite(temporal_robustness(f, trace, t, side="right"))
-        if delta is not None:
-            row["delayed_robustness"] = _finite(delayed_robustness(f, trace, delta, t))
-        rows.append(row)
     lines = []
-    for row in rows:
-        parts = [
-            f"{row['name']}: {'satisfied' if row['satisfied'] else 'violated'} at t={t}",
-            f"  rho       {row['robustness']}",
-            f"  theta-    {row['temporal_robustness']}  (left shifts / delays, Definition 2)",
-            f"  theta+    {row['temporal_robustness_right']}  (right shifts / advances)",
+    for m in results:
+        row: dict[str, Any] = {
+            "name": m.name,
+            "t": m.t,
+            "satisfied": m.satisfied,
+            "robustness": m.robustness,
+            "temporal_robustness": m.theta_left,
+            "temporal_robustness_right": m.theta_right,
+        }
+        verdict = "satisfied" if m.satisfied else "violated"
+        lines += [
+            f"{m.name}: {verdict} at t={m.t}",
+            f"  rho       {m.robustness}",
+            f"  theta-    {m.theta_left}  (left shifts / delays, Definition 2)",
+            f"  theta+    {m.theta_right}  (right shifts / advances)",
         ]
         if delta is not None:
-            parts.append(
-                f"  rho_delta {row['delayed_robustness']}  (worst rho over delays 0..{delta})"
-            )
-        lines.extend(parts)
+            row["delayed_robustness"] = m.delayed_robustness
+            lines.append(f"  rho_delta {m.delayed_robustness}  (worst rho over delays 0..{delta})")
+        rows.append(row)
     return {"specs": rows}, "\n".join(lines)
 
 
-def _finite(value: float) -> float | str:
-    """JSON has no infinities: +-inf are reported as the strings "inf" and "-inf"."""
-    if value == float("inf"):
-        return "inf"
-    if value == float("-inf"):
-        return "-inf"
+def verdict_lines(name: str, verdicts: Verdicts, json_lines: bool) -> list[str]:
+    """`stlc monitor --follow`: one line per verdict, text or one JSON object."""
+    out = []
+    for v in verdicts:
+        if json_lines:
+            row: dict[str, Any] = {
+                "t": v.t,
+                "name": name,
+                "satisfied": v.satisfied,
+                "robustness": v.robustness,
+                "theta_left": v.theta_left,
+            }
+            if v.delayed_robustness is not None:
+                row["delayed_robustness"] = v.delayed_robustness
+            out.append(json_text(row))
+        else:
+            verdict = "satisfied" if v.satisfied else "violated"
+            text = f"{name}: t={v.t} {verdict} rho={v.robustness} theta-={v.theta_left}"
+            if v.delayed_robustness is not None:
+                text += f" rho_delta={v.delayed_robustness}"
+            out.append(text)
+    return out
+
+
+def json_text(payload: Any) -> str:
+    """One line of JSON, the one encoder of the CLI: JSON has no infinities or NaN, so they are
+    the strings "inf", "-inf" and "nan"."""
+    return json.dumps(_plain(payload), allow_nan=False)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
     return value
 
 
-def _num(value: float | str) -> str:
-    return value if isinstance(value, str) else f"{value:.6g}"
+def _num(value: float) -> str:
+    return f"{value:.6g}"
 
 
 def compile_report(reward: Reward, output: str) -> tuple[dict[str, Any], str]:
@@ -127,7 +173,6 @@ def compile_report(reward: Reward, output: str) -> tuple[dict[str, Any], str]:
     meta["H"] = meta.pop("h")
     meta["signals"] = list(reward.signals)
     payload: dict[str, Any] = {"output": output, **meta, "reward_range": [low, high]}
-    payload = {k: _finite(v) if isinstance(v, float) else v for k, v in payload.items()}
     what = "rb" if reward.problem == "1A" else "min_d rho"
     text = "\n".join(
         [
@@ -151,8 +196,17 @@ def _metric_lines(m: dict[str, Any], delta: int) -> list[str]:
         f"first-change variant {m['mean_theta_first_change']:.3f})",
         f"  mean rho_delta     {m['mean_rho_delta']:.3f}",
         f"  #Q entries         {m['q_entries']}   (states seen in training)",
-        f"  exact value        {m['exact_value']:.6f}   (of the problem's objective, no sampling)",
+        _exact_line(m["exact_value"]),
     ]
+
+
+def _exact_line(value: float | None) -> str:
+    if value is None:
+        return (
+            "  exact value        not computed: the policy's state distribution outgrows an "
+            "eighth of STLC_MAX_MEMORY"
+        )
+    return f"  exact value        {value:.6f}   (of the problem's objective, no sampling)"
 
 
 def _objective(problem: str) -> str:
@@ -168,14 +222,14 @@ def run_report(result: RunResult, out: Path) -> tuple[dict[str, Any], str]:
         "state": result.experiment.state,
         "protocol": result.experiment.protocol,
         "seed": result.seed,
-        "episodes": result.training.episodes_done,
+        "episodes": len(result.training.returns),
         "output": str(out),
         **ev,
     }
     lines = [
         f"trained {config.label} (Problem {config.problem}, delta = {config.delta}) with state "
         f"'{result.experiment.state}', protocol '{result.experiment.protocol}', seed "
-        f"{result.seed}, {result.training.episodes_done} episodes",
+        f"{result.seed}, {len(result.training.returns)} episodes",
         f"  wrote {out / 'checkpoint.npz'}, {out / 'curve.csv'} and {out / 'eval.json'}",
         f"greedy policy over {ev['rollouts']} rollouts (exact value = "
         f"{_objective(config.problem)}):",
@@ -213,6 +267,14 @@ def optimum_report(config: ExperimentConfig, best: Optimum) -> tuple[dict[str, A
         ]
     )
     return best.to_json(), text
+
+
+def plans_report(plans: list[Plan]) -> tuple[dict[str, Any], str]:
+    """`stlc optimum --dry-run`: the sizes of the three dynamic programs."""
+    payload = {
+        "programs": [{**asdict(p), "states": p.states, "peak_bytes": p.peak_bytes} for p in plans]
+    }
+    return payload, "\n".join(p.text() for p in plans)
 
 
 # ---------------------------------------------------------------- stlc reproduce
@@ -265,10 +327,10 @@ def reproduce_report(result: dict[str, Any]) -> str:
         f"is Table I's first-change variant (capped at T+hrz(φ): {caps}).",
         "exact: the learned policy's exact value of its problem's objective (Pr[θ≥δ] for 1A, "
         "E[ρ_δ] for 2A); optimum: dynamic programming;",
-        "  ratio = exact / optimum. states: tau = the paper's tau-MDP; product = (step, last "
-        "hrz(φ)-1 nodes, running max/min per delay).",
-        "protocols: authors = the authors' scripts step for step; long = stlc's schedule for "
-        "the product state with the exact objective.",
+        "  ratio = exact / optimum. states: tau = the paper's tau-MDP; product = (step, class "
+        "of the last hrz(φ)-1 nodes, running max/min per delay).",
+        "protocols: authors = the authors' scripts step for step; long = stlc's optimistic "
+        "schedule for the product state with the exact objective.",
     ]
     return "\n".join(lines)
 

@@ -1,7 +1,10 @@
-"""Name resolution, declarations, the F[0,H)/G[0,H) fragment and horizons: Module -> Spec.
+"""Name resolution, declarations and the F[0,H) / G[0,H) fragment: a parsed Module -> a Spec.
 
-For Phi = F[0,H) phi or G[0,H) phi the tau-MDP needs tau = hrz(phi) + delta samples, with hrz
-from stlc.syntax.horizon.
+A name in a formula is a declared predicate (inlined), or a signal: inside a comparison a signal
+read as a number, alone an atom whose value is its robustness. Predicates are expanded in
+dependency order (Kahn's algorithm, no recursion), so a cycle is an error that names it. A
+formula of the fragment Phi = F[0,H) phi or G[0,H) phi carries a `Fragment`, the part the
+reward compiler reads; tau = hrz(phi) + delta (stlc.syntax.horizon).
 """
 
 from __future__ import annotations
@@ -11,11 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
-from stlc.errors import FragmentError, SpecError, SpecWarning, StlcError, did_you_mean
+from stlc.errors import FragmentError, Location, SpecError, SpecWarning, StlcError, did_you_mean
+from stlc.limits import MAX_SPEC_BYTES
 from stlc.syntax import ast as A
-from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Module, location, parse_module
-from stlc.syntax.printer import to_text
 from stlc.syntax.horizon import hrz
+from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Definition, Module, parse_module
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
@@ -23,7 +26,7 @@ BARE_NAME = "main"
 #: The largest formula, counted as a tree after inlining predicates. Specs that share
 #: predicates exponentially (p2 := p1 & p1, p3 := p2 & p2, ...) are refused here instead of
 #: making every later pass exponential.
-MAX_NODES = 10_000
+MAX_NODES = 100_000
 
 
 @dataclass(frozen=True, slots=True)
@@ -36,53 +39,88 @@ class SignalInfo:
 
 
 @dataclass(frozen=True, slots=True)
-class SpecFormula:
-    """A checked named formula: what the user wrote, its expansion and its horizons."""
+class Fragment:
+    """Phi = F[0,H) phi or G[0,H) phi: what the reward compiler and the learners read."""
 
-    name: str
-    formula: A.Formula
-    expanded: A.Formula
-    outer: str | None
-    H: int | None
-    inner: A.Formula | None
-    inner_expanded: A.Formula | None
-    hrz_inner: int | None
-    hrz: int
-    signals: tuple[str, ...]
-    predicates: tuple[str, ...]
-    fragment_issue: FragmentError | None = field(default=None, compare=False)
-    ranges: tuple[tuple[str, float, float], ...] = ()
+    outer: str  # "F" or "G"
+    H: int
+    inner: A.Formula  # phi as written
+    inner_expanded: A.Formula  # phi with its predicates inlined
+    hrz_inner: int  # hrz(phi)
 
-    def signal_ranges(self) -> dict[str, tuple[float, float]]:
-        """Declared ranges [low, high] of the signals this formula reads."""
-        return {name: (lo, hi) for name, lo, hi in self.ranges}
+    @property
+    def last(self) -> int:
+        """T = hrz(Phi) - 1: the index of the last sample Phi reads."""
+        return self.H + self.hrz_inner - 2
 
     def tau(self, delta: int) -> int:
-        """tau = hrz(phi) + delta, the window length of the tau-MDP (fragment formulas only)."""
-        self.require_fragment()
-        assert self.hrz_inner is not None
+        """tau = hrz(phi) + delta, the window of the tau-MDP."""
         if isinstance(delta, bool) or not isinstance(delta, int) or delta < 0:
             raise StlcError(f"delta must be an integer >= 0, got {delta!r}")
         return self.hrz_inner + delta
 
-    def require_fragment(self) -> None:
-        if self.fragment_issue is not None:
-            raise self.fragment_issue
 
-    def summary(self, delta: int | None = None) -> dict[str, object]:
-        """The JSON object of `stlc check` for this formula."""
-        return {
-            "name": self.name,
-            "formula": to_text(self.formula),
-            "outer": self.outer,
-            "H": self.H,
-            "inner": None if self.inner is None else to_text(self.inner),
-            "hrz_inner": self.hrz_inner,
-            "hrz": self.hrz,
-            "tau": None if delta is None or self.outer is None else self.tau(delta),
-            "signals": list(self.signals),
-            "predicates": list(self.predicates),
-        }
+class FragmentView:
+    """The fragment's parts on an object compiled from it (a reward, a plug-in, an exact
+    objective): it holds `fragment` and `delta`."""
+
+    fragment: Fragment
+    delta: int
+
+    @property
+    def outer(self) -> str:
+        return self.fragment.outer
+
+    @property
+    def H(self) -> int:
+        return self.fragment.H
+
+    @property
+    def hrz_inner(self) -> int:
+        return self.fragment.hrz_inner
+
+    @property
+    def inner(self) -> A.Formula:
+        """phi, with its predicates inlined."""
+        return self.fragment.inner_expanded
+
+    @property
+    def tau(self) -> int:
+        return self.fragment.tau(self.delta)
+
+    @property
+    def last(self) -> int:
+        return self.fragment.last
+
+
+@dataclass(frozen=True, slots=True)
+class SpecFormula:
+    """A checked named formula: what the user wrote, its expansion, its horizon and, in the
+    compiler's fragment, its `Fragment` (else the located reason it is not in it)."""
+
+    name: str
+    formula: A.Formula
+    expanded: A.Formula
+    hrz: int
+    signals: tuple[str, ...]
+    predicates: tuple[str, ...]
+    fragment: Fragment | None
+    fragment_issue: FragmentError | None = field(default=None, compare=False)
+    ranges: tuple[tuple[str, float, float], ...] = ()  # declared [low, high] of its signals
+    location: Location | None = field(default=None, compare=False)  # where it is written
+
+    def require_fragment(self) -> Fragment:
+        """The fragment, or the located error saying why the formula is outside it."""
+        if self.fragment is None:
+            raise self.fragment_issue or FragmentError(f"'{self.name}' is not F[0,H) or G[0,H)")
+        return self.fragment
+
+    def tau(self, delta: int) -> int:
+        return self.require_fragment().tau(delta)
+
+    def signal_ranges(self) -> dict[str, tuple[float, float]]:
+        """Declared ranges [low, high] of the signals this formula reads."""
+        return {name: (lo, hi) for name, lo, hi in self.ranges}
 
 
 @dataclass(frozen=True)
@@ -104,41 +142,42 @@ class Spec:
 
     def select(self, name: str | None = None) -> SpecFormula:
         """The formula called `name`, or the only one when `name` is None."""
+        known = ", ".join(self.formulas) or "none"
         if name is None:
             if len(self.formulas) == 1:
                 return next(iter(self.formulas.values()))
-            known = ", ".join(self.formulas) or "none"
             raise SpecError(
                 f"{self.filename} defines {len(self.formulas)} formulas ({known}); name one"
             )
         if name not in self.formulas:
-            hint = did_you_mean(name, self.formulas)
-            known = ", ".join(self.formulas) or "none"
             raise SpecError(
-                f"no formula named '{name}' in {self.filename} (it has: {known})", hint=hint
+                f"no formula named '{name}' in {self.filename} (it has: {known})",
+                hint=did_you_mean(name, self.formulas),
             )
         return self.formulas[name]
-
-    def signal_ranges(self) -> dict[str, tuple[float, float]]:
-        return {
-            s.name: (s.low, s.high)
-            for s in self.signals.values()
-            if s.low is not None and s.high is not None
-        }
 
 
 def loads_spec(text: str, filename: str = "<string>") -> Spec:
     """Parse and check spec text."""
+    if not isinstance(text, str):
+        raise StlcError(f"spec text must be a str, got {type(text).__name__}")
     return check_module(parse_module(text, filename))
 
 
 def load_spec(path: str | Path) -> Spec:
     """Read, parse and check a spec file."""
+    if not isinstance(path, str | Path):
+        raise StlcError(f"a spec path must be a str or Path, got {type(path).__name__}")
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as fh:
+            data = fh.read(MAX_SPEC_BYTES + 1)  # a device like /dev/zero never ends
+        if len(data) > MAX_SPEC_BYTES:
+            raise StlcError(f"cannot read spec file {p}: it is larger than {MAX_SPEC_BYTES} bytes")
+        text = data.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise StlcError(f"cannot read spec file {p}: {exc}") from None
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise StlcError(f"cannot read spec file {p}: {reason}") from None
     return loads_spec(text, str(p))
 
 
@@ -149,36 +188,49 @@ def check_module(module: Module) -> Spec:
 class _Checker:
     def __init__(self, module: Module) -> None:
         self.m = module
+        self.lines = module.source.splitlines()
         self.warnings: list[SpecWarning] = []
         self.declared: dict[str, A.Span | None] = {}
         self.signals = {s.name: SignalInfo(s.name, s.low, s.high) for s in module.signals}
-        self.pred_bodies = {d.name: d for d in module.definitions if d.kind == "pred"}
+        self.pred_decls = {d.name: d for d in module.definitions if d.kind == "pred"}
         self.spec_names = {d.name for d in module.definitions if d.kind == "spec"}
         self.expanded: dict[str, A.Formula] = {}
-        self.used_preds: set[str] = set()
-        self.used_signals: set[str] = set()
+        self.reaches: dict[str, frozenset[str]] = {}  # predicates a predicate uses, transitively
+
+    def locate(self, span: A.Span | None) -> Location | None:
+        if span is None:
+            return None
+        line = self.lines[span.line - 1] if 0 < span.line <= len(self.lines) else ""
+        return Location(self.m.filename, span.line, span.column, line)
 
     def error(self, message: str, span: A.Span | None, hint: str = "") -> SpecError:
-        return SpecError(message, location(self.m.source, self.m.filename, span), hint=hint)
+        return SpecError(message, self.locate(span), hint=hint)
 
     def warn(self, message: str, span: A.Span | None, hint: str = "") -> None:
-        self.warnings.append(
-            SpecWarning(message, location(self.m.source, self.m.filename, span), hint)
-        )
+        self.warnings.append(SpecWarning(message, self.locate(span), hint))
+
+    def check_name(self, name: str, span: A.Span | None) -> None:
+        """The one keyword check, for every name a spec declares or uses."""
+        if name in KEYWORDS:
+            raise self.error(f"'{name}' is a keyword and cannot be used as a name", span)
 
     def run(self) -> Spec:
         for signal in self.m.signals:
             self.declare(signal.name, signal.span)
         for definition in self.m.definitions:
             self.declare(definition.name, definition.span)
-        for name in self.dependency_order():
-            self.expand_pred(name, ())
-        formulas: dict[str, SpecFormula] = {}
+        for decl in self.dependency_order():
+            self.expanded[decl.name], uses = self.resolve(decl.body)
+            self.reaches[decl.name] = frozenset(uses)
         entries = [(d.name, d.body) for d in self.m.definitions if d.kind == "spec"]
         if self.m.bare is not None:
             entries.append((BARE_NAME, self.m.bare))
-        for name, body in entries:
-            formulas[name] = self.spec_formula(name, body)
+        if not entries:
+            raise SpecError(
+                f"{self.m.filename} defines no formula",
+                hint="add one: spec NAME := ..., or a bare formula",
+            )
+        formulas = {name: self.spec_formula(name, body) for name, body in entries}
         self.unused_warnings(formulas)
         return Spec(
             filename=self.m.filename,
@@ -190,24 +242,19 @@ class _Checker:
         )
 
     def declare(self, name: str, span: A.Span | None) -> None:
-        if name in KEYWORDS:
-            raise self.error(f"'{name}' is a keyword and cannot be used as a name", span)
+        self.check_name(name, span)
         if name in self.declared:
             first = self.declared[name]
             where = f" at {first.line}:{first.column}" if first else ""
             raise self.error(f"'{name}' is already declared{where}", span)
         self.declared[name] = span
 
-    def dependency_order(self) -> list[str]:
+    def dependency_order(self) -> list[Definition]:
         """Predicates, each after the predicates its body uses (Kahn's algorithm, iterative);
         a cycle is reported as an error naming it."""
         uses = {
-            name: {
-                n.name
-                for n in A.walk(d.body)
-                if isinstance(n, A.Atom) and n.name in self.pred_bodies
-            }
-            for name, d in self.pred_bodies.items()
+            name: {n.name for n in A.walk(d.body) if isinstance(n, A.Atom)} & set(self.pred_decls)
+            for name, d in self.pred_decls.items()
         }
         waiting = {name: len(deps) for name, deps in uses.items()}
         users: dict[str, list[str]] = {name: [] for name in uses}
@@ -224,38 +271,34 @@ class _Checker:
                 if waiting[user] == 0:
                     ready.append(user)
         if len(order) < len(uses):
-            start = next(name for name in self.pred_bodies if name not in order)
-            cycle, seen = [start], {start}
-            while True:
-                step = next(d for d in sorted(uses[cycle[-1]]) if d not in order)
-                if step in seen:
-                    cycle = [*cycle[cycle.index(step) :], step]
-                    break
-                cycle.append(step)
-                seen.add(step)
-            raise self.error(
-                f"predicate '{cycle[0]}' refers to itself ({' -> '.join(cycle)})",
-                self.pred_bodies[cycle[0]].span,
-            )
-        return order
+            raise self.cycle_error(uses, set(order))
+        return [self.pred_decls[name] for name in order]
 
-    def expand_pred(self, name: str, chain: tuple[str, ...]) -> A.Formula:
-        if name in self.expanded:
-            return self.expanded[name]
-        decl = self.pred_bodies[name]
-        if name in chain:
-            cycle = " -> ".join((*chain[chain.index(name) :], name))
-            raise self.error(f"predicate '{name}' refers to itself ({cycle})", decl.span)
-        body = self.resolve(decl.body, (*chain, name))
-        self.expanded[name] = body
-        return body
+    def cycle_error(self, uses: dict[str, set[str]], done: set[str]) -> SpecError:
+        start = next(name for name in self.pred_decls if name not in done)
+        cycle, seen = [start], {start}
+        while True:
+            step = next(d for d in sorted(uses[cycle[-1]]) if d not in done)
+            if step in seen:
+                cycle = [*cycle[cycle.index(step) :], step]
+                break
+            cycle.append(step)
+            seen.add(step)
+        return self.error(
+            f"predicate '{cycle[0]}' refers to itself ({' -> '.join(cycle)})",
+            self.pred_decls[cycle[0]].span,
+        )
 
-    def resolve(self, body: A.Formula, chain: tuple[str, ...]) -> A.Formula:
-        """Check every name of `body` and inline the predicates it uses."""
+    def resolve(self, body: A.Formula) -> tuple[A.Formula, set[str]]:
+        """Check every name of `body` and inline the (already expanded) predicates it uses;
+        also the predicates it reaches, transitively."""
         bodies: dict[str, A.Formula] = {}
+        reached: set[str] = set()
         for node in A.walk(body):
             if isinstance(node, A.Atom):
-                self.resolve_atom(node, chain, bodies)
+                if self.resolve_atom(node):
+                    bodies[node.name] = self.expanded[node.name]
+                    reached |= {node.name, *self.reaches[node.name]}
             elif isinstance(node, A.Compare):
                 for term in node.terms:
                     for e in A.walk_expr(term):
@@ -275,44 +318,37 @@ class _Checker:
                 body.span,
                 hint="a predicate used twice in another is copied twice; restructure the spec",
             )
-        return expanded
+        return expanded, reached
 
-    def resolve_atom(
-        self, node: A.Atom, chain: tuple[str, ...], bodies: dict[str, A.Formula]
-    ) -> None:
+    def resolve_atom(self, node: A.Atom) -> bool:
+        """Check a bare name; True when it is a predicate (to be inlined)."""
         name = node.name
-        if name in KEYWORDS:
-            raise self.error(f"'{name}' is a keyword and cannot be used as a name", node.span)
-        if name in self.pred_bodies:
-            self.used_preds.add(name)
-            bodies[name] = self.expand_pred(name, chain)
-        elif name in self.spec_names:
+        self.check_name(name, node.span)
+        if name in self.pred_decls:
+            return True
+        if name in self.spec_names:
             raise self.error(
                 f"'{name}' is a spec; only predicates can be used inside formulas",
                 node.span,
                 hint=f"declare it with: pred {name} := ...",
             )
-        elif name in self.signals:
-            self.used_signals.add(name)
-        elif self.signals:
-            hint = did_you_mean(name, [*self.signals, *self.pred_bodies])
+        if self.signals and name not in self.signals:
+            hint = did_you_mean(name, [*self.signals, *self.pred_decls])
             self.warn(
                 f"'{name}' is not declared; it is read as a free atom (a trace column)",
                 node.span,
                 hint,
             )
+        return False
 
     def resolve_var(self, node: A.Var) -> None:
         name = node.name
-        if name in KEYWORDS:
-            raise self.error(f"'{name}' is a keyword and cannot be used as a name", node.span)
-        if name in self.pred_bodies or name in self.spec_names:
+        self.check_name(name, node.span)
+        if name in self.pred_decls or name in self.spec_names:
             raise self.error(
                 f"'{name}' is a formula, not a signal; it cannot be compared", node.span
             )
-        if name in self.signals:
-            self.used_signals.add(name)
-        elif self.signals:
+        if self.signals and name not in self.signals:
             raise self.error(
                 f"unknown signal '{name}' (declared: {', '.join(self.signals)})",
                 node.span,
@@ -320,39 +356,35 @@ class _Checker:
             )
 
     def spec_formula(self, name: str, body: A.Formula) -> SpecFormula:
-        expanded = self.resolve(body, ())
-        top = body
-        while isinstance(top, A.Atom) and top.name in self.pred_bodies:
-            top = self.pred_bodies[top.name].body
-        outer: str | None = None
-        issue: FragmentError | None = None
-        H = inner = inner_expanded = hrz_inner = None
+        expanded, reached = self.resolve(body)
+        top = body  # what the user wrote at the top, through predicates
+        while isinstance(top, A.Atom) and top.name in self.pred_decls:
+            top = self.pred_decls[top.name].body
+        fragment, issue = None, None
         if isinstance(top, A.Eventually | A.Always) and top.interval.start == 0:
-            outer = "F" if isinstance(top, A.Eventually) else "G"
-            H, inner = top.interval.end, top.arg
-            assert isinstance(expanded, A.Eventually | A.Always)
-            inner_expanded = expanded.arg
-            hrz_inner = hrz(inner_expanded)
+            assert isinstance(expanded, A.Eventually | A.Always)  # the expansion of `top`
+            fragment = Fragment(
+                outer="F" if isinstance(top, A.Eventually) else "G",
+                H=top.interval.end,
+                inner=top.arg,
+                inner_expanded=expanded.arg,
+                hrz_inner=hrz(expanded.arg),
+            )
         else:
             issue = self.fragment_issue(top)
         atoms, variables = A.names(expanded)
-        order = list(self.signals)
         used = atoms | variables
-        signals = [s for s in order if s in used] + sorted(used - set(order))
-        preds = [p for p in self.pred_bodies if p in self.preds_reached(body)]
+        signals = [s for s in self.signals if s in used] + sorted(used - set(self.signals))
         return SpecFormula(
             name=name,
             formula=body,
             expanded=expanded,
-            outer=outer,
-            H=H,
-            inner=inner,
-            inner_expanded=inner_expanded,
-            hrz_inner=hrz_inner,
             hrz=hrz(expanded),
             signals=tuple(signals),
-            predicates=tuple(preds),
+            predicates=tuple(p for p in self.pred_decls if p in reached),
+            fragment=fragment,
             fragment_issue=issue,
+            location=self.locate(body.span),
             ranges=tuple(
                 (n, info.low, info.high)
                 for n in signals
@@ -361,20 +393,6 @@ class _Checker:
                 and info.high is not None
             ),
         )
-
-    def preds_reached(self, body: A.Formula) -> set[str]:
-        seen: set[str] = set()
-        stack = [body]
-        while stack:
-            for node in A.walk(stack.pop()):
-                if (
-                    isinstance(node, A.Atom)
-                    and node.name in self.pred_bodies
-                    and node.name not in seen
-                ):
-                    seen.add(node.name)
-                    stack.append(self.pred_bodies[node.name].body)
-        return seen
 
     def fragment_issue(self, top: A.Formula) -> FragmentError:
         accepted = "the compiler accepts F[0,H) phi and G[0,H) phi"
@@ -386,18 +404,11 @@ class _Checker:
             message = f"until cannot be the outer operator; {accepted}"
         else:
             message = f"found '{_operator(top)}' at the top; {accepted}"
-        return FragmentError(message, location(self.m.source, self.m.filename, top.span))
+        return FragmentError(message, self.locate(top.span))
 
     def unused_warnings(self, formulas: Mapping[str, SpecFormula]) -> None:
-        if not formulas:
-            self.warn("the file defines no formula (spec NAME := ... or a bare formula)", None)
-            return
-        used_preds: set[str] = set()
-        for f in formulas.values():
-            used_preds |= set(f.predicates)
-        used_signals: set[str] = set()
-        for f in formulas.values():
-            used_signals |= set(f.signals)
+        used_preds = {p for f in formulas.values() for p in f.predicates}
+        used_signals = {s for f in formulas.values() for s in f.signals}
         for s in self.m.signals:
             if s.name not in used_signals:
                 self.warn(f"signal '{s.name}' is declared but never used", s.span)

@@ -14,7 +14,7 @@ other monitors meaningful. This module needs `hypothesis` (a test dependency).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from hypothesis import strategies as st
@@ -22,7 +22,45 @@ from hypothesis import strategies as st
 from stlc.syntax import ast as A
 from stlc.syntax.printer import to_text
 
-__all__ = ["expressions", "formulas", "fragment_formulas", "intervals", "spec_texts", "traces"]
+__all__ = [
+    "SHAPES",
+    "expressions",
+    "formulas",
+    "fragment_formulas",
+    "intervals",
+    "shaped",
+    "spec_texts",
+    "traces",
+]
+
+BINARY = ("<->", "->", "|", "&", "U")  # the binary formula operators, loosest first
+PREFIX = ("!", "F", "G")
+OPERANDS = (*BINARY, *PREFIX, "compare")  # every kind of operand a formula operator can have
+ARITHMETIC = ("+", "-", "*", "/")
+EXPR_OPERANDS = (*ARITHMETIC, "neg")
+SIDES = ("left", "right")
+
+#: Every (operator, operand kind, side) where a printer must put parentheses or must not: each
+#: binary operator with an operand of every kind on either side (`a U (b & c)`, `(a U b) & c`),
+#: each prefix operator over every kind, and the same for arithmetic. `formulas` reaches them
+#: all; `shaped` gives formulas of one of them, for a test per pair of precedence levels.
+SHAPES: tuple[tuple[str, str, str], ...] = (
+    *((op, kind, side) for op in BINARY for kind in OPERANDS for side in SIDES),
+    *((op, kind, "arg") for op in PREFIX for kind in OPERANDS),
+    *((op, kind, side) for op in ARITHMETIC for kind in EXPR_OPERANDS for side in SIDES),
+    *(("neg", kind, "arg") for kind in EXPR_OPERANDS),
+)
+
+_NODES: dict[str, Callable[[A.Formula, A.Formula, A.Interval], A.Formula]] = {
+    "<->": lambda a, b, i: A.Iff(a, b),
+    "->": lambda a, b, i: A.Implies(a, b),
+    "|": lambda a, b, i: A.Or(a, b),
+    "&": lambda a, b, i: A.And(a, b),
+    "U": lambda a, b, i: A.Until(i, a, b),
+    "!": lambda a, b, i: A.Not(a),
+    "F": lambda a, b, i: A.Eventually(i, a),
+    "G": lambda a, b, i: A.Always(i, a),
+}
 
 
 def intervals(max_bound: int = 4) -> st.SearchStrategy[A.Interval]:
@@ -36,18 +74,59 @@ def _numbers() -> st.SearchStrategy[A.Num]:
     return st.integers(0, 16).map(lambda k: A.Num(k / 4))
 
 
+def _divisors(kind: str | None = None) -> st.SearchStrategy[A.Expr]:
+    """Constant expressions (of `kind`, or any) whose value is +-2^k: never 0, exact to divide."""
+    power: st.SearchStrategy[A.Expr] = st.sampled_from([0.25, 0.5, 1.0, 2.0, 4.0]).map(A.Num)
+    nodes: dict[str, st.SearchStrategy[A.Expr]] = {
+        "+": power.map(lambda d: A.BinOp("+", d, d)),  # 2d
+        "-": power.map(lambda d: A.BinOp("-", A.BinOp("+", d, d), d)),  # d
+        "*": st.builds(lambda d, e: A.BinOp("*", d, e), power, power),
+        "/": st.builds(lambda d, e: A.BinOp("/", d, e), power, power),
+        "neg": power.map(A.Neg),
+    }
+    return nodes[kind] if kind is not None else st.one_of(power, *nodes.values())
+
+
+def _expr_node(kind: str, inner: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
+    """An expression of `kind` over `inner`: products by a number, quotients by a power of two."""
+    if kind == "neg":
+        return inner.map(A.Neg)
+    if kind == "*":
+        return st.one_of(
+            st.builds(lambda n, e: A.BinOp("*", n, e), _numbers(), inner),
+            st.builds(lambda e, n: A.BinOp("*", e, n), inner, _numbers()),
+        )
+    if kind == "/":
+        return st.builds(lambda e, d: A.BinOp("/", e, d), inner, _divisors())
+    return st.builds(lambda a, b: A.BinOp(kind, a, b), inner, inner)
+
+
+def _expr_shape(
+    shape: tuple[str, str, str], inner: st.SearchStrategy[A.Expr]
+) -> st.SearchStrategy[A.Expr]:
+    op, kind, side = shape
+    child = _expr_node(kind, inner)
+    if op == "neg":
+        return child.map(A.Neg)
+    if op == "/":  # the right operand is a constant power of two, of the kind asked for
+        left, right = (child, _divisors()) if side == "left" else (inner, _divisors(kind))
+    else:
+        other = _numbers() if op == "*" else inner
+        left, right = (child, other) if side == "left" else (other, child)
+    return st.builds(lambda a, b: A.BinOp(op, a, b), left, right)
+
+
 def expressions(signals: Sequence[str], max_leaves: int = 4) -> st.SearchStrategy[A.Expr]:
-    """Arithmetic over the signals and quarter numbers (+, -, * by numbers, unary minus)."""
+    """Arithmetic over the signals and quarter numbers: +, -, unary minus, products by a number
+    and quotients by a power of two (so that the values stay exact), in every shape of SHAPES."""
     leaves: st.SearchStrategy[A.Expr] = st.one_of(
         st.sampled_from(list(signals)).map(A.Var), _numbers()
     )
+    shapes = [s for s in SHAPES if s[0] in (*ARITHMETIC, "neg")]
 
     def grow(inner: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
-        return st.one_of(
-            st.builds(A.Neg, inner),
-            st.builds(A.BinOp, st.sampled_from(["+", "-"]), inner, inner),
-            st.builds(A.BinOp, st.just("*"), _numbers(), inner),
-        )
+        shape = st.sampled_from(shapes).flatmap(lambda s: _expr_shape(s, inner))
+        return st.one_of(*(_expr_node(kind, inner) for kind in EXPR_OPERANDS), shape)
 
     return st.recursive(leaves, grow, max_leaves=max_leaves)
 
@@ -72,6 +151,37 @@ def _comparisons(signals: Sequence[str]) -> st.SearchStrategy[A.Formula]:
     return st.one_of(simple, simple, linear, chain)
 
 
+def _shape(
+    shape: tuple[str, str, str],
+    inner: st.SearchStrategy[A.Formula],
+    comparisons: st.SearchStrategy[A.Formula],
+    iv: st.SearchStrategy[A.Interval],
+) -> st.SearchStrategy[A.Formula]:
+    """op(child, other), op(other, child) or op(child), the child an operator of `kind`."""
+    op, kind, side = shape
+    child = comparisons if kind == "compare" else st.builds(_NODES[kind], inner, inner, iv)
+    if side == "arg":
+        return st.builds(_NODES[op], child, child, iv)
+    left, right = (child, inner) if side == "left" else (inner, child)
+    return st.builds(_NODES[op], left, right, iv)
+
+
+def shaped(
+    shape: tuple[str, str, str],
+    signals: Sequence[str] = ("x", "y"),
+    atoms: Sequence[str] = (),
+    max_bound: int = 4,
+) -> st.SearchStrategy[A.Formula]:
+    """Formulas of one shape of SHAPES at the top, over small random operands; an arithmetic
+    shape is the left side of a comparison with a number."""
+    if shape[0] in (*ARITHMETIC, "neg"):
+        number = _numbers()
+        expr = _expr_shape(shape, expressions(signals, 2))
+        return st.builds(lambda e, n: A.Compare((e, n), (">",)), expr, number)
+    small = formulas(signals, atoms, max_leaves=3, max_bound=max_bound)
+    return _shape(shape, small, _comparisons(signals), intervals(max_bound))
+
+
 def formulas(
     signals: Sequence[str] = ("x", "y"),
     atoms: Sequence[str] = (),
@@ -80,30 +190,22 @@ def formulas(
     temporal: bool = True,
     constants: bool = True,
 ) -> st.SearchStrategy[A.Formula]:
-    """Random formulas over comparisons of `signals` and bare `atoms`, all operators."""
-    leaf_options = [_comparisons(signals)]
+    """Random formulas over comparisons of `signals` and bare `atoms`, all operators, in every
+    shape of SHAPES (without temporal operators if `temporal` is false)."""
+    comparisons = _comparisons(signals)
+    leaf_options = [comparisons]
     if atoms:
         leaf_options.append(st.sampled_from(list(atoms)).map(A.Atom))
     if constants:
         leaf_options.append(st.booleans().map(A.Const))
     leaves = st.one_of(*leaf_options)
+    kinds = [k for k in _NODES if temporal or k not in ("U", "F", "G")]
+    shapes = [s for s in SHAPES if s[0] in kinds and (s[1] in kinds or s[1] == "compare")]
+    iv = intervals(max_bound)
 
     def grow(inner: st.SearchStrategy[A.Formula]) -> st.SearchStrategy[A.Formula]:
-        options = [
-            st.builds(A.Not, inner),
-            st.builds(A.And, inner, inner),
-            st.builds(A.Or, inner, inner),
-            st.builds(A.Implies, inner, inner),
-            st.builds(A.Iff, inner, inner),
-        ]
-        if temporal:
-            iv = intervals(max_bound)
-            options += [
-                st.builds(A.Eventually, iv, inner),
-                st.builds(A.Always, iv, inner),
-                st.builds(A.Until, iv, inner, inner),
-            ]
-        return st.one_of(*options)
+        shape = st.sampled_from(shapes).flatmap(lambda s: _shape(s, inner, comparisons, iv))
+        return st.one_of(*(st.builds(_NODES[kind], inner, inner, iv) for kind in kinds), shape)
 
     return st.recursive(leaves, grow, max_leaves=max_leaves)
 

@@ -18,22 +18,26 @@ from stlc.worlds.world import World
 
 def window_reward(world, f, problem, delta, beta, rewards, bounds, window) -> float:
     """The step reward of entering `window` (a tuple of tau nodes, newest last)."""
-    h = f.hrz_inner
+    h = f.require_fragment().hrz_inner
     tau = len(window)
-    inner = f.inner_expanded
+    inner = f.require_fragment().inner_expanded
     sats, rhos = [], []
     for d in range(delta + 1):
         nodes = list(window[tau - h - d : tau - d])
         trace = {s: world.labels[nodes, j] for j, s in enumerate(world.signals)}
         sats.append(1.0 if stlc.satisfied(inner, trace) else -1.0)
         rhos.append(stlc.robustness(inner, trace))
-    rb, rho_d = min(sats), min(rhos)
+    return value_reward(f, problem, beta, rewards, bounds, min(sats), min(rhos))
+
+
+def value_reward(f, problem, beta, rewards, bounds, rb, rho_d) -> float:
+    """The step reward for rb = min_d sat (in {-1, +1}) and rho_d = min_d rho."""
     if rewards == "authors":
-        if problem == "1A" and f.outer == "F":
+        if problem == "1A" and f.require_fragment().outer == "F":
             return 100 / math.exp(beta) * math.exp(beta * rb) - 1
         if problem == "1A":
             return -100 / math.exp(beta) * math.exp(-beta * rb) + 10
-        if f.outer == "F":
+        if f.require_fragment().outer == "F":
             return 100 / math.exp(beta / 2) * math.exp(beta * rho_d) - 1
         return rho_d - 0.40
     # normalized: the paper's definitions shifted by the upper (F) or lower (G) bound
@@ -42,7 +46,7 @@ def window_reward(world, f, problem, delta, beta, rewards, bounds, window) -> fl
     else:
         lo, hi = bounds
         x = min(max(rho_d, lo), hi)
-    if f.outer == "F":
+    if f.require_fragment().outer == "F":
         return math.exp(beta * (x - hi))
     return -math.exp(-beta * (x - lo))
 
@@ -63,8 +67,19 @@ def reference_train(world, f, problem, delta, beta, config: QLearningConfig, see
     """Q table (dict: tau-tuple -> list), episodic returns."""
     rng = np.random.default_rng(seed)
     n_actions = world.n_actions
-    tau = f.hrz_inner + delta
-    steps = f.hrz - 1 if config.episode_length == "horizon" else f.H + f.hrz_inner
+    upper = 0.0
+    if config.optimistic:  # an upper bound of the return: steps x the largest step reward
+        h, inner = f.require_fragment().hrz_inner, f.require_fragment().inner_expanded
+        for w in reachable_windows(world, h):
+            trace = {s: world.labels[list(w), j] for j, s in enumerate(world.signals)}
+            rb = 1.0 if stlc.satisfied(inner, trace) else -1.0
+            rho = stlc.robustness(inner, trace)
+            r = value_reward(f, problem, beta, config.rewards, bounds, rb, rho)
+            if math.isfinite(r):
+                upper = max(upper, r)
+    tau = f.require_fragment().hrz_inner + delta
+    frag = f.require_fragment()
+    steps = f.hrz - 1 if config.episode_length == "horizon" else frag.H + frag.hrz_inner
     alpha_decay, eps_decay = config.decays()
     alpha, eps = config.alpha0, config.epsilon
     q: dict[tuple[int, ...], list[float]] = {}
@@ -85,7 +100,7 @@ def reference_train(world, f, problem, delta, beta, config: QLearningConfig, see
             alpha = max(alpha * alpha_decay, config.alpha_min)
             eps = max(eps * eps_decay, config.epsilon_min)
         window = (world.start,) * tau
-        q.setdefault(window, [0.0] * n_actions)
+        q.setdefault(window, [upper * steps] * n_actions)
         total = 0.0
         trail = []
         for step in range(steps):
@@ -104,7 +119,7 @@ def reference_train(world, f, problem, delta, beta, config: QLearningConfig, see
                 a = pool[int(rng.random() * len(pool))]
             node = successor(world, window[-1], a, rng.random())
             nxt = (*window[1:], node)
-            q.setdefault(nxt, [0.0] * n_actions)
+            q.setdefault(nxt, [upper * steps] * n_actions)
             r = window_reward(world, f, problem, delta, beta, config.rewards, bounds, nxt)
             total += r
             last = step == steps - 1 and not config.bootstrap_last
@@ -150,8 +165,8 @@ def reachable_windows(world: World, length: int) -> set[tuple[int, ...]]:
 def rho_bounds(world: World, f) -> tuple[float, float]:
     """The range of phi's rho over the reachable windows of hrz(phi) nodes."""
     values = []
-    for w in reachable_windows(world, f.hrz_inner):
+    for w in reachable_windows(world, f.require_fragment().hrz_inner):
         trace = {s: world.labels[list(w), j] for j, s in enumerate(world.signals)}
-        values.append(stlc.robustness(f.inner_expanded, trace))
+        values.append(stlc.robustness(f.require_fragment().inner_expanded, trace))
     finite = [v for v in values if math.isfinite(v)]
     return (min(finite), max(finite)) if finite else (0.0, 0.0)

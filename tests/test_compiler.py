@@ -12,12 +12,12 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.syntax.horizon import hrz
 from stlc.compiler.emit import checksum, emit_plugin
+from stlc.compiler.exact import ProductTracker, compile_exact
 from stlc.compiler.plugin import load_plugin, write_plugin
-from stlc.compiler.exact import OnlineMonitor, compile_exact
 from stlc.compiler.reward import compile_reward
 from stlc.errors import FragmentError, PluginError, StlcError
+from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import to_text
 from tests import reference as ref
 
@@ -51,7 +51,7 @@ def fragment_and_windows(draw):
     phi = draw(sst.fragment_formulas(("x", "y"), max_leaves=4, max_bound=3, constants=False))
     delta = draw(st.integers(0, 3))
     f = stlc.loads_spec(f"signal x in [-4, 4], y in [-4, 4]\nspec s := {to_text(phi)}").select()
-    tau = f.hrz_inner + delta
+    tau = f.require_fragment().hrz_inner + delta
     m = max(len(f.signals), 1)
     values = st.lists(st.integers(-16, 16), min_size=tau * m, max_size=tau * m)
     windows = draw(st.lists(values, min_size=1, max_size=4))
@@ -71,8 +71,9 @@ def test_compiled_plugin_and_literal_rewards_agree(tmp_path_factory, case, probl
     assert np.array_equal(raw.rb_batch(w), plugin.rb_batch(w))
     assert np.array_equal(raw.rho_delayed_batch(w), plugin.rho_delayed_batch(w))
     for k in range(w.shape[0]):
-        subs = sub_windows(w[k], f.signals, f.hrz_inner, delta)
-        expected = literal_reward(f.inner_expanded, f.outer, problem, subs, beta)
+        subs = sub_windows(w[k], f.signals, f.require_fragment().hrz_inner, delta)
+        frag = f.require_fragment()
+        expected = literal_reward(frag.inner_expanded, frag.outer, problem, subs, beta)
         # math.exp and np.exp may differ in the last unit; the two stlc paths agree exactly
         assert math.isclose(ours[k], expected, rel_tol=1e-12) or ours[k] == expected
 
@@ -82,9 +83,9 @@ def test_rb_and_rho_delayed_agree_with_semantics_on_delayed_windows(case):
     f, delta, w = case
     r = compile_reward(f, "2A", delta, normalize="none")
     for k in range(w.shape[0]):
-        subs = sub_windows(w[k], f.signals, f.hrz_inner, delta)
-        rho = [stlc.robustness(f.inner_expanded, s) for s in subs]
-        sat = [stlc.satisfied(f.inner_expanded, s) for s in subs]
+        subs = sub_windows(w[k], f.signals, f.require_fragment().hrz_inner, delta)
+        rho = [stlc.robustness(f.require_fragment().inner_expanded, s) for s in subs]
+        sat = [stlc.satisfied(f.require_fragment().inner_expanded, s) for s in subs]
         assert r.rho_delayed_batch(w)[k] == min(rho)
         assert r.rb_batch(w)[k] == int(all(sat))
 
@@ -95,7 +96,8 @@ def test_normalisation_is_a_positive_scale_of_the_paper_reward(case, problem):
     raw = compile_reward(f, problem, delta, beta=2.0, normalize="none")
     norm = compile_reward(f, problem, delta, beta=2.0, normalize="shift")
     r_raw, r_norm = raw.reward_batch(w), norm.reward_batch(w)
-    scale = math.exp(-2.0 * norm.offset) if f.outer == "F" else math.exp(2.0 * norm.offset)
+    outer = f.require_fragment().outer
+    scale = math.exp(-2.0 * norm.offset) if outer == "F" else math.exp(2.0 * norm.offset)
     assert np.allclose(r_norm, r_raw * scale, rtol=1e-12, atol=0)
     assert np.all(np.abs(r_norm) <= 1.0) and np.all(r_norm != 0)
 
@@ -209,35 +211,10 @@ spec print_ := G[0,3) (eval_ | exec_ >= 123456789.123456789)
 '''
 
 # every function the emitted module may call: stlc's kernels and runtime, numpy, builtins
-_ALLOWED_FUNCTIONS = {
-    "window_max",
-    "window_min",
-    "until",
-    "atom",
-    "compare",
-    "iff",
-    "exp_reward",
-    "check_windows",
-    "by_delay",
-    "reward_argument",
-    "hold_shift",
-    "_running",
-    "_until_join",
-    "reward_batch",
-    "rb_batch",
-    "rho_delayed_batch",
-    "_single",
-    "ValueError",
-    "float",
-    "int",
-    "len",
-    "range",
-    "zip",
-    "phi",
-    "ufunc",
-    "_HOLDS",
-    "_scan",
-}
+#: Builtins a plug-in may call; everything else it calls must be a function it defines itself,
+#: a parameter holding one (the formula function `phi`, a numpy ufunc), or numpy.
+_BUILTINS = {"ValueError", "float", "int", "len", "range", "zip"}
+_PARAMETERS = {"phi", "ufunc"}
 _ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate", "append"}
 
 
@@ -251,6 +228,9 @@ def test_attack_spec_compiles_to_a_module_that_only_computes_rewards(tmp_path):
     assert imported == ["Any", "Callable", "NDArray", "math", "numpy"]
     names = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
     assert not names & {"__import__", "os_system", "exec_", "eval_", "print_", "os", "exec", "eval"}
+    defined = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    interface = {"reward", "reward_batch", "rb", "rb_batch", "rho_delayed", "rho_delayed_batch"}
+    assert interface <= defined
     for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
         f = call.func
         if isinstance(f, ast.Attribute):
@@ -259,7 +239,8 @@ def test_attack_spec_compiles_to_a_module_that_only_computes_rewards(tmp_path):
         elif isinstance(f, ast.Subscript):
             assert ast.unparse(f) == "_HOLDS[op]"
         else:
-            assert isinstance(f, ast.Name) and f.id in _ALLOWED_FUNCTIONS, ast.unparse(f)
+            allowed = defined | _BUILTINS | _PARAMETERS
+            assert isinstance(f, ast.Name) and f.id in allowed, ast.unparse(f)
     assert "1e-300" in source and "123456789.12345679" in source  # exact float literals
     path = write_plugin(r, tmp_path / "attack.py")
     plugin = load_plugin(path)
@@ -326,10 +307,10 @@ def fragment_and_trace(draw):
 
 
 def _run_monitor(objective, trace):
-    mon = OnlineMonitor(objective)
+    mon = ProductTracker(objective)
     for k in range(len(next(iter(trace.values())))):
         mon.push({name: trace[name][k] for name in objective.signals})
-    return float(mon.value()[0])
+    return mon.value()
 
 
 @given(fragment_and_trace())
@@ -356,12 +337,12 @@ def test_proposition_1_fails_for_eventually():
 
 
 def test_online_monitor_errors():
-    mon = OnlineMonitor(compile_exact(PATROL, "2", 1))
+    mon = ProductTracker(compile_exact(PATROL, "2", 1))
     with pytest.raises(StlcError, match="known after 14 samples"):
         mon.value()
     for _ in range(14):
         mon.push({"x": 2.5, "y": 2.5})
-    assert mon.value().tolist() == [-0.5]
+    assert mon.value() == -0.5
     with pytest.raises(StlcError, match="one more"):
         mon.push({"x": 2.5, "y": 2.5})
     with pytest.raises(StlcError, match="1 or 2"):

@@ -11,7 +11,6 @@ import pytest
 
 import stlc
 from stlc.cli import main
-from stlc.compiler.exact import compile_exact
 from stlc.errors import ConfigError
 from stlc.experiments.config import load_config
 from stlc.experiments.reproduce import labels, reproduce
@@ -22,11 +21,9 @@ from stlc.learn.config import QLearningConfig
 from stlc.learn.evaluate import evaluate, exact_value, rollouts
 from stlc.learn.mdp import build_mdp
 from stlc.learn.optimum import optimum, optimum_value
-from stlc.learn.product import chain_value, optimal_values, product_tables
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import train
-from stlc.learn.tables import build_window_tables
-from stlc.learn.windows import digits, phi_windows
+from stlc.learn.windows import digits, encode, phi_windows
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import no_slip, uniform_slip
 from tests.reference import delayed
@@ -77,26 +74,59 @@ def test_dp_optimum_equals_brute_force_expectimax(name, problem, delta):
     )
 
 
-def test_dp_optimal_policy_scores_its_value_exactly_and_when_sampled():
-    world = grid_world(4, (2, 2))
-    f = stlc.load_spec("specs/patrol.stl").select()
-    objective = compile_exact(f, "1", 1)
-    base = build_window_tables(world, objective.hrz_inner, objective.last, timed=True)
-    tables = product_tables(base, world, objective)
-    values, policy = optimal_values(tables)
-    assert np.isclose(chain_value(tables, policy), values[0])
-    rng = np.random.default_rng(1)
-    s = np.zeros(4000, dtype=np.int64)
-    path = [base.newest[tables.base_state[s]]]
-    cum = np.cumsum(tables.prob, axis=2)
-    for _ in range(tables.horizon):
-        c = cum[s, policy[s]]
-        j = np.sum(rng.random(len(s))[:, None] * c[:, -1:] >= c, axis=1)
-        s = tables.next_state[s, policy[s], j]
-        path.append(base.newest[tables.base_state[s]])
-    trace = world.trace(np.stack(path, axis=1))
-    sampled = np.mean(stlc.semantics.api.temporal_robustness_batch(f, trace) >= 1)
-    assert abs(sampled - values[0]) < 4 * np.sqrt(values[0] * (1 - values[0]) / 4000)
+DELIVER = stlc.loads_spec(
+    "signal x in [0, 3], y in [0, 2]\npred A := 0 < x < 1 & 1 < y < 2\n"
+    "pred B := 2 < x < 3 & 0 < y < 1\nspec d := F[0,4) (A & F[0,3) B)\n"
+)["d"]
+
+
+@pytest.mark.parametrize(("problem", "delta"), [("1", 1), ("2", 1), ("1", 0)])
+def test_dp_over_merged_windows_equals_brute_force(problem, delta):
+    world = grid_world(3, (1, 0), uniform_slip(0.2), obstacles=[(0, 2), (1, 2), (2, 2)])
+    assert np.isclose(
+        optimum_value(world, DELIVER, problem, delta), brute_force(world, DELIVER, problem, delta)
+    )
+
+
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+def test_the_window_quotient_moves_like_the_windows(problem):
+    world = grid_world(5, (2, 0), obstacles=[(1, 2), (3, 2)])
+    f = stlc.loads_spec(
+        "signal x in [0, 5], y in [0, 5]\npred A := 0 < x < 1 & 4 < y < 5\n"
+        "pred B := 4 < x < 5 & 0 < y < 1\nspec d := F[0,16) (A & F[0,5) B)\n"
+    )["d"]
+    mdp = build_mdp(world, f, problem, 2, "product")
+    q = mdp.quotient
+    assert q.n_classes < q.n_windows / 8  # it merges: 5173 windows of 4 nodes
+    h, w = mdp.hrz_inner, mdp.windows
+    rng = np.random.default_rng(0)
+    bits = q.code_bits - (q.n_classes - 1).bit_length()
+    for _ in range(200):
+        nodes, code = [world.start] * h, q.start
+        for _ in range(12):
+            u = nodes[-1]
+            x = int(rng.choice(world.successors[u][world.successors[u] >= 0]))
+            j = q.position[u, x]
+            mid, code = q.mids[code >> bits, j], q.trans[code >> bits, j]
+            nodes.append(x)
+            window = np.searchsorted(w.codes, encode(np.array([nodes[-h:]]), world.n_nodes))
+            assert mid == w.ids[window[0]] + 1
+            assert code & ((1 << bits) - 1) == x
+
+
+def test_dp_over_classes_equals_dp_over_raw_windows(monkeypatch):
+    world = grid_world(4, (0, 0), obstacles=[(1, 1)])
+    f = stlc.loads_spec(
+        "signal x in [0, 4], y in [0, 4]\npred A := 0 < x < 1 & 3 < y < 4\n"
+        "pred B := 3 < x < 4 & 0 < y < 1\nspec d := F[0,6) (A & F[0,3) B)\n"
+    )["d"]
+    merged = [optimum_value(world, f, p, 1) for p in ("1", "2")]
+    import stlc.learn.quotient as Q
+
+    monkeypatch.setattr(Q, "_refine", lambda node, mids, nxt: np.arange(len(node)))
+    raw = [optimum_value(world, f, p, 1) for p in ("1", "2")]
+    assert np.allclose(merged, raw)
+    assert build_mdp(world, f, "2A", 1, "product").quotient.n_classes > 50  # no merging
 
 
 def test_case_study_optima_are_stable():
@@ -138,14 +168,15 @@ def test_exact_value_of_a_learned_policy_matches_sampling(state, protocol, probl
 def test_phi_windows_are_the_reachable_windows_with_their_values():
     world = grid_world(4, (2, 2), obstacles=[(0, 0)])
     f = stlc.load_spec("specs/patrol.stl").select()
-    windows = phi_windows(world, f.inner_expanded, f.signals, f.hrz_inner, boolean=False)
-    expected = reachable(world, f.hrz_inner)
+    frag = f.require_fragment()
+    windows = phi_windows(world, frag.inner_expanded, f.signals, frag.hrz_inner, boolean=False)
+    expected = reachable(world, f.require_fragment().hrz_inner)
     assert windows.count == len(expected)
-    nodes = digits(windows.codes, world.n_nodes, f.hrz_inner)
+    nodes = digits(windows.codes, world.n_nodes, f.require_fragment().hrz_inner)
     assert {tuple(w) for w in nodes.tolist()} == expected
     for w, i in zip(nodes[::37].tolist(), windows.ids[::37], strict=True):
         trace = {s: world.labels[w, j] for j, s in enumerate(world.signals)}
-        assert windows.values[i] == stlc.robustness(f.inner_expanded, trace)
+        assert windows.values[i] == stlc.robustness(f.require_fragment().inner_expanded, trace)
 
 
 def test_seeded_training_is_repeatable_bit_for_bit():

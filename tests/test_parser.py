@@ -1,7 +1,10 @@
 """Parser: golden parses for every construct, precedence, located errors, round trip, fuzz."""
 
 import contextlib
+import math
+import time
 
+import lark
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -9,7 +12,8 @@ from hypothesis import strategies as st
 from stlc import strategies as sst
 from stlc.errors import SpecSyntaxError, StlcError
 from stlc.syntax import ast as A
-from stlc.syntax.parser import MAX_DEPTH, parse, parse_module
+from stlc.syntax import parser
+from stlc.syntax.parser import MAX_BOUND, MAX_DEPTH, parse, parse_module
 from stlc.syntax.printer import to_text
 
 a, b, c, d = (A.Atom(n) for n in "abcd")
@@ -156,14 +160,182 @@ def test_parse_rejects_declarations():
         parse("signal x\nspec s := x > 1")
 
 
-def test_deep_nesting_is_a_clear_error_or_works():
-    deep_parens = "(" * 5000 + "a" + ")" * 5000
-    assert parse(deep_parens) == a  # parentheses alone add no depth
-    for text in ("!" * 5000 + "a", " & ".join(["a"] * 5000), "F[0,1) " * 3000 + "a"):
-        with pytest.raises(SpecSyntaxError, match="nested too deeply"):
-            parse(text)
-    ok = "!" * (MAX_DEPTH - 1) + "a"
-    assert A.depth(parse(ok)) == MAX_DEPTH
+def _spine(phi, kind):
+    """The operands of a left-nested chain of `kind`, counted without recursion."""
+    count = 1
+    while isinstance(phi, kind):
+        count, phi = count + 1, phi.left
+    return count
+
+
+@pytest.mark.parametrize(("op", "kind"), [("&", A.And), ("|", A.Or), ("and", A.And)])
+def test_issue_13_6_long_flat_chains_are_one_level(op, kind):
+    text = f" {op} ".join(f"p{k}" for k in range(5000))
+    best = math.inf
+    for _ in range(2):  # the best of two runs, so that a busy machine does not fail the test
+        start = time.perf_counter()
+        phi = parse(text)
+        best = min(best, time.perf_counter() - start)
+    assert _spine(phi, kind) == 5000
+    assert phi.right == A.Atom("p4999")
+    assert best < 1.0, f"5000 operands took {best:.2f} s"
+
+
+DEEP = [
+    ("!" * 5000 + "a", 1, 4701),  # the innermost node more than 300 levels deep
+    ("F[0,1) " * 5000 + "a", 1, 32901),
+    ("a & (" * 5000 + "a" + ")" * 5000, 1, 23503),  # a right operand is a level of its own
+    ("a | (" * 5000 + "a" + ")" * 5000, 1, 23503),
+    ("-" * 5000 + "x > 0", 1, 4701),  # arithmetic counts too
+    ("x" + " - x" * 400 + " > 0", 1, 1),  # a chain of - is not a chain of & or |
+    ("\n" * 3 + "!" * 400 + "a", 4, 101),
+]
+
+
+@pytest.mark.parametrize(("text", "line", "column"), DEEP)
+def test_deep_nesting_is_a_located_error(text, line, column):
+    with pytest.raises(SpecSyntaxError, match="nested too deeply") as info:
+        parse(text, "deep.stl")
+    err = info.value
+    assert err.message == f"formula nested too deeply (more than {MAX_DEPTH} levels)"
+    assert err.hint == "split it into named predicates (pred NAME := ...)"
+    where = (err.location.filename, err.location.line, err.location.column)
+    assert where == ("deep.stl", line, column)
+
+
+def test_depth_limit_is_exact_and_parentheses_add_nothing():
+    assert parse("(" * 5000 + "a" + ")" * 5000) == a
+    assert _spine(parse("(" * 2000 + "a & b" + ") & c" * 2000), A.And) == 2002
+    deepest = parse("!" * (MAX_DEPTH - 1) + "a")  # an atom is one level, each ! one more
+    assert sum(isinstance(node, A.Not) for node in A.walk(deepest)) == MAX_DEPTH - 1
+    with pytest.raises(SpecSyntaxError, match="nested too deeply"):
+        parse("!" * MAX_DEPTH + "a")
+    # a flat chain of 5000 conjuncts, each 298 levels deep, is 299 levels: fine
+    assert parse(" & ".join(["!" * (MAX_DEPTH - 2) + "a"] * 20)).right == deepest.arg
+    with pytest.raises(SpecSyntaxError, match="nested too deeply"):
+        parse(" & ".join(["!" * (MAX_DEPTH - 1) + "a"] * 20))
+    with pytest.raises(SpecSyntaxError, match="nested too deeply") as info:
+        parse_module("pred P := " + "!" * 400 + "a\nspec s := F[0,2) P")
+    assert info.value.location.line == 1
+
+
+# ---------------------------------------------------------------- interval bounds (issue 9.11)
+
+
+def test_issue_9_11_interval_bounds_are_exact_integers():
+    big = parse(f"F[0,{MAX_BOUND}) a").interval
+    assert (big.start, big.end) == (0, MAX_BOUND)
+    assert type(big.start) is int and type(big.end) is int
+    closed = parse(f"G[{MAX_BOUND - 1},{MAX_BOUND}] a").interval
+    assert (closed.start, closed.end) == (MAX_BOUND - 1, MAX_BOUND + 1)
+    assert parse("F[007,010) a").interval == A.Interval(7, 10)
+    assert parse("F[-0,2) a").interval == A.Interval(0, 2)
+    assert parse("a U[0,3] b").interval == A.Interval(0, 4)
+
+
+BOUND_ERRORS = [
+    ("F[0,9007199254740993) a", 5, "interval bound 9007199254740993 is too large", "MAX_BOUND"),
+    (f"F[0,{MAX_BOUND + 1}) a", 5, f"too large (at most {MAX_BOUND})", "count samples"),
+    (f"F[{MAX_BOUND + 1},{MAX_BOUND + 2}] a", 3, "too large", ""),
+    ("F[0," + "9" * 5000 + ") a", 5, "interval bound 999999999999999999999999 is", ""),
+    ("a U[0,1" + "0" * 30 + ") b", 7, "too large", ""),
+    ("F[0,3.0) a", 5, "interval bounds must be integers, got 3.0", "digits"),
+    ("F[0,1e2) a", 5, "interval bounds must be integers, got 1e2", "digits"),
+    ("F[0.5,2) a", 3, "interval bounds must be integers, got 0.5", "discrete"),
+    ("F[0,1e99999999999999999999) a", 5, "must be integers", ""),
+    ("F[-1e999,2) a", 3, "must be >= 0, got -1e999", ""),
+    ("F[0,-inf) a", 6, "unexpected 'inf'", "a number"),
+]
+
+
+@pytest.mark.parametrize(("text", "column", "message", "hint"), BOUND_ERRORS)
+def test_issue_9_11_bad_interval_bounds_are_located(text, column, message, hint):
+    with pytest.raises(SpecSyntaxError) as info:
+        parse(text)
+    assert message in info.value.message
+    assert hint in info.value.hint
+    assert (info.value.location.line, info.value.location.column) == (1, column)
+
+
+def test_issue_9_11_the_bound_limit_is_the_module_constant(monkeypatch):
+    monkeypatch.setattr(parser, "MAX_BOUND", 10)
+    assert parse("F[0,10] a").interval == A.Interval(0, 11)
+    with pytest.raises(SpecSyntaxError, match=r"interval bound 11 is too large \(at most 10\)"):
+        parse("F[0,11) a")
+
+
+def test_signal_ranges_stay_floats():
+    (s,) = parse_module("signal x in [-1.5, 2.5e1]").signals
+    assert (s.low, s.high) == (-1.5, 25.0)
+    for text, message in [
+        ("signal x in [0, 1e999]", "number 1e999 is too large"),
+        ("signal x in [-1e999, 0]", "number -1e999 is too large"),
+        ("signal x in [0, inf]", "infinite bound"),
+    ]:
+        with pytest.raises(SpecSyntaxError, match=message):
+            parse_module(text)
+
+
+# ---------------------------------------------------------------- a line that starts with '-'
+
+
+MINUS_ERRORS = [
+    ("pred P := x > 0\n-x > 1", 2, 1, "pred 'P'"),
+    ("spec s := x > 0\n-x > 1", 2, 1, "spec 's'"),
+    ("signal x\nspec s := G[0,2) x\n    - 1 > 0", 3, 5, "spec 's'"),
+    ("pred P := x > 0\nspec s := F[0,2) P # comment\n-x > 1", 3, 1, "spec 's'"),
+    ("spec s := (b\n - c > 0) & d\n - 1 > 0", 3, 2, "spec 's'"),  # the one outside ( )
+    ("pred P := (x > 0)\n-x > 1", 2, 1, "pred 'P'"),  # before "a formula cannot be a number"
+    ("pred P := x\n-y\n-z > 0", 2, 1, "pred 'P'"),  # the first of them
+]
+
+
+@pytest.mark.parametrize(("text", "line", "column", "name"), MINUS_ERRORS)
+def test_issue_9_15_a_line_starting_with_minus_after_a_declaration(text, line, column, name):
+    with pytest.raises(SpecSyntaxError) as info:
+        parse_module(text, "spec.stl")
+    err = info.value
+    assert err.message == f"this '-' starts a line, so it continues the {name} above"
+    assert "parenthesise" in err.hint
+    assert (err.location.line, err.location.column) == (line, column)
+    assert err.format().splitlines()[2].index("^") == column - 1 + 4
+
+
+def test_issue_9_15_formulas_broken_across_lines_still_parse():
+    fa, fb = A.Eventually(I03, a), A.Eventually(I03, b)
+    m = parse_module("spec s := F[0,3) a\n    & F[0,3) b\n    | c")
+    assert m.definitions[0].body == A.Or(A.And(fa, fb), c)
+    split = parse_module("spec s := G[0,3) (x\n   - y > 0)\nspec t := x -\n  y > 0")
+    difference = A.Compare((A.BinOp("-", x, y), num(0)), (">",))
+    assert [dd.body for dd in split.definitions] == [A.Always(I03, difference), difference]
+    # a new formula starting with '-' is written in parentheses
+    bare = parse_module("pred P := x > 0\n(-x > 1)").bare
+    assert bare == A.Compare((A.Neg(x), num(1)), (">",))
+    assert parse_module("pred P := x > 0\n(-x) > 1").bare == bare
+    # a bare formula alone has nothing to be confused with: it is one formula
+    assert parse("x > 0\n-x > 1") == A.Compare((x, A.BinOp("-", num(0), x), num(1)), (">", ">"))
+    assert parse("a &\n -x > 1").right == A.Compare((A.Neg(x), num(1)), (">",))
+
+
+# ---------------------------------------------------------------- lark stays inside
+
+
+def test_lark_exceptions_never_escape():
+    for text in ["x + 1", "F[0,inf) a", "F[3,1) a", "spec s := a\nb", "a @", "F[0,"]:
+        with pytest.raises(SpecSyntaxError) as info:
+            parse_module(text)
+        assert type(info.value) is SpecSyntaxError
+        assert not isinstance(info.value, lark.exceptions.LarkError)
+        assert info.value.__cause__ is None and info.value.__suppress_context__
+
+
+def test_source_lines_are_counted_like_lark():
+    """A form feed is white space to the grammar, not a line break: the caret line is right."""
+    text = "a\x0c& b @\r\nc"
+    with pytest.raises(SpecSyntaxError) as info:
+        parse_module(text)
+    assert (info.value.location.line, info.value.location.column) == (1, 7)
+    assert info.value.location.source_line == "a\x0c& b @"
 
 
 def test_long_lines_are_shown_around_the_caret():

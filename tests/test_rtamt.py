@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.syntax.horizon import hrz
 from stlc.syntax import ast as A
+from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import number_text
 
 rtamt = pytest.importorskip("rtamt")

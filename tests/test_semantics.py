@@ -9,10 +9,10 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.syntax.horizon import hrz
 from stlc.errors import StlcError, TraceError
 from stlc.semantics.api import satisfied_signal
 from stlc.syntax import ast as A
+from stlc.syntax.horizon import hrz
 from tests import reference as ref
 
 X = {"x": np.array([3, 1, 4, 1, 5, 9, 2, 6], dtype=float)}  # rho(x > 2) = [1,-1,2,-1,3,7,0,4]
@@ -34,12 +34,76 @@ GOLDEN = [
     ("2 * x - 1 > 5", [0, -4, 2, -4, 4, 12, -2, 6]),
     ("true", [math.inf] * 8),
     ("false", [-math.inf] * 8),
+    # issue 10.9: rows for what only the properties caught. Over X:
+    #   a = rho(x > 2) = x - 2 = [1, -1, 2, -1, 3, 7, 0, 4]
+    #   b = rho(x < 5) = 5 - x = [2, 4, 1, 4, 0, -4, 3, -1]
+    #   c = rho(x > 4) = x - 4 = [-1, -3, 0, -3, 1, 5, -2, 2]
+    #   d = rho(x > 5) = x - 5 = [-2, -4, -1, -4, 0, 4, -3, 1]
+    #   e = rho(x < 2) = 2 - x = [-1, 1, -2, 1, -3, -7, 0, -4]
+    # the >= margin is lhs - rhs like >, the <= margin rhs - lhs like <
+    ("x >= 2", [1, -1, 2, -1, 3, 7, 0, 4]),
+    ("x <= 2", [-1, 1, -2, 1, -3, -7, 0, -4]),
+    ("5 >= x", [2, 4, 1, 4, 0, -4, 3, -1]),  # = b
+    # iff = max(min(p, q), min(-p, -q)); with p = a, q = b:
+    #   t0 max(min(1, 2), min(-1, -2)) = 1   t1 max(-1, -4) = -1   t2 max(1, -2) = 1
+    #   t4 max(min(3, 0), min(-3, 0)) = 0    t5 max(-4, -7) = -4   t7 max(-1, -4) = -1
+    ("x > 2 <-> x < 5", [1, -1, 1, -1, 0, -4, 0, -1]),
+    # here both sides are often false, so min(-p, -q) decides; with p = d, q = e:
+    #   t0 max(min(-2, -1), min(2, 1)) = 1   t1 max(-4, min(4, -1)) = -1   t2 max(-2, 1) = 1
+    #   t4 max(min(0, -3), min(0, 3)) = 0    t5 max(-7, min(-4, 7)) = -4   t7 max(-4, -1) = -1
+    ("x > 5 <-> x < 2", [1, -1, 1, -1, 0, -4, 0, -1]),
+    # l U[s,e) r = max over t' in [t+s, t+e) of min(r(t'), min of l over [t, t')): strict, the
+    # left side is not needed at t' itself. l = b, r = c, [0,3):
+    #   t0 max(c0=-1, min(c1=-3, b0), min(c2=0, b0..b1=2)) = 0
+    #   t2 max(c2=0, min(c3=-3, b2), min(c4=1, b2..b3=1)) = 1
+    #   t5 max(c5=5, ...) = 5: x = 9 fails x < 5, but the left side is not read at t' = t
+    #   t6 max(c6=-2, min(c7=2, b6=3), min(c7=2 held, b6..b7=-1)) = 2
+    ("(x < 5) U[0,3) (x > 4)", [0, 0, 1, 1, 1, 5, 2, 2]),
+    # with s = 2 the left side must hold from t on, not from t + 2:
+    #   t1 max(min(c3=-3, ...), min(c4=1, b1..b3=1)) = 1
+    #   t2 max(min(c4=1, b2..b3=1), min(c5=5, b2..b4=0)) = 1
+    #   t4 max(min(c6=-2, b4..b5=-4), min(c7=2, b4..b6=-4)) = -4: b5 = -4 blocks c7
+    #   t6 max(min(c8=2 held, b6..b7=-1), min(c9=2, b6..b8=-1)) = -1
+    ("(x < 5) U[2,4) (x > 4)", [0, 1, 1, 0, -4, -4, -1, -1]),
+    # a window of 4 is joined from two of 2: the second half's left side is b over [t+2, t')
+    # and the first half's must cover b(t), b(t+1). With r = rho(x > 8) = [-5,-7,-4,-7,-3,1,-6,-2]:
+    #   t3 max(r3=-7, min(r4=-3, b3=4), min(r5=1, b3..b4=0), min(r6=-6, ...)) = 0, not 1
+    #   t2 max(r2=-4, min(r3, b2), min(r4=-3, b2..b3=1), min(r5=1, b2..b4=0)) = 0
+    ("(x < 5) U[0,4) (x > 8)", [-4, -3, 0, 0, 0, 1, -2, -2]),
 ]
 
 
 @pytest.mark.parametrize(("text", "expected"), GOLDEN)
 def test_golden_rho(text, expected):
     assert stlc.robustness_signal(text, X).tolist() == expected
+
+
+# issue 10.9: the Boolean semantics by hand, where it differs from the sign of rho. X holds
+# x = 2 at t6, where x > 2 is false but x >= 2 true (rho = 0 for both).
+GOLDEN_SAT = [
+    ("x > 2", [1, 0, 1, 0, 1, 1, 0, 1]),
+    ("x >= 2", [1, 0, 1, 0, 1, 1, 1, 1]),  # holds at equality (t6)
+    ("x <= 2", [0, 1, 0, 1, 0, 0, 1, 0]),
+    ("!(x > 2)", [0, 1, 0, 1, 0, 0, 1, 0]),  # not (x > 2) holds at x = 2, though rho = -0
+    ("!(x >= 2)", [0, 1, 0, 1, 0, 0, 0, 0]),
+    ("!!(x > 2)", [1, 0, 1, 0, 1, 1, 0, 1]),
+    ("!(x > 2 & x < 5)", [0, 1, 0, 1, 1, 1, 1, 1]),  # t4: x = 5 fails x < 5; t6 fails x > 2
+    ("!F[0,2) (x > 4)", [1, 1, 1, 0, 0, 0, 0, 0]),  # x > 4 at t4 (x = 5) first
+    # iff is true where both sides agree: both true at t0, t2; both false at none here
+    ("x > 2 <-> x < 5", [1, 0, 1, 0, 0, 0, 0, 0]),
+    ("x > 5 <-> x < 2", [1, 0, 1, 0, 1, 0, 1, 0]),  # both false at t0, t2, t4 (x = 5), t6
+    ("x > 2 <-> x >= 2", [1, 1, 1, 1, 1, 1, 0, 1]),  # they disagree only at x = 2
+    ("!(x > 2) <-> x >= 2", [0, 0, 0, 0, 0, 0, 1, 0]),
+    # strict until: at t5 (x = 9) x > 4 holds at t' = t, so x < 5 is not needed
+    ("(x < 5) U[0,3) (x > 4)", [0, 0, 1, 1, 1, 1, 1, 1]),
+    ("(x < 5) U[2,4) (x > 4)", [0, 1, 1, 0, 0, 0, 0, 0]),
+    ("(x < 5) U[0,4) (x > 8)", [0, 0, 0, 0, 0, 1, 0, 0]),  # x = 5 at t4 blocks t2..t4
+]
+
+
+@pytest.mark.parametrize(("text", "expected"), GOLDEN_SAT)
+def test_golden_sat(text, expected):
+    assert satisfied_signal(text, X).astype(int).tolist() == expected
 
 
 def test_golden_boolean_and_temporal_robustness():

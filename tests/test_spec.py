@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 
 import stlc
-from stlc.syntax.horizon import hrz
 from stlc.errors import FragmentError, SpecError, StlcError
+from stlc.syntax.horizon import hrz
 from stlc.syntax.parser import parse
 
 SPECS = sorted(Path(__file__).resolve().parents[1].joinpath("specs").glob("*.stl"))
@@ -38,17 +38,14 @@ def test_hrz_by_hand(text, expected):
 
 def test_case_studies_horizons_and_tau():
     reach = stlc.load_spec("specs/reach.stl")["reach"]
-    assert (reach.outer, reach.H, reach.hrz_inner, reach.hrz, reach.tau(2)) == ("F", 12, 2, 13, 4)
+    r = reach.require_fragment()
+    assert (r.outer, r.H, r.hrz_inner, reach.hrz, reach.tau(2), r.last) == ("F", 12, 2, 13, 4, 12)
     patrol = stlc.load_spec("specs/patrol.stl")["patrol"]
-    assert (patrol.outer, patrol.H, patrol.hrz_inner, patrol.hrz, patrol.tau(1)) == (
-        "G",
-        12,
-        3,
-        14,
-        4,
-    )
+    p = patrol.require_fragment()
+    assert (p.outer, p.H, p.hrz_inner, patrol.hrz, patrol.tau(1)) == ("G", 12, 3, 14, 4)
     assert patrol.signals == ("x", "y") and patrol.predicates == ("A", "B")
-    assert stlc.to_text(patrol.inner) == "F[0,3) A & F[0,3) B"
+    assert stlc.to_text(p.inner) == "F[0,3) A & F[0,3) B"
+    assert stlc.to_text(p.inner_expanded).startswith("F[0,3) (1 < x < 2")
 
 
 @pytest.mark.parametrize(
@@ -63,7 +60,7 @@ def test_case_studies_horizons_and_tau():
 )
 def test_non_fragment_formulas_are_classified(text, message, column):
     f = stlc.loads_spec(text).select()
-    assert f.outer is None
+    assert f.fragment is None
     with pytest.raises(FragmentError, match=message) as info:
         f.require_fragment()
     assert info.value.location.column == column
@@ -71,7 +68,8 @@ def test_non_fragment_formulas_are_classified(text, message, column):
 
 def test_outer_through_a_predicate():
     f = stlc.loads_spec("pred reach := F[0,10) (x > 1)\nspec s := reach").select()
-    assert (f.outer, f.H, f.hrz) == ("F", 10, 10)
+    frag = f.require_fragment()
+    assert (frag.outer, frag.H, f.hrz) == ("F", 10, 10)
 
 
 @pytest.mark.parametrize(
@@ -154,9 +152,9 @@ def test_exponential_predicate_sharing_is_refused_quickly():
     lines = ["signal x", "pred p0 := x > 0"]
     lines += [f"pred p{i} := p{i - 1} & p{i - 1}" for i in range(1, 60)]
     lines.append("spec s := F[0,2) p59")
-    with pytest.raises(SpecError, match="has 16383 nodes") as info:
+    with pytest.raises(SpecError, match="has 131071 nodes") as info:
         stlc.loads_spec("\n".join(lines))
-    assert info.value.location.line == 15
+    assert info.value.location.line == 18  # p16, the first above MAX_NODES = 100,000
 
 
 def test_long_predicate_chains_in_any_order():

@@ -30,19 +30,32 @@ def test_paper_slip_probability_and_table():
     assert np.allclose(m.sum(axis=1), 1)
 
 
+def dense_transition(w, slip):
+    """P[s, a, s'] literally: intending a executes b with slip[a, b] and moves to moves[s, b]."""
+    p = np.zeros((w.n_nodes, w.n_actions, w.n_nodes))
+    for s in range(w.n_nodes):
+        for a in range(w.n_actions):
+            for b in range(w.n_actions):
+                p[s, a, w.moves[s, b]] += slip.matrix[a, b]
+    return p
+
+
 @pytest.mark.parametrize("slip", [paper_slip(), uniform_slip(0.3), no_slip()])
 def test_transitions_are_distributions(slip):
     w = grid_world(5, (1, 1), slip, obstacles=[(2, 2)])
-    assert np.allclose(w.transition.sum(axis=2), 1.0)
     assert np.allclose(w.probabilities.sum(axis=2), 1.0)
     assert (2, 2) not in w.nodes
-    dense = np.zeros_like(w.transition)
+    dense = np.zeros((w.n_nodes, w.n_actions, w.n_nodes))
     for s in range(w.n_nodes):
         for a in range(w.n_actions):
+            listed = [j for j in w.successors[s, a] if j >= 0]
+            assert listed == sorted(set(listed))  # distinct, ascending, padding last
             for j, p in zip(w.successors[s, a], w.probabilities[s, a], strict=True):
                 if j >= 0:
+                    assert p > 0
                     dense[s, a, j] += p
-    assert np.allclose(dense, w.transition)
+    assert np.allclose(dense, dense_transition(w, slip))
+    assert np.allclose(w.cumulative[..., -1], 1.0)
 
 
 def test_moves_off_the_grid_or_into_obstacles_are_cancelled():
@@ -65,7 +78,7 @@ def test_sampled_frequencies_match_the_model():
         env.reset()
         node, *_ = env.step(np.int64(north))
         counts[int(node)] += 1
-    expected = w.transition[w.start, north]
+    expected = dense_transition(w, paper_slip())[w.start, north]
     se = np.sqrt(expected * (1 - expected) / n)
     assert np.all(np.abs(counts / n - expected) <= 5 * se + 1e-12)
 

@@ -11,6 +11,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from stlc.compiler.runtime import reward_range
+from stlc.errors import SpecError, StlcError
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
 
@@ -62,12 +64,10 @@ def rho_bounds(phi: A.Formula, ranges: Mapping[str, Bounds]) -> Bounds:
         case A.Not(arg=a):
             lo, hi = rho_bounds(a, ranges)
             return (-hi, -lo)
-        case A.And(left=l, right=r):
-            (a, b), (c, d) = rho_bounds(l, ranges), rho_bounds(r, ranges)
-            return (min(a, c), min(b, d))
-        case A.Or(left=l, right=r):
-            (a, b), (c, d) = rho_bounds(l, ranges), rho_bounds(r, ranges)
-            return (max(a, c), max(b, d))
+        case A.And() | A.Or():  # a chain: min (and) or max (or) of its operands' bounds
+            pick = min if isinstance(phi, A.And) else max
+            parts = [rho_bounds(o, ranges) for o in A.operands(phi)]
+            return (pick(p[0] for p in parts), pick(p[1] for p in parts))
         case A.Implies(left=l, right=r):
             return rho_bounds(A.Or(A.Not(l), r), ranges)
         case A.Iff(left=l, right=r):
@@ -82,41 +82,71 @@ def rho_bounds(phi: A.Formula, ranges: Mapping[str, Bounds]) -> Bounds:
     raise TypeError(phi)
 
 
-def reward_argument_bounds(f: SpecFormula, problem: str, ranges: Mapping[str, Bounds]) -> Bounds:
-    """Bounds of what the reward exponentiates: rb in {0, 1} (1A) or min_d rho of phi (2A)."""
+def argument_bounds(f: SpecFormula, problem: str, ranges: Mapping[str, Bounds]) -> Bounds:
+    """Bounds of what the reward exponentiates: rb in {0, 1} (1A) or min_d rho of phi (2A);
+    bounds that come out undefined (inf - inf in the interval arithmetic) are an error at the
+    formula."""
     if problem == "1A":
         return (0.0, 1.0)
-    assert f.inner_expanded is not None
-    lo, hi = rho_bounds(f.inner_expanded, ranges)
-    return (lo, hi)
+    lo, hi = rho_bounds(f.require_fragment().inner_expanded, ranges)
+    if math.isnan(lo) or math.isnan(hi):
+        raise SpecError(
+            f"the bounds of rho for '{f.name}' are undefined (inf - inf): the declared signal "
+            "ranges are too large for its arithmetic",
+            f.location,
+            hint="declare tighter signal ranges, or give the bounds: --rho-bounds LOW HIGH",
+        )
+    return lo, hi
 
 
-def step_reward_range(outer: str, beta: float, lo: float, hi: float, normalized: bool) -> Bounds:
-    """The range of sign * exp(sign * beta * (x - offset)) for x in [lo, hi]."""
-    sign = 1.0 if outer == "F" else -1.0
-    offset = (hi if outer == "F" else lo) if normalized else 0.0
-    ends = []
-    for x in (lo, hi):
-        exponent = sign * beta * (x - offset)
-        if math.isnan(exponent):  # inf - inf: an unbounded argument without normalisation
-            exponent = math.inf if x == hi else -math.inf
-        ends.append(sign * (math.exp(exponent) if exponent < 709 else math.inf))
-    return (min(ends), max(ends))
+NORMALIZATIONS = ("auto", "shift", "none")
+
+
+def normalization_for(lo: float, hi: float, requested: str) -> str:
+    """The normalisation used: `auto` is `shift` when both bounds are finite, else `none`."""
+    if requested not in NORMALIZATIONS:
+        raise StlcError(f"normalize must be one of {', '.join(NORMALIZATIONS)}, got {requested!r}")
+    finite = math.isfinite(lo) and math.isfinite(hi)
+    if requested == "auto":
+        return "shift" if finite else "none"
+    if requested == "shift" and not finite:
+        raise StlcError(
+            f"normalize='shift' needs finite bounds of rho, got [{lo}, {hi}]",
+            hint="declare signal ranges (signal x in [0, 6]) or pass rho_bounds=(low, high)",
+        )
+    return requested
+
+
+def check_bounds(bounds: Mapping[str, Any], what: str) -> dict[str, Bounds]:
+    """User-given (low, high) pairs as floats, each a pair of numbers with low <= high."""
+    if not isinstance(bounds, Mapping):
+        raise StlcError(f"{what} must map names to (low, high), got {type(bounds).__name__}")
+    out: dict[str, Bounds] = {}
+    for name, pair in bounds.items():
+        try:
+            lo, hi = (float(v) for v in pair)
+            if isinstance(pair, str) or any(isinstance(v, bool | str) for v in pair):
+                raise TypeError
+        except (TypeError, ValueError):
+            raise StlcError(f"{what}: {name!r} needs (low, high) numbers, got {pair!r}") from None
+        if not lo <= hi:  # also refuses NaN
+            raise StlcError(f"{what}: {name!r} needs low <= high, got [{lo}, {hi}]")
+        out[str(name)] = (lo, hi)
+    return out
 
 
 def reward_ranges(
     f: SpecFormula, delta: int, beta: float, ranges: Mapping[str, Bounds] | None = None
 ) -> dict[str, Any]:
     """Per-step reward ranges of Problems 1A and 2A, as `stlc check --delta` reports them."""
-    from stlc.compiler.reward import normalization_for
-
-    f.require_fragment()
-    assert f.outer is not None
+    fragment = f.require_fragment()
+    fragment.tau(delta)
     out: dict[str, Any] = {}
     for problem in ("1A", "2A"):
-        lo, hi = reward_argument_bounds(f, problem, ranges if ranges is not None else {})
+        lo, hi = argument_bounds(f, problem, ranges if ranges is not None else {})
         norm = normalization_for(lo, hi, "auto")
-        r_lo, r_hi = step_reward_range(f.outer, beta, lo, hi, norm == "shift")
+        offset = (hi if fragment.outer == "F" else lo) if norm == "shift" else 0.0
+        r_lo, r_hi = reward_range(problem, fragment.outer, beta, lo, hi, offset)
         out[problem] = {
             "low": r_lo,
             "high": r_hi,

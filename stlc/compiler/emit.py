@@ -30,21 +30,19 @@ _INTERFACE = '''
 def reward_batch(windows):
     """Step rewards of windows shaped (n, TAU, len(SIGNALS)), newest sample last."""
     w = check_windows(windows, TAU, len(SIGNALS))
-    x = reward_argument(_phi, w, PROBLEM, TAU, HRZ_INNER, DELTA, RHO_LOW, RHO_HIGH)
-    return exp_reward(x, OUTER, BETA, OFFSET)
+    x = argument_values(_phi, w, PROBLEM, TAU, HRZ_INNER, DELTA)
+    return step_rewards(x, PROBLEM, OUTER, BETA, RHO_LOW, RHO_HIGH, OFFSET)
 
 
 def rb_batch(windows):
     """Definition 4 of the paper: 1 if phi holds for every delay d = 0..DELTA, else 0."""
-    w = check_windows(windows, TAU, len(SIGNALS))
-    sat = by_delay(_phi, w, TAU, HRZ_INNER, DELTA, True) > 0
-    return np.all(sat, axis=1).astype(np.int64)
+    return rb_values(_phi, check_windows(windows, TAU, len(SIGNALS)), TAU, HRZ_INNER, DELTA)
 
 
 def rho_delayed_batch(windows):
     """min over d = 0..DELTA of rho(phi) on the window ending d samples before the newest."""
     w = check_windows(windows, TAU, len(SIGNALS))
-    return np.min(by_delay(_phi, w, TAU, HRZ_INNER, DELTA, False), axis=1)
+    return rho_delayed_values(_phi, w, TAU, HRZ_INNER, DELTA)
 
 
 def _single(window):
@@ -141,10 +139,16 @@ class _FormulaCode:
                 return _call("compare", values, _literal(tuple(ops)), boolean, _name("shape"))
             case A.Not(arg=a):
                 return ast.UnaryOp(ast.USub(), _name(f(a)))
-            case A.And(left=l, right=r):
-                return _call("np", _name(f(l)), _name(f(r)), attr="minimum")
-            case A.Or(left=l, right=r):
-                return _call("np", _name(f(l)), _name(f(r)), attr="maximum")
+            case A.And() | A.Or():  # a chain, folded left to right into one accumulator
+                fold = "minimum" if isinstance(phi, A.And) else "maximum"
+                first, *rest = A.operands(phi)
+                acc = f"_c{len(self.body)}"
+                value: ast.expr = _name(f(first))
+                for operand in rest:
+                    step = _call("np", value, _name(f(operand)), attr=fold)
+                    self.body.append(ast.Assign([ast.Name(acc, ast.Store())], step))
+                    value = _name(acc)
+                return value
             case A.Implies(left=l, right=r):
                 return _call(
                     "np", ast.UnaryOp(ast.USub(), _name(f(l))), _name(f(r)), attr="maximum"

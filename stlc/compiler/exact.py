@@ -26,34 +26,26 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.compiler.reward import SpecLike, fragment
+from stlc.compiler.reward import SpecLike, compiled_from
 from stlc.errors import StlcError
+from stlc.semantics.online import Monitor
 from stlc.semantics.robustness import rho_signal, sat_signal
-from stlc.syntax import ast as A
-from stlc.syntax.printer import to_text
+from stlc.spec import Fragment, FragmentView
 
 Array = NDArray[np.float64]
 EXACT_PROBLEMS = ("1", "2")
 
 
 @dataclass(frozen=True)
-class ExactObjective:
+class ExactObjective(FragmentView):
     """Problem 1 or 2 of the paper, exactly, as a terminal reward over the product state."""
 
     problem: str
     name: str
     formula: str
-    inner: A.Formula
-    outer: str
-    H: int
-    hrz_inner: int
+    fragment: Fragment
     delta: int
     signals: tuple[str, ...]
-
-    @property
-    def last(self) -> int:
-        """T: index of the last sample the formula reads (hrz(Phi) - 1); T actions per episode."""
-        return self.H + self.hrz_inner - 2
 
     @property
     def identity(self) -> float:
@@ -99,59 +91,54 @@ def compile_exact(
     """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
     if problem not in EXACT_PROBLEMS:
         raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
-    frag = fragment(spec, delta, name)
-    return ExactObjective(
-        problem=problem,
-        name=frag.formula.name,
-        formula=to_text(frag.formula.formula),
-        inner=frag.inner,
-        outer=frag.outer,
-        H=frag.H,
-        hrz_inner=frag.hrz_inner,
-        delta=delta,
-        signals=frag.formula.signals,
-    )
+    return ExactObjective(problem=problem, **compiled_from(spec, delta, name)[1])
 
 
-class OnlineMonitor:
-    """Feeds samples one at a time (batched) and tracks the product state's M; the value of the
-    exact objective is known once the last sample (k = T) has arrived."""
+class ProductTracker:
+    """The product state of one stream, sample by sample: the step k and M_0..M_delta. The
+    value of the exact objective is known once the last sample (k = T) has arrived.
+
+    It runs on the online monitor (stlc.Monitor) of phi: the stream is fed behind h - 1
+    copies of its first sample (the hold padding before the start), so the monitor's verdict at
+    time e is phi's value on the window ending at sample e, final as soon as that sample has
+    arrived; M folds them in with the delays each window counts for."""
 
     def __init__(self, objective: ExactObjective) -> None:
         self.objective = objective
+        self._monitor = Monitor(objective.inner)
         self.k = -1
-        self.history: Array | None = None
-        self.m: Array | None = None
+        self.m: Array | None = None  # (delta + 1,) M_d: -inf (F) or +inf (G) before it starts
 
     def push(self, sample: Mapping[str, Any] | Array) -> None:
-        """Add the next sample: a mapping signal -> value(s) or an array (n, len(signals))."""
+        """Add the next sample: a mapping signal -> value, or the values in signal order."""
         obj = self.objective
-        x = _as_samples(sample, obj.signals)
-        h = obj.hrz_inner
-        if self.history is None:
-            self.history = np.repeat(x[:, None, :], h, axis=1)
-            self.m = obj.initial(obj.window_values(self.history))
-            self.k = 0
-            return
         if self.k >= obj.last:
             raise StlcError(f"the formula reads {obj.last + 1} samples; this is one more")
-        assert self.m is not None
-        self.history = np.concatenate([self.history[:, 1:, :], x[:, None, :]], axis=1)
+        row = _as_sample(sample, obj.signals)
+        if self.k < 0:
+            for _ in range(obj.hrz_inner - 1):
+                self._monitor.push(row)
+        verdicts = self._monitor.push(row)
         self.k += 1
-        self.m = obj.update(self.m, obj.window_values(self.history), self.k)
+        v = verdicts.robustness if obj.problem == "2" else np.where(verdicts.satisfied, 1.0, -1.0)
+        if self.m is None:
+            self.m = obj.initial(v[-1:])[0]
+        else:
+            self.m = obj.update(self.m[None, :], v[-1:], self.k)[0]
 
-    def value(self) -> Array:
-        """The objective of each trace in the batch; needs all T + 1 samples."""
+    def value(self) -> float:
+        """The objective of the stream; needs all T + 1 samples."""
         if self.m is None or self.k < self.objective.last:
             raise StlcError(
                 f"the objective is known after {self.objective.last + 1} samples; got {self.k + 1}"
             )
-        return self.objective.terminal(self.m)
+        return float(self.objective.terminal(self.m[None, :])[0])
 
 
-def _as_samples(sample: Mapping[str, Any] | Array, signals: tuple[str, ...]) -> Array:
+def _as_sample(sample: Mapping[str, Any] | Array, signals: tuple[str, ...]) -> dict[str, Any]:
     if isinstance(sample, Mapping):
-        cols = [np.atleast_1d(np.asarray(sample[s], dtype=np.float64)) for s in signals]
-        return np.stack(cols, axis=-1) if cols else np.zeros((1, 0))
-    x = np.asarray(sample, dtype=np.float64)
-    return x[None, :] if x.ndim == 1 else x
+        return {s: sample[s] for s in signals if s in sample}
+    x = np.asarray(sample, dtype=np.float64).reshape(-1)
+    if x.shape[0] != len(signals):
+        raise StlcError(f"a sample has {len(signals)} values ({', '.join(signals)}), got {x.size}")
+    return dict(zip(signals, x.tolist(), strict=True))

@@ -1,7 +1,16 @@
-"""Writing and loading reward plug-ins; a loaded plug-in has the interface of a `Reward`."""
+"""Writing and loading reward plug-ins; a loaded plug-in has the interface of a `Reward`.
+
+Loading a plug-in runs its code, so load only files you trust. Before anything is run, the
+source is parsed (Python's `ast`, no execution) and refused unless it has the stlc header, this
+version, a matching checksum, and only the shapes of top-level statement that `stlc compile`
+writes: the allowed imports, constants and function definitions, with no call anywhere that is
+evaluated at load time. The checksum detects damage and edits, not forgery: anyone can
+recompute a sha256.
+"""
 
 from __future__ import annotations
 
+import ast
 import math
 import types
 from dataclasses import dataclass
@@ -12,22 +21,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.compiler.emit import HEADER, PLUGIN_VERSION, checksum, emit_plugin
-from stlc.compiler.reward import PROBLEMS, Reward, SingleWindow
-from stlc.errors import PluginError
+from stlc.compiler.reward import PROBLEMS, Reward, RewardHeader, SingleWindow
+from stlc.errors import PluginError, StlcError
 from stlc.fileio import write_atomic
+from stlc.spec import Fragment
+from stlc.syntax.horizon import hrz
+from stlc.syntax.parser import parse
+
+#: The largest plug-in file read (a generated one is tens of kB).
+MAX_PLUGIN_BYTES = 8 << 20
 
 
 class RewardFunction(Protocol):
     """What a learner needs of a step reward: `Reward` and loaded plug-ins both provide it."""
 
     problem: str
-    outer: str
-    H: int
-    hrz_inner: int
-    tau: int
     delta: int
-    beta: float
     signals: tuple[str, ...]
+
+    @property
+    def tau(self) -> int: ...
 
     def reward_batch(self, windows: Any) -> NDArray[np.float64]: ...
 
@@ -61,30 +74,16 @@ _FIELDS: dict[str, type | tuple[type, ...]] = {
 
 
 @dataclass(frozen=True)
-class Plugin(SingleWindow):
+class Plugin(RewardHeader, SingleWindow):
     """A reward plug-in loaded from disk, checked for version, checksum and metadata."""
 
     path: Path
     module: types.ModuleType
-    problem: str
-    name: str
-    formula: str
-    outer: str
-    H: int
-    hrz_inner: int
-    tau: int
-    delta: int
-    beta: float
-    signals: tuple[str, ...]
-    rho_low: float
-    rho_high: float
-    normalization: str
-    offset: float
 
     def _call(self, fn: str, windows: Any) -> Any:
         try:
             return getattr(self.module, fn)(windows)
-        except ValueError as exc:
+        except (TypeError, ValueError) as exc:
             raise PluginError(str(exc)) from None
 
     def reward_batch(self, windows: Any) -> NDArray[np.float64]:
@@ -101,33 +100,104 @@ class Plugin(SingleWindow):
 
 
 def load_plugin(path: str | Path) -> Plugin:
-    """Load a plug-in written by `stlc compile`; corrupt, edited or foreign files are refused."""
+    """Load a plug-in written by `stlc compile`; corrupt, edited or foreign files are refused
+    before any of their code runs. Loading runs the plug-in: load only files you trust."""
+    if not isinstance(path, str | Path):
+        raise PluginError(f"a plug-in path must be a str or Path, got {type(path).__name__}")
     p = Path(path)
     try:
+        if p.stat().st_size > MAX_PLUGIN_BYTES:
+            raise PluginError(f"{p} is larger than {MAX_PLUGIN_BYTES} bytes: not a plug-in")
         source = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise PluginError(f"cannot read plug-in {p}: {exc}") from None
-    if HEADER not in source[:200]:
-        raise PluginError(f"{p} is not an stlc reward plug-in (no '{HEADER}' header)")
-    body, sep, last = source.rstrip("\n").rpartition("\n")
-    if not sep or not last.startswith("CHECKSUM = "):
-        raise PluginError(f"{p} is truncated or corrupt: its last line is not the checksum")
-    if last != f"CHECKSUM = {checksum(body + chr(10))!r}":
-        raise PluginError(f"{p} is corrupt or was edited: its checksum does not match its contents")
+    _validate_source(source, p)
     module = types.ModuleType(f"stlc_plugin_{p.stem}")
     module.__file__ = str(p)
     try:
         exec(compile(source, str(p), "exec"), module.__dict__)
     except Exception as exc:
         raise PluginError(f"cannot load plug-in {p}: {type(exc).__name__}: {exc}") from None
-    version = getattr(module, "STLC_PLUGIN_VERSION", None)
+    return Plugin(path=p, module=module, **_metadata(module, p))
+
+
+_IMPORTS = {"math", "numpy", "numpy.typing", "collections.abc", "typing"}
+
+
+def _validate_source(source: str, p: Path) -> None:
+    """Refuse, without running anything, what `stlc compile` would not have written."""
+    if HEADER not in source[:200]:
+        raise PluginError(f"{p} is not an stlc reward plug-in (no '{HEADER}' header)")
+    body, sep, last = source.rstrip("\n").rpartition("\n")
+    if not sep or not last.startswith("CHECKSUM = "):
+        raise PluginError(f"{p} is truncated or corrupt: its last line is not the checksum")
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError, RecursionError) as exc:
+        raise PluginError(f"{p} is not valid Python: {exc}") from None
+    version: object = next(
+        (
+            s.value.value
+            for s in tree.body
+            if isinstance(s, ast.Assign)
+            and [getattr(t, "id", None) for t in s.targets] == ["STLC_PLUGIN_VERSION"]
+            and isinstance(s.value, ast.Constant)
+        ),
+        None,
+    )
     if version != PLUGIN_VERSION:
         raise PluginError(
-            f"{p} is a version {version} plug-in; this stlc reads version {PLUGIN_VERSION}",
+            f"{p} is a version {version!r} plug-in; this stlc reads version {PLUGIN_VERSION}",
             hint="recompile it with `stlc compile`",
         )
-    meta = _metadata(module, p)
-    return Plugin(path=p, module=module, **meta)
+    if last != f"CHECKSUM = {checksum(body + chr(10))!r}":
+        raise PluginError(f"{p} is corrupt or was edited: its checksum does not match its contents")
+    for statement in tree.body:
+        if not _allowed(statement):
+            raise PluginError(
+                f"{p}:{statement.lineno}: a statement stlc compile does not write "
+                f"({type(statement).__name__}); the file is refused without running it"
+            )
+
+
+def _allowed(s: ast.stmt) -> bool:
+    if isinstance(s, ast.Expr):
+        return isinstance(s.value, ast.Constant) and isinstance(s.value.value, str)
+    if isinstance(s, ast.Import):
+        return all(a.name in _IMPORTS for a in s.names)
+    if isinstance(s, ast.ImportFrom):
+        return s.module in _IMPORTS and s.level == 0
+    if isinstance(s, ast.Assign):
+        return all(isinstance(t, ast.Name) for t in s.targets) and _inert(s.value)
+    if isinstance(s, ast.FunctionDef):
+        a = s.args
+        loaded = [*a.defaults, *a.kw_defaults, *s.decorator_list]
+        annotations = [x.annotation for x in (*a.posonlyargs, *a.args, *a.kwonlyargs)]
+        annotations += [s.returns, getattr(a.vararg, "annotation", None)]
+        annotations += [getattr(a.kwarg, "annotation", None)]
+        return not s.decorator_list and all(_inert(x) for x in [*loaded, *annotations] if x)
+    return False
+
+
+def _inert(e: ast.expr) -> bool:
+    """An expression that evaluates without calling anything: constants, names, attributes,
+    subscripts, tuples, lists and dicts of them, a unary minus."""
+    return all(isinstance(node, _INERT) for node in ast.walk(e))
+
+
+_INERT = (
+    ast.Constant,
+    ast.Name,
+    ast.Attribute,
+    ast.Subscript,
+    ast.Tuple,
+    ast.List,
+    ast.Dict,
+    ast.UnaryOp,
+    ast.USub,
+    ast.Load,
+    ast.Slice,
+)
 
 
 def _metadata(module: types.ModuleType, p: Path) -> dict[str, Any]:
@@ -138,17 +208,33 @@ def _metadata(module: types.ModuleType, p: Path) -> dict[str, Any]:
         value = getattr(module, key)
         if isinstance(value, bool) or not isinstance(value, kind):
             raise PluginError(f"{p}: {key} has the wrong type {type(value).__name__}")
-        meta["H" if key == "H" else key.lower()] = value
-    if meta["problem"] not in PROBLEMS or meta["outer"] not in ("F", "G"):
-        raise PluginError(f"{p}: unknown PROBLEM {meta['problem']!r} or OUTER {meta['outer']!r}")
-    if meta["tau"] != meta["hrz_inner"] + meta["delta"] or min(meta["hrz_inner"], meta["H"]) < 1:
-        raise PluginError(f"{p}: inconsistent TAU = {meta['tau']} (HRZ_INNER + DELTA expected)")
-    if not (0 < meta["beta"] < math.inf) or not all(isinstance(s, str) for s in meta["signals"]):
+        meta[key] = value
+    if meta["PROBLEM"] not in PROBLEMS or meta["OUTER"] not in ("F", "G"):
+        raise PluginError(f"{p}: unknown PROBLEM {meta['PROBLEM']!r} or OUTER {meta['OUTER']!r}")
+    if not (0 < meta["BETA"] < math.inf) or not all(isinstance(s, str) for s in meta["SIGNALS"]):
         raise PluginError(f"{p}: BETA or SIGNALS is malformed")
+    try:
+        inner = parse(meta["INNER"])
+    except StlcError as exc:
+        raise PluginError(f"{p}: INNER is not a formula ({exc.message})") from None
+    fragment = Fragment(meta["OUTER"], meta["H"], inner, inner, hrz(inner))
+    if fragment.hrz_inner != meta["HRZ_INNER"] or min(meta["H"], meta["DELTA"] + 1) < 1:
+        raise PluginError(f"{p}: HRZ_INNER = {meta['HRZ_INNER']} is not hrz(INNER)")
+    if meta["TAU"] != meta["HRZ_INNER"] + meta["DELTA"]:
+        raise PluginError(f"{p}: inconsistent TAU = {meta['TAU']} (HRZ_INNER + DELTA expected)")
     for fn in ("reward", "reward_batch", "rb", "rb_batch", "rho_delayed", "rho_delayed_batch"):
         if not callable(getattr(module, fn, None)):
             raise PluginError(f"{p} lacks the function {fn}()")
-    del meta["inner"]
-    meta["rho_low"], meta["rho_high"] = float(meta["rho_low"]), float(meta["rho_high"])
-    meta["offset"] = float(meta["offset"])
-    return meta
+    return {
+        "problem": meta["PROBLEM"],
+        "name": meta["NAME"],
+        "formula": meta["FORMULA"],
+        "fragment": fragment,
+        "delta": meta["DELTA"],
+        "beta": float(meta["BETA"]),
+        "signals": meta["SIGNALS"],
+        "rho_low": float(meta["RHO_LOW"]),
+        "rho_high": float(meta["RHO_HIGH"]),
+        "normalization": meta["NORMALIZATION"],
+        "offset": float(meta["OFFSET"]),
+    }

@@ -15,6 +15,10 @@ and c = lo for G: a positive scale factor (e^(-beta c)) on every step, which lea
 policy of the finite-horizon objective unchanged and keeps every reward in [-1, 1], finite and
 distinguishable as long as beta * (hi - lo) < ~700. The bounds come from `rho_bounds` (given)
 or from signal ranges by interval arithmetic (compiler.bounds).
+
+The computation itself is stlc.compiler.runtime, the code every plug-in embeds: a `Reward`
+hands it phi evaluated by stlc's semantics, a plug-in its generated straight-line phi, so the
+two agree by construction.
 """
 
 from __future__ import annotations
@@ -28,32 +32,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.spec import Spec, SpecFormula, load_spec, loads_spec
 from stlc.compiler import runtime
-from stlc.compiler.bounds import Bounds, reward_argument_bounds
+from stlc.compiler.bounds import Bounds, argument_bounds, check_bounds, normalization_for
 from stlc.errors import StlcError
-from stlc.semantics import kernels as K
-from stlc.semantics.robustness import rho_signal, sat_signal
-from stlc.syntax import ast as A
+from stlc.semantics.robustness import evaluate
+from stlc.spec import Fragment, FragmentView, Spec, SpecFormula, load_spec, loads_spec
 from stlc.syntax.printer import to_text
 
 Array = NDArray[np.float64]
 PROBLEMS = ("1A", "2A")
-NORMALIZATIONS = ("auto", "shift", "none")
-
-
-def normalization_for(lo: float, hi: float, requested: str) -> str:
-    if requested not in NORMALIZATIONS:
-        raise StlcError(f"normalize must be one of {', '.join(NORMALIZATIONS)}, got {requested!r}")
-    finite = math.isfinite(lo) and math.isfinite(hi)
-    if requested == "auto":
-        return "shift" if finite else "none"
-    if requested == "shift" and not finite:
-        raise StlcError(
-            f"normalize='shift' needs finite bounds of rho, got [{lo}, {hi}]",
-            hint="declare signal ranges (signal x in [0, 6]) or pass rho_bounds=(low, high)",
-        )
-    return requested
 
 
 class SingleWindow:
@@ -69,34 +56,33 @@ class SingleWindow:
         raise NotImplementedError
 
     def reward(self, window: Any) -> float:
-        return float(self.reward_batch(_one(window))[0])
+        return float(self.reward_batch(_single(window))[0])
 
     def rb(self, window: Any) -> int:
-        return int(self.rb_batch(_one(window))[0])
+        return int(self.rb_batch(_single(window))[0])
 
     def rho_delayed(self, window: Any) -> float:
-        return float(self.rho_delayed_batch(_one(window))[0])
+        return float(self.rho_delayed_batch(_single(window))[0])
 
 
-def _one(window: Any) -> Array:
-    w = np.asarray(window, dtype=np.float64)
+def _single(window: Any) -> Array:
+    try:
+        w = np.asarray(window, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise StlcError(f"a window is an array of numbers, got {type(window).__name__}") from None
     if w.ndim != 2:
         raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
     return w
 
 
 @dataclass(frozen=True)
-class Reward(SingleWindow):
-    """A compiled step reward of Problem 1A or 2A over tau-windows of the signals."""
+class RewardHeader(FragmentView):
+    """What defines a compiled step reward: the header of a plug-in, the fields of a Reward."""
 
     problem: str
     name: str
     formula: str
-    inner: A.Formula
-    outer: str
-    H: int
-    hrz_inner: int
-    tau: int
+    fragment: Fragment
     delta: int
     beta: float
     signals: tuple[str, ...]
@@ -105,64 +91,8 @@ class Reward(SingleWindow):
     normalization: str
     offset: float
 
-    # ---- windows
-
-    def windows(self, windows: Any) -> Array:
-        """`windows` as a float array of shape (n, tau, len(signals)), validated."""
-        try:
-            return runtime.check_windows(windows, self.tau, len(self.signals))
-        except ValueError as exc:
-            raise StlcError(str(exc)) from None
-
-    def _sub_windows(self) -> list[int]:
-        # start index, within the window, of the h samples ending d steps before the newest
-        return [self.tau - self.hrz_inner - d for d in range(self.delta + 1)]
-
-    def _columns(self, w: Array) -> dict[str, Array]:
-        return {name: w[:, :, j] for j, name in enumerate(self.signals)}
-
-    def rho_by_delay(self, windows: Any) -> Array:
-        """rho of phi on the sub-window of each delay d = 0..delta: shape (n, delta + 1)."""
-        w = self.windows(windows)
-        return rho_signal(self.inner, self._columns(w), w.shape[:2])[:, self._sub_windows()]
-
-    def sat_by_delay(self, windows: Any) -> NDArray[np.bool_]:
-        """sat(phi, window, d) for d = 0..delta: shape (n, delta + 1)."""
-        w = self.windows(windows)
-        return sat_signal(self.inner, self._columns(w), w.shape[:2])[:, self._sub_windows()]
-
-    # ---- the paper's quantities, batched
-
-    def rb_batch(self, windows: Any) -> NDArray[np.int64]:
-        return np.all(self.sat_by_delay(windows), axis=1).astype(np.int64)
-
-    def rho_delayed_batch(self, windows: Any) -> Array:
-        return np.min(self.rho_by_delay(windows), axis=1)
-
-    def argument_batch(self, windows: Any) -> Array:
-        """What the reward exponentiates: rb (1A) or rho_delayed (2A, clipped by reward_of)."""
-        if self.problem == "1A":
-            return self.rb_batch(windows).astype(np.float64)
-        return self.rho_delayed_batch(windows)
-
-    def reward_batch(self, windows: Any) -> Array:
-        """The step reward of each window: shape (n,)."""
-        return self.reward_of(self.argument_batch(windows))
-
-    def reward_of(self, argument: Array) -> Array:
-        """Step rewards from the argument: rb (1A), or min_d rho (2A, clipped to its bounds)."""
-        if self.problem == "2A":
-            argument = np.clip(argument, self.rho_low, self.rho_high)
-        return K.exp_reward(argument, self.outer, self.beta, self.offset)
-
-    def reward_range(self) -> Bounds:
-        """[low, high] of the step reward."""
-        ends = K.exp_reward(
-            np.array([self.rho_low, self.rho_high]), self.outer, self.beta, self.offset
-        )
-        return (float(np.min(ends)), float(np.max(ends)))
-
     def metadata(self) -> dict[str, Any]:
+        """The constants of the plug-in module."""
         return {
             "PROBLEM": self.problem,
             "NAME": self.name,
@@ -181,6 +111,65 @@ class Reward(SingleWindow):
             "OFFSET": self.offset,
         }
 
+    def reward_range(self) -> Bounds:
+        """[low, high] of the step reward."""
+        return runtime.reward_range(
+            self.problem, self.outer, self.beta, self.rho_low, self.rho_high, self.offset
+        )
+
+
+@dataclass(frozen=True)
+class Reward(RewardHeader, SingleWindow):
+    """A compiled step reward of Problem 1A or 2A over tau-windows of the signals."""
+
+    def windows(self, windows: Any) -> Array:
+        """`windows` as a float array of shape (n, tau, len(signals)), validated."""
+        try:
+            return runtime.check_windows(windows, self.tau, len(self.signals))
+        except (TypeError, ValueError) as exc:
+            raise StlcError(str(exc)) from None
+
+    def _phi(self, columns: list[Any], shape: tuple[int, ...], boolean: bool) -> Array:
+        return evaluate(self.inner, dict(zip(self.signals, columns, strict=True)), boolean, shape)
+
+    def _sizes(self) -> tuple[int, int, int]:
+        return self.tau, self.hrz_inner, self.delta
+
+    def _run(self, fn: Any, windows: Any, *args: Any) -> Any:
+        try:
+            return fn(self._phi, self.windows(windows), *args)
+        except ValueError as exc:  # NaN from a predicate undefined on the window
+            raise StlcError(str(exc)) from None
+
+    def rho_by_delay(self, windows: Any) -> Array:
+        """rho of phi on the sub-window of each delay d = 0..delta: shape (n, delta + 1)."""
+        out: Array = self._run(runtime.by_delay, windows, *self._sizes(), False)
+        return out
+
+    def sat_by_delay(self, windows: Any) -> NDArray[np.bool_]:
+        """sat(phi, window, d) for d = 0..delta: shape (n, delta + 1)."""
+        values = self._run(runtime.by_delay, windows, *self._sizes(), True)
+        return np.asarray(values > 0)
+
+    def rb_batch(self, windows: Any) -> NDArray[np.int64]:
+        out: NDArray[np.int64] = self._run(runtime.rb_values, windows, *self._sizes())
+        return out
+
+    def rho_delayed_batch(self, windows: Any) -> Array:
+        out: Array = self._run(runtime.rho_delayed_values, windows, *self._sizes())
+        return out
+
+    def reward_batch(self, windows: Any) -> Array:
+        """The step reward of each window: shape (n,)."""
+        x = self._run(runtime.argument_values, windows, self.problem, *self._sizes())
+        return self.reward_of(x)
+
+    def reward_of(self, argument: Array) -> Array:
+        """Step rewards from the argument: rb (1A), or min_d rho (2A, clipped to its bounds)."""
+        return runtime.step_rewards(
+            argument, self.problem, self.outer, self.beta, self.rho_low, self.rho_high, self.offset
+        )
+
 
 SpecLike = Spec | SpecFormula | str | Path
 
@@ -197,29 +186,27 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
         raise StlcError(
             f"expected a spec (Spec, SpecFormula, text or path), got {type(spec).__name__}"
         )
+    if name is not None and not isinstance(name, str):
+        raise StlcError(f"a formula name must be a str, got {type(name).__name__}")
     return spec.select(name)
 
 
-@dataclass(frozen=True)
-class Fragment:
-    """A checked formula of the fragment F[0,H) phi / G[0,H) phi, with delta validated."""
-
-    formula: SpecFormula
-    outer: str
-    H: int
-    hrz_inner: int
-    inner: A.Formula
-    tau: int
-
-
-def fragment(spec: SpecLike, delta: int, name: str | None = None) -> Fragment:
-    """The named (or only) formula, refused with a located error outside the fragment."""
+def compiled_from(
+    spec: SpecLike, delta: int, name: str | None
+) -> tuple[SpecFormula, dict[str, Any]]:
+    """The formula, and the fields every object compiled from it holds: its name, text,
+    fragment (refused with a located error outside F[0,H) / G[0,H)), delta and signals."""
     f = spec_formula(spec, name)
-    f.require_fragment()
-    tau = f.tau(delta)
-    assert f.outer is not None and f.H is not None and f.hrz_inner is not None
-    assert f.inner_expanded is not None
-    return Fragment(f, f.outer, f.H, f.hrz_inner, f.inner_expanded, tau)
+    fragment = f.require_fragment()
+    fragment.tau(delta)  # validates delta
+    common = {
+        "name": f.name,
+        "formula": to_text(f.formula),
+        "fragment": fragment,
+        "delta": delta,
+        "signals": f.signals,
+    }
+    return f, common
 
 
 def compile_reward(
@@ -241,29 +228,19 @@ def compile_reward(
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0 < beta < math.inf):
         raise StlcError(f"beta must be a finite number > 0, got {beta!r}")
-    frag = fragment(spec, delta, name)
-    f = frag.formula
-    ranges = {**f.signal_ranges(), **(signal_ranges or {})}
+    f, common = compiled_from(spec, delta, name)
+    fragment = common["fragment"]
+    ranges = {**f.signal_ranges(), **check_bounds(signal_ranges or {}, "signal_ranges")}
     if problem == "2A" and rho_bounds is not None:
-        lo, hi = (float(rho_bounds[0]), float(rho_bounds[1]))
-        if not lo <= hi:
-            raise StlcError(f"rho_bounds needs low <= high, got {rho_bounds}")
+        lo, hi = check_bounds({"rho_bounds": rho_bounds}, "rho_bounds")["rho_bounds"]
     else:
-        lo, hi = reward_argument_bounds(f, problem, ranges)
+        lo, hi = argument_bounds(f, problem, ranges)
     norm = normalization_for(lo, hi, normalize)
-    offset = (hi if frag.outer == "F" else lo) if norm == "shift" else 0.0
+    offset = (hi if fragment.outer == "F" else lo) if norm == "shift" else 0.0
     return Reward(
         problem=problem,
-        name=f.name,
-        formula=to_text(f.formula),
-        inner=frag.inner,
-        outer=frag.outer,
-        H=frag.H,
-        hrz_inner=frag.hrz_inner,
-        tau=frag.tau,
-        delta=delta,
+        **common,
         beta=float(beta),
-        signals=f.signals,
         rho_low=lo,
         rho_high=hi,
         normalization=norm,

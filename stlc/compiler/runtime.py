@@ -1,14 +1,19 @@
-"""The fixed part of every reward plug-in: windows in, rb / min_d rho / rewards out.
+"""The window-reward pipeline, the one implementation of it: windows in, rb / min_d rho /
+step rewards out.
 
-Plug-ins embed this module's source (after `kernels`), and pass their generated formula
-function `phi(columns, shape, boolean)` and their constants explicitly. Needs numpy only.
+`Reward` (in process) and every generated plug-in call these same functions; a plug-in embeds
+this module's source after `kernels` and passes its generated formula function
+`phi(columns, shape, boolean)` and its constants explicitly. Needs numpy only.
 """
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from stlc.semantics.kernels import exp_reward
 
 Phi = Callable[[list[Any], tuple[int, ...], bool], NDArray[np.float64]]
 
@@ -43,19 +48,51 @@ def by_delay(
     return out
 
 
-def reward_argument(
-    phi: Phi,
-    windows: NDArray[np.float64],
-    problem: str,
-    tau: int,
-    hrz_inner: int,
-    delta: int,
-    rho_low: float,
-    rho_high: float,
+def rb_values(
+    phi: Phi, windows: NDArray[np.float64], tau: int, hrz_inner: int, delta: int
+) -> NDArray[np.int64]:
+    """Definition 4: 1 if phi holds on the sub-window of every delay d = 0..delta, else 0."""
+    sat = by_delay(phi, windows, tau, hrz_inner, delta, True) > 0
+    return np.all(sat, axis=1).astype(np.int64)
+
+
+def rho_delayed_values(
+    phi: Phi, windows: NDArray[np.float64], tau: int, hrz_inner: int, delta: int
 ) -> NDArray[np.float64]:
-    """rb (1A) or min_d rho clipped to [rho_low, rho_high] (2A), one value per window."""
+    """min over d = 0..delta of phi's rho on the sub-window ending d before the newest."""
+    out: NDArray[np.float64] = np.min(by_delay(phi, windows, tau, hrz_inner, delta, False), axis=1)
+    return out
+
+
+def argument_values(
+    phi: Phi, windows: NDArray[np.float64], problem: str, tau: int, hrz_inner: int, delta: int
+) -> NDArray[np.float64]:
+    """What the reward exponentiates: rb (1A) or min_d rho (2A), one value per window."""
     if problem == "1A":
-        return np.all(by_delay(phi, windows, tau, hrz_inner, delta, True) > 0, axis=1).astype(float)
-    rho = np.min(by_delay(phi, windows, tau, hrz_inner, delta, False), axis=1)
-    clipped: NDArray[np.float64] = np.clip(rho, rho_low, rho_high)
-    return clipped
+        return rb_values(phi, windows, tau, hrz_inner, delta).astype(np.float64)
+    return rho_delayed_values(phi, windows, tau, hrz_inner, delta)
+
+
+def step_rewards(
+    x: NDArray[np.float64],
+    problem: str,
+    outer: str,
+    beta: float,
+    low: float,
+    high: float,
+    offset: float,
+) -> NDArray[np.float64]:
+    """The paper's step reward of an argument: exp(beta (x - offset)) for F and
+    -exp(-beta (x - offset)) for G, x = rb (1A) or min_d rho clipped to [low, high] (2A)."""
+    if problem == "2A":
+        x = np.clip(x, low, high)
+    return exp_reward(np.asarray(x, dtype=np.float64), outer, beta, offset)
+
+
+def reward_range(
+    problem: str, outer: str, beta: float, low: float, high: float, offset: float
+) -> tuple[float, float]:
+    """[low, high] of the step reward (the reward is monotone in its argument)."""
+    ends = step_rewards(np.array([low, high]), problem, outer, beta, low, high, offset)
+    ends = np.where(np.isnan(ends), math.inf if outer == "F" else -math.inf, ends)
+    return float(np.min(ends)), float(np.max(ends))

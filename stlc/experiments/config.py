@@ -18,17 +18,17 @@ obstacles).
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import networkx as nx
 
-from stlc.spec import SpecFormula, load_spec
 from stlc.errors import ConfigError
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
 from stlc.learn.protocols import PROTOCOLS
+from stlc.spec import SpecFormula, load_spec
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import COMPASS, SLIP_MODELS, slip_from_config
 from stlc.worlds.world import World, world_from_graph
@@ -119,7 +119,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
         if not isinstance(data.get(name), dict):
             raise ConfigError(f"{p}: missing section [{name}]")
     task = _Section(data["task"], f"{p}: task")
-    problem = task.get("problem", lambda v: v in ("1A", "2A"), "'1A' or '2A'")
+    problem = task.get("problem", _one_of(("1A", "2A")), "'1A' or '2A'")
     delta = task.get("delta", _nonneg_int, "an integer >= 0")
     beta = task.get("beta", lambda v: is_number(v) and 0 < v < float("inf"), "a number > 0", 50.0)
     spec = task.get("spec", _str, "a path")
@@ -156,13 +156,19 @@ def load_config(path: str | Path) -> ExperimentConfig:
 def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int]:
     section = _Section(table, where)
     options = f"one of {list(STATE_OPTIONS)}"
-    state = section.get("state", lambda v: v in STATE_OPTIONS, options, "tau")
+    state = section.get("state", _one_of(STATE_OPTIONS), options, "tau")
     protocol = section.get(
-        "protocol", lambda v: v in PROTOCOLS, f"one of {list(PROTOCOLS)}", default_protocol(state)
+        "protocol", _one_of(PROTOCOLS), f"one of {list(PROTOCOLS)}", default_protocol(state)
     )
     seed = section.get("seed", _nonneg_int, "an integer >= 0", 0)
     overrides = {k: v for k, v in section.table.items() if k not in ("state", "protocol", "seed")}
     return QLearningConfig.from_dict(overrides, PROTOCOLS[protocol], where), state, protocol, seed
+
+
+def _one_of(options: Iterable[str]) -> Callable[[Any], bool]:
+    """A check that a value is one of the strings `options` (a TOML array or table is not)."""
+    allowed = frozenset(options)
+    return lambda v: isinstance(v, str) and v in allowed
 
 
 def default_protocol(state: str) -> str:
@@ -173,8 +179,8 @@ def default_protocol(state: str) -> str:
 def _check_world(config: ExperimentConfig) -> None:
     """Validate [world] fully (types and unknown keys) without building it."""
     section = _Section(config.world, f"{config.path}: world")
-    kind = section.get("kind", lambda v: v in ("grid", "graph"), "'grid' or 'graph'")
-    section.get("slip", lambda v: v in SLIP_MODELS, f"one of {list(SLIP_MODELS)}", None)
+    kind = section.get("kind", _one_of(("grid", "graph")), "'grid' or 'graph'")
+    section.get("slip", _one_of(SLIP_MODELS), f"one of {list(SLIP_MODELS)}", None)
     probability = "a number in [0, 1]"
     section.get("slip_probability", lambda v: is_number(v) and 0 <= v <= 1, probability, None)
     if kind == "grid":
@@ -189,8 +195,10 @@ def _check_world(config: ExperimentConfig) -> None:
         section.get("actions", _actions, "a list of distinct action names")
         nodes = section.get("nodes", lambda v: isinstance(v, dict) and bool(v), "a table of nodes")
         for node, labels in nodes.items():
-            if not isinstance(labels, dict) or not labels or not all(
-                is_number(v) for v in labels.values()
+            if (
+                not isinstance(labels, dict)
+                or not labels
+                or not all(is_number(v) for v in labels.values())
             ):
                 raise ConfigError(f"{section.where}.nodes.{node}: expected signal = number")
         edges = section.get("edges", lambda v: isinstance(v, list), "a list of tables", [])

@@ -84,7 +84,7 @@ def _run_block(block: _Block) -> list[dict[str, Any]]:
         row = result.row()
         if keep:
             row["curve"] = learning_curve(result.training)
-            row["paths"] = result.evaluation.paths[:PLOT_PATHS, : experiment.mdp.horizon + 1]
+            row["paths"] = result.evaluation.paths[:PLOT_PATHS, : experiment.mdp.last + 1]
         out.append(row)
     return out
 

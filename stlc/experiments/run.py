@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.spec import SpecFormula
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.fileio import write_atomic
 from stlc.learn.config import QLearningConfig
@@ -17,6 +16,7 @@ from stlc.learn.evaluate import Evaluation, evaluate
 from stlc.learn.mdp import LearningMDP, build_mdp
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import TrainResult, train
+from stlc.spec import SpecFormula
 from stlc.worlds.world import World
 
 Array = NDArray[np.float64]
@@ -28,7 +28,9 @@ class Experiment:
 
     config: ExperimentConfig
     state: str
+    """The state option: tau, tau+time or product."""
     protocol: str
+    """The protocol's name (stlc.learn.protocols), as the reports show it."""
     learning: QLearningConfig
     world: World
     formula: SpecFormula
@@ -86,7 +88,7 @@ class RunResult:
             "state": self.experiment.state,
             "protocol": self.experiment.protocol,
             "seed": self.seed,
-            "episodes": self.training.episodes_done,
+            "episodes": len(self.training.returns),
             **self.evaluation.to_json(),
         }
 

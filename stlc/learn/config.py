@@ -83,6 +83,10 @@ class QLearningConfig:
     """Apply an episode's updates after it, from its last step back to its first (episodic
     backward update): a reward reaches the first state in one episode instead of T. Off by
     default; the Q-learning update itself is the same."""
+    optimistic: bool = False
+    """Start the Q values of a state seen for the first time at an upper bound of its return
+    instead of 0 (optimism in the face of uncertainty): the greedy policy then tries every
+    action of the states it reaches, which finds rewards that random exploration misses."""
     bootstrap_last: bool = False
     """On the untimed tau state: bootstrap after an episode's last action too (the scripts), an
     infinite-horizon reading; False makes the last target the reward alone."""
@@ -113,7 +117,7 @@ class QLearningConfig:
                 raise ConfigError(
                     f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
                 )
-        for name in ("decay_before", "bootstrap_last", "backward"):
+        for name in ("decay_before", "bootstrap_last", "backward", "optimistic"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
 

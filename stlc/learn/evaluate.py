@@ -23,32 +23,42 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.spec import SpecFormula
+from stlc.errors import StlcError
 from stlc.learn import kernels as K
 from stlc.learn.config import QLearningConfig
 from stlc.learn.mdp import LearningMDP
 from stlc.learn.qlearning import QTable
+from stlc.limits import check_memory, memory_limit
 from stlc.semantics.api import (
     delayed_robustness_batch,
     robustness_batch,
     satisfied_batch,
     temporal_robustness_batch,
 )
+from stlc.spec import SpecFormula
 from stlc.worlds.world import World
 
 IntArray = NDArray[np.int64]
+Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class Metrics:
+    """The paper's metrics over sampled trajectories (each over their first hrz(Phi) states)."""
+
     rollouts: int
     pr_sat: float
+    """Pr[s |= Phi], the Boolean semantics."""
     pr_robust: float
+    """Pr[theta-(Phi, s) >= delta], theta- by Definition 2."""
     mean_rho: float
     mean_theta: float
+    """Mean theta- (Definition 2), capped at theta_cap."""
     mean_theta_first_change: float
+    """Mean theta of Table I's variant (first change, zero padding), capped at theta_cap."""
     mean_rho_delta: float
     theta_cap: int
+    """T + hrz(phi), the cap of the paper's Table I."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -57,7 +67,8 @@ class Metrics:
 @dataclass(frozen=True)
 class Evaluation:
     metrics: Metrics
-    exact_value: float
+    exact_value: float | None
+    """None when the policy's distribution is too large to propagate (see EXACT_SHARE)."""
     q_entries: int
     paths: IntArray  # (rollouts, steps + 1) world nodes
 
@@ -74,26 +85,60 @@ def rollouts(
 ) -> IntArray:
     """n trajectories of the evaluation policy as world nodes, shape (n, steps + 1)."""
     ip, _ = mdp.parameters(config)
-    paths = np.zeros((n, mdp.steps(config) + 1), dtype=np.int64)
-    succ, cum, hcodes, hid, act = mdp.model()[:5]
-    policy = (table.slots, table.keys, table.q)
-    K.rollouts(ip, succ, cum, hcodes, hid, act, *policy, paths, np.random.default_rng(seed))
+    steps = mdp.steps(config)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise StlcError(f"the number of rollouts must be an integer >= 1, got {n!r}")
+    # the paths and, in the metrics, a few float copies of their traces
+    need = n * (steps + 1) * 8 * (2 + 6 * len(mdp.world.signals))
+    check_memory(f"{n} rollouts", need, "evaluate with fewer rollouts")
+    paths = np.zeros((n, steps + 1), dtype=np.int64)
+    succ, cum, hcodes, hid, trans, tmids, position, act = mdp.model()[:8]
+    policy = (table.slots, table.keys, acting_q(table, config))
+    lookup = (hcodes, hid, trans, tmids, position)
+    K.rollouts(ip, succ, cum, *lookup, act, *policy, paths, np.random.default_rng(seed))
     return paths
 
 
-def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> float:
-    """The evaluation policy's exact value of the row's objective (no sampling)."""
+def acting_q(table: QTable, config: QLearningConfig) -> Array:
+    """The Q values the evaluation policy is greedy on. After optimistic training, an action
+    never tried at a state has only its prior (the upper bound), so the policy chooses among
+    the tried ones where there are any; otherwise the table itself."""
+    if not config.optimistic:
+        return table.q
+    tried = table.visits > 0
+    q = np.where(tried | ~tried.any(axis=1, keepdims=True), table.q, -np.inf)
+    return np.ascontiguousarray(q)
+
+
+#: The share of STLC_MAX_MEMORY the exact value of a policy may use; beyond it the value is
+#: not computed (the sampled metrics stand): a policy that acts at random in unseen states
+#: spreads over far more (window, M) states than the learner ever saw.
+EXACT_SHARE = 8
+
+
+def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> float | None:
+    """The evaluation policy's exact value of the row's objective (no sampling), or None when
+    its distribution would outgrow 1/EXACT_SHARE of the memory limit."""
     ip, _ = mdp.parameters(config)
-    succ, _, hcodes, hid, act = mdp.model()[:5]
-    model = (succ, mdp.world.probabilities, hcodes, hid, act, mdp.objective_by_mid, mdp.settle)
-    return float(K.exact_value(ip, *model, table.slots, table.keys, table.q))
+    succ, _, hcodes, hid, trans, tmids, position, act = mdp.model()[:8]
+    lookup = (hcodes, hid, trans, tmids, position)
+    model = (succ, mdp.world.probabilities, *lookup, act, mdp.objective_by_mid, mdp.settle)
+    limit = exact_states_limit(mdp)
+    q = acting_q(table, config)
+    value, fits = K.exact_value(ip, *model, table.slots, table.keys, q, limit)
+    return float(value) if fits else None
+
+
+def exact_states_limit(mdp: LearningMDP) -> int:
+    """The most (window, M) states per layer `exact_value` keeps."""
+    per_state = 8 * (2 * 3 + 2 * mdp.active.shape[1] + 2)  # slots, keys, M, weights; 2 layers
+    return memory_limit() // EXACT_SHARE // per_state
 
 
 def trajectory_metrics(world: World, f: SpecFormula, delta: int, paths: IntArray) -> Metrics:
     """The paper's metrics of trajectories given as world nodes, shape (n, hrz(Phi))."""
     trace = world.trace(paths)
-    assert f.hrz_inner is not None
-    cap = f.hrz - 1 + f.hrz_inner
+    cap = f.hrz - 1 + f.require_fragment().hrz_inner
     theta = temporal_robustness_batch(f, trace)
     theta_capped = np.sign(theta) * np.minimum(np.abs(theta), cap)
     first = temporal_robustness_batch(f, trace, variant="first_change", max_shift=cap)
@@ -118,7 +163,7 @@ def evaluate(
 ) -> Evaluation:
     """Rollout metrics (over the first hrz(Phi) states) and the exact value of a Q table."""
     paths = rollouts(mdp, table, config, n, seed)
-    metrics = trajectory_metrics(mdp.world, mdp.formula, mdp.delta, paths[:, : mdp.horizon + 1])
+    metrics = trajectory_metrics(mdp.world, mdp.formula, mdp.delta, paths[:, : mdp.last + 1])
     return Evaluation(
         metrics=metrics,
         exact_value=exact_value(mdp, table, config),

@@ -20,17 +20,20 @@ Integer parameters travel in one array `ip` (indices below), the state's full de
 import numpy as np
 from numba import njit
 
+from stlc.worlds.world import sample_successor
+
 # learner state kinds
 TAU, TAU_TIME, PRODUCT = 0, 1, 2
 
 # indices into the integer parameter array `ip`
 KIND, BITS, WINDOW, HRZ, DELTA, LAST, RADIX, START, MAXIMUM, STEPS = range(10)
-EXPLORE_UNTRIED, TIES_RANDOM, BOOTSTRAP_LAST, DECAY_BEFORE, BACKWARD = range(10, 15)
-N_IP = 15
+EXPLORE_UNTRIED, TIES_RANDOM, BOOTSTRAP_LAST, DECAY_BEFORE, BACKWARD, OPTIMISTIC = range(10, 16)
+SHIFT_K, START_STATE, START_MID = range(16, 19)
+N_IP = 19
 
 # indices into the float parameter array `fp`
-GAMMA, ALPHA_DECAY, ALPHA_MIN, EPS_DECAY, EPS_MIN, ALPHA_POWER = range(6)
-N_FP = 6
+GAMMA, ALPHA_DECAY, ALPHA_MIN, EPS_DECAY, EPS_MIN, ALPHA_POWER, UPPER = range(7)
+N_FP = 7
 
 
 # ---------------------------------------------------------------- hash table of learner states
@@ -93,15 +96,6 @@ def rehash(slots, keys, n):
 
 
 @njit(cache=True, inline="always")
-def _repeat(node, length, bits):
-    """The code of a window of `length` copies of `node`."""
-    code = 0
-    for _ in range(length):
-        code = (code << bits) | node
-    return code
-
-
-@njit(cache=True, inline="always")
 def _masks(ip):
     """Masks of the last W - 1 and h - 1 nodes of a window, and the node mask."""
     bits = ip[BITS]
@@ -120,32 +114,37 @@ def _mid(hcodes, hid, code):
 
 
 @njit(cache=True, inline="always")
-def _initial(ip, hcodes, hid, act, w0, m, recent):
-    """Fill M and the recent window ids for the padded start s0 s0 ... s0; returns w."""
-    bits, h = ip[BITS], ip[HRZ]
-    code = _repeat(ip[START], h, bits)
-    i0 = _mid(hcodes, hid, code)
+def _initial(ip, act, m, recent):
+    """Fill M and the recent window ids for the padded start s0 s0 ... s0; returns its code."""
+    i0 = ip[START_MID]
     identity = 0 if ip[MAXIMUM] == 1 else ip[RADIX] - 1
     for d in range(m.shape[0]):
         m[d] = identity
         recent[d] = i0
         if act[0, d]:
             m[d] = i0
-    return w0
+    return ip[START_STATE]
 
 
 @njit(cache=True, inline="always")
-def _advance(ip, hcodes, hid, act, w, k, node, m, recent, keep_w, keep_h, with_m, with_recent):
-    """The state after the world moves to `node` at sample k (>= 1): returns the new window;
-    M (`with_m`) and the recent window ids (`with_recent`) are updated in place. keep_w and
-    keep_h mask the last W - 1 and h - 1 nodes of a window.
+def _advance(ip, lookup, act, w, k, node, m, recent, with_m, with_recent):
+    """The state after the world moves to `node` at sample k (>= 1): returns the new code;
+    M (`with_m`) and the recent window ids (`with_recent`) are updated in place. `lookup` is
+    (hcodes, hid, trans, tmids, position): phi's ids by window code, and the window quotient
+    (stlc.learn.quotient) that the product state moves through instead of windows.
 
     Under G the objective is min_d M_d, the minimum over every window that counts for some
     delay, so that running minimum is a sufficient statistic: every M_d that has started holds
     it (the canonical form merges states with the same future)."""
+    hcodes, hid, trans, tmids, position = lookup
     bits = ip[BITS]
-    hcode = ((w & keep_h) << bits) | node
-    mid = _mid(hcodes, hid, hcode)
+    if ip[KIND] == PRODUCT:
+        ci, j = w >> bits, position[w & ((1 << bits) - 1), node]
+        mid, w2 = tmids[ci, j], trans[ci, j]
+    else:
+        keep_w, keep_h, _ = _masks(ip)
+        mid = _mid(hcodes, hid, ((w & keep_h) << bits) | node)
+        w2 = ((w & keep_w) << bits) | node
     if with_recent:
         for d in range(recent.shape[0] - 1, 0, -1):
             recent[d] = recent[d - 1]
@@ -166,7 +165,7 @@ def _advance(ip, hcodes, hid, act, w, k, node, m, recent, keep_w, keep_h, with_m
             for d in range(m.shape[0]):
                 if m[d] != identity:
                     m[d] = low
-    return ((w & keep_w) << bits) | node
+    return w2
 
 
 @njit(cache=True, inline="always")
@@ -183,7 +182,7 @@ def _key(ip, k, w, m):
     kind = ip[KIND]
     if kind == TAU:
         return w, 0
-    a = (k << (ip[BITS] * ip[WINDOW])) | w
+    a = (k << ip[SHIFT_K]) | w
     if kind == TAU_TIME:
         return a, 0
     b = 0
@@ -209,17 +208,6 @@ def _potential(ip, potential, m, k):
     for d in range(m.shape[0]):
         total += potential[m[d]]
     return total / m.shape[0]
-
-
-@njit(cache=True, inline="always")
-def _sample(succ, cum, node, a, u):
-    """The successor of `node` under action a for a uniform draw u."""
-    last = cum.shape[2] - 1
-    x = u * cum[node, a, last]
-    j = 0
-    while j < last and succ[node, a, j + 1] >= 0 and x >= cum[node, a, j]:
-        j += 1
-    return succ[node, a, j]
 
 
 @njit(cache=True, inline="always")
@@ -265,6 +253,9 @@ def train_episodes(
     cum,
     hcodes,
     hid,
+    trans,
+    tmids,
+    position,
     act,
     reward_by_mid,
     terminal_by_mid,
@@ -291,21 +282,22 @@ def train_episodes(
     get each episode's return and world nodes. Stops early, returning the next episode to run,
     when the table could overflow in an episode.
 
-    The step is written out in one body on purpose: numba increments and decrements the
-    reference count of every array passed into a call inside a branch, which cost more than
-    the step itself.
+    The state's move is written out in this body on purpose: numba increments and decrements
+    the reference count of arrays passed into some calls (those that write into several of
+    them), which would cost more than the step itself (measured; `sample_successor`, `insert` and
+    `_choose` cost little and are called).
     """
-    window, steps, last, bits = ip[WINDOW], ip[STEPS], ip[LAST], ip[BITS]
+    steps, last, bits = ip[STEPS], ip[LAST], ip[BITS]
     keep_w, keep_h, node_mask = _masks(ip)
-    w0 = _repeat(ip[START], window, bits)
-    shift_k = bits * window
+    shift_k = ip[SHIFT_K]
     gamma, power = fp[GAMMA], fp[ALPHA_POWER]
     kind, maximum, radix = ip[KIND], ip[MAXIMUM] == 1, ip[RADIX]
     identity = radix - 1
     product = kind == PRODUCT
-    ties_random, untried_first = ip[TIES_RANDOM] == 1, ip[EXPLORE_UNTRIED] == 1
+    ties_random, untried_first = ip[TIES_RANDOM], ip[EXPLORE_UNTRIED]
     backward, bootstrap_last = ip[BACKWARD] == 1, ip[BOOTSTRAP_LAST] == 1
-    n_actions, n_succ, n_delays = q.shape[1], succ.shape[2], act.shape[1]
+    optimistic, upper = ip[OPTIMISTIC] == 1, fp[UPPER]
+    n_actions, n_delays = q.shape[1], act.shape[1]
     dense = hcodes.shape[0] == 0
     m = np.empty(n_delays, dtype=np.int64)
     recent = np.empty(n_delays, dtype=np.int64)
@@ -313,7 +305,6 @@ def train_episodes(
     trail = np.empty((steps, 3), dtype=np.int64)  # (s, a, s2) of each step, for `backward`
     trail_r = np.empty(steps)
     trail_end = np.empty(steps, dtype=np.bool_)
-    mask = slots.shape[0] - 1
     for e in range(start, stop):
         if count[0] + steps + 2 > keys.shape[0]:
             return e
@@ -321,52 +312,30 @@ def train_episodes(
             schedule[0] = max(schedule[0] * fp[ALPHA_DECAY], fp[ALPHA_MIN])
             schedule[1] = max(schedule[1] * fp[EPS_DECAY], fp[EPS_MIN])
         alpha, eps = schedule[0], schedule[1]
-        w = _initial(ip, hcodes, hid, act, w0, m, recent)
+        w = _initial(ip, act, m, recent)
         a0, b0 = _key(ip, 0, w, m)
+        seen = count[0]
         s = insert(slots, keys, count, a0, b0)
         phi_s = _potential(ip, potential, m, 0)
+        if optimistic and count[0] > seen:
+            q[s, :] = upper * (1.0 if product else steps) - phi_s
         total = 0.0
         paths[e - first, 0] = ip[START]
         k = 0
         for step in range(steps):
-            # -- the action: epsilon-greedy (see _choose, the same rule)
-            explore = rng.random() <= eps
-            pool = 0
-            best = q[s, 0]
-            for a in range(n_actions):
-                v = q[s, a]
-                if explore:
-                    if untried_first and v == 0.0:
-                        pool += 1
-                elif v > best:
-                    best, pool = v, 1
-                elif v == best:
-                    pool += 1
-            if explore and pool == 0:
-                action = int(rng.random() * n_actions)
-            else:
-                pick = int(rng.random() * pool) if (explore or (ties_random and pool > 1)) else 0
-                action = n_actions - 1
-                for a in range(n_actions):
-                    v = q[s, a]
-                    if (v == 0.0) if explore else (v == best):
-                        if pick == 0:
-                            action = a
-                            break
-                        pick -= 1
+            action = _choose(q, s, rng.random() <= eps, ties_random, untried_first, rng)
             acted[s] = True
             # -- the world moves: the successor for a uniform draw
-            node = w & node_mask
-            x = rng.random() * cum[node, action, n_succ - 1]
-            j = 0
-            while j < n_succ - 1 and succ[node, action, j + 1] >= 0 and x >= cum[node, action, j]:
-                j += 1
-            nxt = succ[node, action, j]
+            nxt = sample_successor(succ, cum, w & node_mask, action, rng.random())
             k = min(k + 1, last)
             # -- the new window, phi on the newest h nodes, and M or the recent values
-            hcode = ((w & keep_h) << bits) | nxt
-            mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
-            w = ((w & keep_w) << bits) | nxt
+            if product:  # through the window quotient
+                ci, j = w >> bits, position[w & node_mask, nxt]
+                mid, w = tmids[ci, j], trans[ci, j]
+            else:
+                hcode = ((w & keep_h) << bits) | nxt
+                mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
+                w = ((w & keep_w) << bits) | nxt
             if product:
                 low = identity
                 for d in range(n_delays):
@@ -388,19 +357,8 @@ def train_episodes(
             if product:
                 for d in range(n_delays):
                     key_b = key_b * radix + m[d]
-            i = _slot(key_a, key_b, mask)
-            while True:
-                r = slots[i]
-                if r < 0:
-                    r = count[0]
-                    keys[r, 0], keys[r, 1] = key_a, key_b
-                    slots[i] = r
-                    count[0] = r + 1
-                    break
-                if keys[r, 0] == key_a and keys[r, 1] == key_b:
-                    break
-                i = (i + 1) & mask
-            s2 = r
+            seen = count[0]
+            s2 = insert(slots, keys, count, key_a, key_b)
             # -- the reward of entering it, and the shaping
             low_m, low_recent = m[0], recent[0]
             for d in range(1, n_delays):
@@ -415,6 +373,15 @@ def train_episodes(
             else:
                 reward = reward_by_mid[low_recent]
                 phi_s2 = 0.0
+            if optimistic and count[0] > seen:
+                # a new state: its Q starts at an upper bound of the (shaped) return from it
+                if product:  # under G the objective can only fall below min_d M_d's
+                    bound = upper if maximum else min(upper, terminal_by_mid[low_m])
+                    q[s2, :] = bound - phi_s2
+                elif kind == TAU_TIME:
+                    q[s2, :] = upper * (steps - step - 1)
+                else:
+                    q[s2, :] = upper * steps
             total += reward
             shaped = reward + gamma * phi_s2 - phi_s
             # an episode ends at the horizon (time-indexed states) or after its last action,
@@ -440,7 +407,7 @@ def train_episodes(
                 if power > 0.0:
                     n_sa = int(visits[us, ua])
                     rate = rates[n_sa] if n_sa < rates.shape[0] else (1.0 + n_sa) ** -power
-                    visits[us, ua] += 1.0
+                visits[us, ua] += 1.0
                 q[us, ua] += rate * (target - q[us, ua])  # the Q-learning update
             paths[e - first, step + 1] = nxt
             s, phi_s = s2, phi_s2
@@ -479,38 +446,54 @@ def _policy_row(ip, slots, keys, q, k, w, m, out):
 
 
 @njit(cache=True)
-def rollouts(ip, succ, cum, hcodes, hid, act, slots, keys, q, paths, rng):
+def rollouts(ip, succ, cum, hcodes, hid, trans, tmids, position, act, slots, keys, q, paths, rng):
     """paths[i] = world nodes of rollout i of the greedy evaluation policy (ties per ip)."""
-    window, steps, last = ip[WINDOW], ip[STEPS], ip[LAST]
-    keep_w, keep_h, node_mask = _masks(ip)
-    w0 = _repeat(ip[START], window, ip[BITS])
+    steps, last = ip[STEPS], ip[LAST]
+    node_mask = (1 << ip[BITS]) - 1
+    lookup = (hcodes, hid, trans, tmids, position)
     m = np.empty(act.shape[1], dtype=np.int64)
     recent = np.empty(act.shape[1], dtype=np.int64)
     product = ip[KIND] == PRODUCT
     for i in range(paths.shape[0]):
-        w = _initial(ip, hcodes, hid, act, w0, m, recent)
+        w = _initial(ip, act, m, recent)
         paths[i, 0] = ip[START]
         k = 0
         for step in range(steps):
             a_, b_ = _key(ip, k, w, m)
             r = find(slots, keys, a_, b_)
             a = _choose(q, r, False, ip[TIES_RANDOM], 0, rng)
-            node = _sample(succ, cum, w & node_mask, a, rng.random())
+            node = sample_successor(succ, cum, w & node_mask, a, rng.random())
             k = min(k + 1, last)
-            w = _advance(
-                ip, hcodes, hid, act, w, k, node, m, recent, keep_w, keep_h, product, False
-            )
+            w = _advance(ip, lookup, act, w, k, node, m, recent, product, False)
             paths[i, step + 1] = node
 
 
 @njit(cache=True)
-def exact_value(ip, succ, prob, hcodes, hid, act, objective_by_mid, settle, slots, keys, q):
+def exact_value(
+    ip,
+    succ,
+    prob,
+    hcodes,
+    hid,
+    trans,
+    tmids,
+    position,
+    act,
+    objective_by_mid,
+    settle,
+    slots,
+    keys,
+    q,
+    max_states,
+):
     """The exact expected objective of the evaluation policy: the distribution over
     (window, M) is propagated layer by layer with the known transition model, no sampling.
 
     M_d only grow (F) or shrink (G), so once min_d M_d is at or beyond `settle` the objective
-    can no longer change: such a state's probability is booked and the state dropped."""
-    n, window, last = succ.shape[0], ip[WINDOW], ip[LAST]
+    can no longer change: such a state's probability is booked and the state dropped. Returns
+    (value, True), or (0, False) when a layer would hold more than `max_states` candidates
+    (the memory budget)."""
+    n, last = succ.shape[0], ip[LAST]
     keep_w, keep_h, node_mask = _masks(ip)
     radix = ip[RADIX]
     n_delays = act.shape[1]
@@ -524,13 +507,12 @@ def exact_value(ip, succ, prob, hcodes, hid, act, objective_by_mid, settle, slot
                 if nb >= 0 and mark[nb] != node:
                     mark[nb] = node
                     degree[node] += 1
-    w0 = _repeat(ip[START], window, ip[BITS])
     m = np.empty(n_delays, dtype=np.int64)
     recent = np.empty(n_delays, dtype=np.int64)
     cur_w = np.empty(1, dtype=np.int64)
     cur_m = np.empty((1, n_delays), dtype=np.int64)
     cur_p = np.ones(1)
-    cur_w[0] = _initial(ip, hcodes, hid, act, w0, m, recent)
+    cur_w[0] = _initial(ip, act, m, recent)
     cur_m[0] = m
     pi = np.empty(n_actions)
     p_next = np.zeros(n)
@@ -539,11 +521,14 @@ def exact_value(ip, succ, prob, hcodes, hid, act, objective_by_mid, settle, slot
     identity = radix - 1  # +inf, the identity of G's minimum (and above every mid)
     bits = ip[BITS]
     dense = hcodes.shape[0] == 0
+    product = ip[KIND] == PRODUCT
     total = 0.0
     for k in range(last):
         candidates = 0
         for i in range(cur_w.shape[0]):
             candidates += degree[cur_w[i] & node_mask]
+        if candidates > max_states:
+            return 0.0, False
         cap = 16
         while cap < 2 * candidates:
             cap *= 2
@@ -573,9 +558,13 @@ def exact_value(ip, succ, prob, hcodes, hid, act, objective_by_mid, settle, slot
                 weight = cur_p[i] * p_next[nb]
                 p_next[nb] = 0.0
                 # the successor state, written out (see train_episodes on why)
-                hcode = ((w_i & keep_h) << bits) | nb
-                mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
-                w = ((w_i & keep_w) << bits) | nb
+                if product:
+                    ci, jj = w_i >> bits, position[node, nb]
+                    mid, w = tmids[ci, jj], trans[ci, jj]
+                else:
+                    hcode = ((w_i & keep_h) << bits) | nb
+                    mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
+                    w = ((w_i & keep_w) << bits) | nb
                 low = identity
                 for d in range(n_delays):
                     v = cur_m[i, d]
@@ -615,4 +604,4 @@ def exact_value(ip, succ, prob, hcodes, hid, act, objective_by_mid, settle, slot
         cur_p = nxt_p[:size].copy()
     for i in range(cur_w.shape[0]):
         total += cur_p[i] * objective_by_mid[_min(cur_m[i])]
-    return total
+    return total, True

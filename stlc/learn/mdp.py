@@ -8,7 +8,8 @@ h = hrz(phi) nodes (stlc.learn.windows); a learner state gets a row when it is f
   pays the step reward of Problem 1A or 2A on it: a function of the smallest of phi's values on
   its delta + 1 sub-windows, either the authors' constants or the normalised paper definitions.
 - `tau+time`: the step k with the same window; the last layer is terminal.
-- `product`: (k, the last max(h - 1, 1) nodes, M_0..M_delta) with the exact objective of Problem 1
+- `product`: (k, the class of the last max(h - 1, 1) nodes, M_0..M_delta), the classes those of
+  the minimal machine of phi's windows (stlc.learn.quotient), with the exact objective of Problem 1
   (for 1A rows) or 2 (for 2A rows) as a sparse terminal reward, plus potential-based shaping
   gamma Phi(s') - Phi(s) (Ng, Harada & Russell 1999) with Phi the mean over d of M_d clipped to
   the range of phi's values and Phi = 0 in the last layer: along any episode the shaping terms
@@ -24,14 +25,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.spec import SpecFormula
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
 from stlc.learn import kernels as K
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
+from stlc.learn.quotient import WindowQuotient, minimise
 from stlc.learn.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
+from stlc.limits import check_steps
+from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
 
 Array = NDArray[np.float64]
@@ -42,9 +45,11 @@ _KINDS = {"tau": K.TAU, "tau+time": K.TAU_TIME, "product": K.PRODUCT}
 
 
 @dataclass(frozen=True, eq=False)
-class LearningMDP:
+class LearningMDP(FragmentView):
     """What the kernels need to simulate, learn and evaluate one row."""
 
+    fragment: Fragment
+    delta: int
     state: str
     problem: str
     rewards: str  # "authors" | "normalized" (tau states) | "exact" (product)
@@ -60,32 +65,22 @@ class LearningMDP:
     settle: int  # min_d M_d at or beyond which (up for F, down for G) the objective is fixed
     potential: Array  # (V + 2,) the shaping potential of one M_d
     active: NDArray[np.bool_]  # (T + 1, delta + 1): the window ending at e counts for delay d
-    cumulative: Array  # (N, A, K) cumulative successor probabilities of the world
     lookup: tuple[IntArray, IntArray]  # phi's id by window code: (codes, ids), or dense ((), ids)
-
-    @property
-    def horizon(self) -> int:
-        """T = hrz(Phi) - 1: the actions the formula's trajectory s_0..s_T needs."""
-        return self.objective.last
-
-    @property
-    def delta(self) -> int:
-        return self.objective.delta
-
-    @property
-    def n_actions(self) -> int:
-        return self.world.n_actions
+    quotient: WindowQuotient | None  # the classes of windows the product state moves through
 
     def steps(self, config: QLearningConfig) -> int:
         """Actions per training episode and evaluation rollout."""
         if config.episode_length == "horizon":
-            return self.horizon
-        if self.state != "tau":
+            steps = self.last
+        elif self.state != "tau":
             raise ConfigError(
                 f"episode_length 'T+h' runs past the horizon, which the time-indexed state "
                 f"'{self.state}' ends at; use episode_length = 'horizon'"
             )
-        return self.objective.H + self.objective.hrz_inner
+        else:
+            steps = self.H + self.hrz_inner
+        check_steps(f"'{self.formula.name}'", steps)
+        return steps
 
     def parameters(self, config: QLearningConfig) -> tuple[IntArray, Array]:
         """The integer and float parameter arrays of the kernels."""
@@ -95,7 +90,7 @@ class LearningMDP:
         ip[K.WINDOW] = self.window
         ip[K.HRZ] = self.objective.hrz_inner
         ip[K.DELTA] = self.delta
-        ip[K.LAST] = self.horizon
+        ip[K.LAST] = self.last
         ip[K.RADIX] = self.windows.values.shape[0] + 2
         ip[K.START] = self.world.start
         ip[K.MAXIMUM] = 1 if self.objective.outer == "F" else 0
@@ -105,25 +100,54 @@ class LearningMDP:
         ip[K.BOOTSTRAP_LAST] = config.bootstrap_last
         ip[K.DECAY_BEFORE] = config.decay_before
         ip[K.BACKWARD] = config.backward
+        ip[K.OPTIMISTIC] = config.optimistic
+        bits = int(ip[K.BITS])
+        if self.quotient is not None:
+            ip[K.SHIFT_K], ip[K.START_STATE] = self.quotient.code_bits, self.quotient.start
+        else:
+            ip[K.SHIFT_K], ip[K.START_STATE] = (
+                bits * self.window,
+                _repeat(self.world.start, self.window, bits),
+            )
+        ip[K.START_MID] = 1 + int(
+            self.windows.ids[
+                np.searchsorted(self.windows.codes, _repeat(self.world.start, self.hrz_inner, bits))
+            ]
+        )
         alpha_decay, eps_decay = config.decays()
         fp = np.zeros(K.N_FP)
         fp[K.GAMMA] = config.gamma
         fp[K.ALPHA_DECAY], fp[K.ALPHA_MIN] = alpha_decay, config.alpha_min
         fp[K.EPS_DECAY], fp[K.EPS_MIN] = eps_decay, config.epsilon_min
         fp[K.ALPHA_POWER] = config.alpha_visits_power or 0.0
+        fp[K.UPPER] = self.upper()
         return ip, fp
+
+    def upper(self) -> float:
+        """An upper bound of the reward: of the terminal reward (product), else of a step
+        reward, and never below 0 (so that discounting keeps it a bound)."""
+        rewards = self.terminal_by_mid if self.state == "product" else self.reward_by_mid
+        return max(float(np.max(rewards[np.isfinite(rewards)], initial=0.0)), 0.0)
 
     def model(self) -> tuple[Any, ...]:
         """The world and phi's tables as the learning kernel takes them."""
         return (
             self.world.successors,
-            self.cumulative,
+            self.world.cumulative,
             *self.lookup,
+            *self.moves(),
             self.active,
             self.reward_by_mid,
             self.terminal_by_mid,
             self.potential,
         )
+
+    def moves(self) -> tuple[IntArray, IntArray, IntArray]:
+        """The window quotient's (trans, mids, position), empty for the window states."""
+        if self.quotient is None:
+            empty = np.zeros((0, 0), dtype=np.int64)
+            return empty, empty, empty
+        return self.quotient.trans, self.quotient.mids, self.quotient.position
 
     def fingerprint(self) -> str:
         """Identifies the MDP for checkpoints: the world, phi's windows, rewards and state."""
@@ -138,6 +162,7 @@ class LearningMDP:
             self.terminal_by_mid,
             self.potential,
             self.active,
+            *self.moves(),
         ):
             digest.update(np.ascontiguousarray(arr).tobytes())
         return f"{self.state}:{self.window}:{digest.hexdigest()[:16]}"
@@ -166,8 +191,9 @@ def build_mdp(
     objective = compile_exact(f, EXACT_OF[problem], delta)
     h = objective.hrz_inner
     window = h + delta if state != "product" else max(h - 1, 1)
-    _check_codes(world.n_nodes, window, objective.last, state)
     windows = phi_windows(world, objective.inner, objective.signals, h, problem == "1A")
+    quotient = minimise(world, windows) if state == "product" else None
+    _check_codes(world.n_nodes, window, objective.last, state, quotient)
     values = windows.values
     if float(values.shape[0] + 2) ** (delta + 1) >= 2.0**MAX_BITS:
         raise ConfigError(
@@ -195,6 +221,8 @@ def build_mdp(
         raise ConfigError(f"rewards must be 'authors' or 'normalized', got {rewards!r}")
     exact = padded if problem == "2A" else (padded > 0).astype(np.float64)
     return LearningMDP(
+        fragment=objective.fragment,
+        delta=delta,
         state=state,
         problem=problem,
         rewards=rewards,
@@ -210,8 +238,8 @@ def build_mdp(
         settle=_settle(exact, objective.outer),
         potential=np.clip(padded, lo, hi),
         active=_active(objective),
-        cumulative=np.cumsum(world.probabilities, axis=2),
         lookup=_lookup(windows),
+        quotient=quotient,
     )
 
 
@@ -269,14 +297,26 @@ def _active(objective: ExactObjective) -> NDArray[np.bool_]:
     return table
 
 
-def _check_codes(n_nodes: int, window: int, last: int, state: str) -> None:
+def _check_codes(
+    n_nodes: int, window: int, last: int, state: str, quotient: WindowQuotient | None
+) -> None:
     bits = code_bits(n_nodes, window, "learner windows")
+    if quotient is not None:
+        bits = quotient.code_bits
     if state != "tau" and bits + last.bit_length() > MAX_BITS:
         raise ConfigError(
             f"the time-indexed states of {window} nodes over {n_nodes} world nodes and "
             f"{last + 1} steps do not fit an int64 code",
             hint="use a smaller world or a shorter horizon",
         )
+
+
+def _repeat(node: int, length: int, bits: int) -> int:
+    """The code of a window of `length` copies of `node`."""
+    code = 0
+    for _ in range(length):
+        code = (code << bits) | node
+    return code
 
 
 __all__ = ["EXACT_OF", "STATE_OPTIONS", "LearningMDP", "build_mdp"]

@@ -1,19 +1,41 @@
 """The exact optimum by dynamic programming over the product state, with the known model.
 
 max Pr[theta-(Phi) >= delta] (Problem 1), max E[rho_delta(Phi)] (Problem 2) and max Pr[sat],
-each over all history-dependent policies: the product state (k, last hrz(phi) nodes, M) is a
-sufficient statistic, so backward induction over it is exact.
+each over all history-dependent policies: the product state (k, last hrz(phi) - 1 nodes,
+M_0..M_delta) is a sufficient statistic, so backward induction over it is exact.
+
+The layers are built by the compiled kernels of stlc.learn.dynamic: a forward pass keeps only
+the states reachable from the start under some action (two int64 codes each), a backward pass
+computes the values from the last layer down. `plan` runs the forward pass alone and reports
+the sizes, which is what `stlc optimum --dry-run` prints.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
+from typing import Any, Protocol
 
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from stlc.errors import StlcError
+from stlc.learn import dynamic as D
+from stlc.learn.config import QLearningConfig
+from stlc.learn.mdp import LearningMDP, build_mdp
+from stlc.limits import memory_limit, size_text
 from stlc.spec import SpecFormula
-from stlc.compiler.exact import compile_exact
-from stlc.learn.product import optimal_values, product_tables
-from stlc.learn.tables import build_window_tables
 from stlc.worlds.world import World
+
+IntArray = NDArray[np.int64]
+
+#: Bytes per state while a layer is built: its codes, the growing hash and its index.
+BUILD_BYTES = 16 + 16 + 16
+#: Bytes per state kept between the passes (codes) and per value (two layers at a time).
+KEEP_BYTES = 16
+VALUE_BYTES = 8 + 16
 
 
 @dataclass(frozen=True)
@@ -26,17 +48,193 @@ class Optimum:
         return asdict(self)
 
 
-def optimum_value(world: World, f: SpecFormula, problem: str, delta: int) -> float:
-    """The optimal value of the exact Problem 1 or 2 from the start."""
-    objective = compile_exact(f, problem, delta)
-    base = build_window_tables(world, objective.hrz_inner, objective.last, timed=True)
-    values, _ = optimal_values(product_tables(base, world, objective))
+@dataclass(frozen=True)
+class Plan:
+    """The sizes of one dynamic program: states per layer (after pruning) and memory."""
+
+    name: str
+    world_nodes: int
+    phi_windows: int
+    phi_values: int
+    horizon: int
+    delays: int
+    layer_states: tuple[int, ...]
+
+    @property
+    def states(self) -> int:
+        return sum(self.layer_states)
+
+    @property
+    def peak_bytes(self) -> int:
+        widest = max(self.layer_states)
+        return KEEP_BYTES * self.states + (BUILD_BYTES + 2 * VALUE_BYTES) * widest
+
+    def text(self) -> str:
+        return (
+            f"{self.name}: {self.world_nodes} world nodes, {self.phi_windows} windows of phi "
+            f"with {self.phi_values} distinct values, {self.horizon} steps, {self.delays} "
+            f"delays: {self.states} product states (widest layer {max(self.layer_states)}), "
+            f"about {size_text(self.peak_bytes)}"
+        )
+
+
+class Bar(Protocol):
+    """What a progress callback returns: tqdm's interface."""
+
+    def update(self, n: int) -> object: ...
+
+    def close(self) -> None: ...
+
+
+#: Called with a description and a number of layers, returns a Bar.
+Progress = Callable[[str, int], Bar]
+
+
+class _Silent:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _no_progress(desc: str, total: int) -> Bar:
+    return _Silent()
+
+
+def tqdm_progress(desc: str, total: int) -> Bar:
+    """A tqdm bar on stderr that disappears when done."""
+    bar: Bar = tqdm(total=total, desc=desc, unit="layer", leave=False)
+    return bar
+
+
+@contextmanager
+def _bar(progress: Progress | None, desc: str, total: int) -> Iterator[Bar]:
+    bar = (progress or _no_progress)(desc, total)
+    try:
+        yield bar
+    finally:
+        bar.close()
+
+
+def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
+    return build_mdp(world, f, "1A" if problem == "1" else "2A", delta, "product")
+
+
+def _arrays(mdp: LearningMDP) -> tuple[IntArray, tuple[Any, ...]]:
+    ip, _ = mdp.parameters(QLearningConfig())
+    return ip, (mdp.world.successors, *mdp.moves(), mdp.active)
+
+
+def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[IntArray]:
+    """Every layer's unsettled reachable states, within the memory budget."""
+    ip, (succ, trans, tmids, position, act) = _arrays(mdp)
+    layers = [D.initial_state(ip, act)]
+    kept = KEEP_BYTES
+    with _bar(progress, f"{label}: layers", mdp.last) as bar:
+        for k in range(mdp.last):
+            room = (memory_limit() - kept) // BUILD_BYTES
+            nxt, fits = D.forward_layer(
+                ip, succ, trans, tmids, position, act, mdp.settle, layers[-1], k, max(room, 0)
+            )
+            if not fits:
+                raise StlcError(
+                    f"the dynamic program of '{mdp.formula.name}' outgrows the memory limit at "
+                    f"layer {k + 1} of {mdp.last} ({sum(map(len, layers))} states so far)",
+                    hint="use a smaller world, delta or horizon, or raise the limit, e.g. "
+                    "STLC_MAX_MEMORY=16G",
+                )
+            layers.append(nxt)
+            kept += KEEP_BYTES * len(nxt)
+            bar.update(1)
+    return layers
+
+
+def _backward(
+    mdp: LearningMDP, layers: list[IntArray], label: str, progress: Progress | None
+) -> float:
+    ip, (succ, trans, tmids, position, act) = _arrays(mdp)
+    n_delays = act.shape[1]
+    values = D.terminal_values(layers[-1], mdp.objective_by_mid, int(ip[D.RADIX]), n_delays)
+    with _bar(progress, f"{label}: values", mdp.last) as bar:
+        for k in range(mdp.last - 1, -1, -1):
+            values = D.backward_layer(
+                ip,
+                succ,
+                mdp.world.probabilities,
+                trans,
+                tmids,
+                position,
+                act,
+                mdp.objective_by_mid,
+                mdp.settle,
+                layers[k],
+                k,
+                layers[k + 1],
+                values,
+            )
+            layers[k + 1] = layers[k + 1][:0]  # the codes are no longer needed
+            bar.update(1)
     return float(values[0])
 
 
-def optimum(world: World, f: SpecFormula, delta: int) -> Optimum:
-    return Optimum(
-        pr_robust=optimum_value(world, f, "1", delta),
-        rho_delta=optimum_value(world, f, "2", delta),
-        pr_sat=optimum_value(world, f, "1", 0),
+def plan_of(mdp: LearningMDP, layers: list[IntArray], name: str) -> Plan:
+    return Plan(
+        name=name,
+        world_nodes=mdp.world.n_nodes,
+        phi_windows=int(mdp.windows.codes.shape[0]),
+        phi_values=int(mdp.windows.values.shape[0]),
+        horizon=mdp.last,
+        delays=mdp.delta + 1,
+        layer_states=tuple(len(x) for x in layers),
     )
+
+
+def _label(f: SpecFormula, problem: str, delta: int) -> str:
+    return f"{f.name} problem {problem}, delta {delta}"
+
+
+def plan(
+    world: World, f: SpecFormula, problem: str, delta: int, progress: Progress | None = None
+) -> Plan:
+    """The sizes of the dynamic program of Problem 1 or 2 (the forward pass alone)."""
+    mdp = _mdp(world, f, problem, delta)
+    label = _label(f, problem, delta)
+    return plan_of(mdp, _forward(mdp, label, progress), label)
+
+
+def optimum_value(
+    world: World,
+    f: SpecFormula,
+    problem: str,
+    delta: int,
+    progress: Progress | None = None,
+    report: Callable[[Plan], None] | None = None,
+) -> float:
+    """The optimal value of the exact Problem 1 or 2 from the start; `report` sees the sizes
+    after the forward pass, before the values are computed."""
+    mdp = _mdp(world, f, problem, delta)
+    label = _label(f, problem, delta)
+    layers = _forward(mdp, label, progress)
+    if report is not None:
+        report(plan_of(mdp, layers, label))
+    return _backward(mdp, layers, label, progress)
+
+
+def programs(delta: int) -> list[tuple[str, int]]:
+    """The (problem, delta) of the three optima: Problem 1, Problem 2, and Pr[sat] (Problem 1
+    with delta 0)."""
+    return [("1", delta), ("2", delta), ("1", 0)]
+
+
+def optimum(
+    world: World,
+    f: SpecFormula,
+    delta: int,
+    progress: Progress | None = None,
+    report: Callable[[Plan], None] | None = None,
+) -> Optimum:
+    """The three optima; `progress` makes a bar per pass (see `tqdm_progress`), `report` sees
+    each program's sizes before its values are computed."""
+    robust, rho, sat = (optimum_value(world, f, p, d, progress, report) for p, d in programs(delta))
+    return Optimum(pr_robust=robust, rho_delta=rho, pr_sat=sat)

@@ -23,9 +23,13 @@ last one, first-best ties. `long` is for the time-indexed states (the exact prod
 all): 2 x 10^5 episodes without discounting; visit-count learning rates (1 + n(s, a))^-0.7,
 which average the noise of the slip away where a per-episode schedule leaves a floor of it;
 each episode's updates applied from its end back to its start, so a terminal reward reaches the
-first state at once; and epsilon decaying from 1 to 0.3 over the first 30 % of the run, then
-held: the learned policy is greedy, so exploring costs only samples, and a low epsilon starves
-the rarely chosen actions of the states that matter. `decay` is a plain decaying epsilon-greedy.
+first state at once; optimistic initial values (a state's Q starts at an upper bound of its
+return), so that the greedy choices themselves try what has not been tried, which finds a sparse
+terminal reward that undirected exploration misses (on a 5 x 5 delivery task, 200 000 uniformly
+exploring episodes never once satisfied the spec); and epsilon decaying from 1 to 0.3 over the
+first 30 % of the run, then held, which corrects estimates that noise pushed below the others
+(with epsilon = 0, optimism alone locked such actions out on the patrol task). The learned
+policy is greedy, so exploring costs only samples. `decay` is a plain decaying epsilon-greedy.
 """
 
 from __future__ import annotations
@@ -65,6 +69,7 @@ PROTOCOLS: dict[str, QLearningConfig] = {
         epsilon_floor_at=0.3,
         explore="uniform",
         backward=True,
+        optimistic=True,
     ),
     "decay": QLearningConfig(
         epsilon=1.0, epsilon_min=0.05, epsilon_floor_at=0.8, explore="uniform"

@@ -22,6 +22,7 @@ from stlc.learn import kernels as K
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
 from stlc.learn.mdp import LearningMDP
+from stlc.limits import check_memory
 from stlc.semantics.api import satisfied_batch
 
 Array = NDArray[np.float64]
@@ -85,6 +86,8 @@ class QTable:
         if rows <= capacity:
             return
         capacity = _power_of_two(rows)
+        per_row = 2 * 8 * self.q.shape[1] + 2 * 16 + 8 + 1  # q, visits, key, slots, acted
+        check_memory(f"a Q table of {capacity} states", capacity * per_row)
         n = self.n
         keys = np.zeros((capacity, 2), dtype=np.int64)
         q = np.zeros((capacity, self.q.shape[1]))
@@ -118,10 +121,6 @@ class TrainResult:
         """States the learner has seen (queried as s or s'): the scripts' "#Q entries"."""
         return self.table.n
 
-    @property
-    def episodes_done(self) -> int:
-        return int(self.returns.shape[0])
-
 
 def train(
     mdp: LearningMDP,
@@ -145,13 +144,15 @@ def train(
     steps = mdp.steps(config)
     ip, fp = mdp.parameters(config)
     rng = np.random.default_rng(seed)
-    table = QTable.empty(mdp.n_actions)
+    table = QTable.empty(mdp.world.n_actions)
     schedule = np.array([config.alpha0, config.epsilon], dtype=np.float64)
+    what = f"the learning curve of {config.episodes} episodes"
+    check_memory(what, config.episodes * 9.0, "train fewer episodes")
     returns = np.zeros(config.episodes)
     satisfied = np.zeros(config.episodes, dtype=bool)
     done, fingerprint = 0, mdp.fingerprint()
     if resume and checkpoint is not None and Path(checkpoint).exists():
-        state = load_checkpoint(checkpoint, mdp.n_actions, fingerprint, config, seed, curve)
+        state = load_checkpoint(checkpoint, mdp.world.n_actions, fingerprint, config, seed, curve)
         table = QTable.from_rows(state.keys, state.q, state.acted, state.visits)
         rng.bit_generator.state = state.rng
         schedule[:] = state.schedule
@@ -168,8 +169,17 @@ def train(
             # early when it could overflow, and the table doubles
             table.reserve(max(2 * table.n, table.n + 64 * (steps + 1)))
             episode = K.train_episodes(
-                ip, fp, *mdp.model(), *table.arrays(), schedule, returns[done:stop], paths,
-                done, episode, stop, rng
+                ip,
+                fp,
+                *mdp.model(),
+                *table.arrays(),
+                schedule,
+                returns[done:stop],
+                paths,
+                done,
+                episode,
+                stop,
+                rng,
             )
         if curve:
             satisfied[done:stop] = _satisfied(mdp, paths)
@@ -204,7 +214,7 @@ def train(
 
 def _satisfied(mdp: LearningMDP, paths: IntArray) -> NDArray[np.bool_]:
     """Whether each trajectory (its first hrz(Phi) states) satisfies the formula."""
-    trace = mdp.world.trace(paths[:, : mdp.horizon + 1])
+    trace = mdp.world.trace(paths[:, : mdp.last + 1])
     return np.asarray(satisfied_batch(mdp.formula, trace), dtype=bool)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import ConfigError
+from stlc.limits import check_memory
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
@@ -84,6 +85,11 @@ def reachable_windows(world: World, length: int) -> IntArray:
     while frontier.size:
         last = frontier & ((1 << bits) - 1)
         counts = degree[last]
+        check_memory(  # the candidates of the next layer and their sorting
+            f"enumerating the windows of {length} nodes (over {seen.size} found so far)",
+            (int(counts.sum()) + seen.size) * 8 * 6,
+            "use a smaller world or a formula with a shorter hrz(phi)",
+        )
         base = np.repeat((frontier & keep) << bits, counts)
         index = np.repeat(offsets[last], counts) + _ranges(counts)
         new = np.unique(base | flat[index])

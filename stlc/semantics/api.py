@@ -7,21 +7,23 @@ name to samples. Arrays may carry leading batch axes in the `*_batch` functions 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.syntax.horizon import hrz
-from stlc.spec import SpecFormula, loads_spec
 from stlc.errors import StlcError, TraceError
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.semantics.temporal import chi, theta_from_chi
-from stlc.syntax import ast as A
-from stlc.syntax.printer import to_text
-from stlc.syntax.transform import map_children
 from stlc.semantics.trace import as_trace, require_signals, trace_length
+from stlc.spec import SpecFormula, loads_spec
+from stlc.syntax import ast as A
+from stlc.syntax.horizon import hrz
+from stlc.syntax.parser import MAX_DEPTH
+from stlc.syntax.printer import short_text
+from stlc.syntax.transform import rebuild
 
 Array = NDArray[np.float64]
 FormulaLike: TypeAlias = "str | A.Formula | SpecFormula"
@@ -39,6 +41,9 @@ def as_formula(formula: FormulaLike) -> A.Formula:
     if isinstance(formula, SpecFormula):
         return formula.expanded
     if isinstance(formula, A.FORMULA_TYPES):
+        depth = A.size_and_depth(formula)[1]
+        if depth > MAX_DEPTH:  # every recursive pass stays far below Python's stack limit
+            raise StlcError(f"the formula is nested {depth} levels deep (the limit is {MAX_DEPTH})")
         return formula
     if isinstance(formula, str):
         return _parse_cached(formula)
@@ -70,7 +75,7 @@ def _check_time(phi: A.Formula, n: int, t: int) -> int:
         raise TraceError(f"time t = {t} is outside the trace (samples 0..{n - 1})")
     if t + h > n:
         raise TraceError(
-            f"the trace is too short: '{to_text(phi)}' reads hrz = {h} samples from t = {t}, "
+            f"the trace is too short: '{short_text(phi)}' reads hrz = {h} samples from t = {t}, "
             f"so it needs at least {t + h}, but the trace has {n}"
         )
     return t
@@ -113,7 +118,7 @@ def robustness_batch(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0)
 
 def robustness(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> float:
     """Spatial robustness rho(formula, trace, t)."""
-    return float(robustness_batch(formula, _one(trace), t))
+    return float(robustness_batch(formula, as_trace(trace), t))
 
 
 def satisfied_batch(
@@ -135,7 +140,7 @@ def satisfied_signal(formula: FormulaLike, trace: Mapping[str, Any]) -> NDArray[
 
 def satisfied(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> bool:
     """Boolean satisfaction (qualitative semantics; agrees with rho > 0 wherever rho != 0)."""
-    return bool(satisfied_batch(formula, _one(trace), t))
+    return bool(satisfied_batch(formula, as_trace(trace), t))
 
 
 # ---------------------------------------------------------------- temporal robustness
@@ -163,21 +168,21 @@ def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) ->
     Definition 2 applied to the whole formula, which shifts the formula's verdict as one."""
     n = trace_length(cols)
     extra = hrz(phi) - 1  # evaluate on the trace extended by holding its last sample
-    ext = {k: np.concatenate([v, np.repeat(v[..., -1:], extra, axis=-1)], axis=-1)
-           for k, v in cols.items()}  # fmt: skip
+    hold = {k: np.repeat(v[..., -1:], extra, axis=-1) for k, v in cols.items()}
+    ext = {k: np.concatenate([v, hold[k]], axis=-1) for k, v in cols.items()}
     leaves: dict[str, Array] = {}
     names: dict[A.Formula, str] = {}
 
-    def rewrite(node: A.Formula) -> A.Formula:
-        if isinstance(node, A.Compare | A.Atom):
-            if node not in names:
-                names[node] = f" leaf{len(names)}"  # a space: never a user's signal name
-                leaves[names[node]] = _theta_signal(node, ext, side, False)
-            return A.Atom(names[node])
-        return map_children(node, rewrite)
+    def leaf(node: A.Formula) -> A.Formula | None:
+        if not isinstance(node, A.Compare | A.Atom):
+            return None
+        if node not in names:
+            names[node] = f" leaf{len(names)}"  # a space: never a user's signal name
+            leaves[names[node]] = _theta_signal(node, ext, side, False)
+        return A.Atom(names[node])
 
     shape = next(iter(ext.values())).shape
-    return rho_signal(rewrite(phi), leaves, shape)[..., :n]
+    return rho_signal(rebuild(phi, leaf), leaves, shape)[..., :n]
 
 
 def _check_theta_options(side: str, variant: str, max_shift: int | None) -> None:
@@ -202,9 +207,9 @@ def _theta(
     formula: FormulaLike,
     trace: Mapping[str, Any],
     t: int,
-    side: str,
-    max_shift: int | None,
-    variant: str,
+    side: str = "left",
+    max_shift: int | None = None,
+    variant: str = "definition2",
 ) -> tuple[Array, int]:
     _check_theta_options(side, variant, max_shift)
     phi = as_formula(formula)
@@ -227,14 +232,10 @@ def temporal_robustness_signal(
 
 
 def temporal_robustness_batch(
-    formula: FormulaLike,
-    trace: Mapping[str, Any],
-    t: int = 0,
-    side: str = "left",
-    max_shift: int | None = None,
-    variant: str = "definition2",
+    formula: FormulaLike, trace: Mapping[str, Any], t: int = 0, **options: Any
 ) -> Array:
-    signal, t = _theta(formula, trace, t, side, max_shift, variant)
+    """theta at t of traces with leading batch axes; options as temporal_robustness's."""
+    signal, t = _theta(formula, trace, t, **options)
     return signal[..., t]
 
 
@@ -253,7 +254,8 @@ def temporal_robustness(
     `variant="synchronous"` is the recursive time robustness of Rodionova et al. (each
     predicate's own theta, combined by the robustness recursion): a different quantity.
     """
-    return float(temporal_robustness_batch(formula, _one(trace), t, side, max_shift, variant))
+    options = {"side": side, "max_shift": max_shift, "variant": variant}
+    return float(temporal_robustness_batch(formula, as_trace(trace), t, **options))
 
 
 # ---------------------------------------------------------------- delayed robustness
@@ -275,9 +277,31 @@ def delayed_robustness(
     formula: FormulaLike, trace: Mapping[str, Any], delta: int, t: int = 0
 ) -> float:
     """rho_delta: the minimum of rho over the trace delayed by d = 0..delta (hold padding)."""
-    return float(delayed_robustness_batch(formula, _one(trace), delta, t))
+    return float(delayed_robustness_batch(formula, as_trace(trace), delta, t))
 
 
-def _one(trace: Mapping[str, Any]) -> dict[str, Array]:
-    cols = as_trace(trace)  # public functions take 1-D signals
-    return cols
+@dataclass(frozen=True)
+class Measures:
+    """Every measure of one formula at one instant, as `stlc monitor` reports them."""
+
+    name: str
+    t: int
+    satisfied: bool
+    robustness: float
+    theta_left: float
+    theta_right: float
+    delayed_robustness: float | None
+
+
+def measures(f: SpecFormula, trace: Mapping[str, Any], t: int, delta: int | None) -> Measures:
+    """Satisfaction (the Boolean semantics), rho, theta- and theta+ (Definition 2) and, with
+    `delta`, rho_delta of `f` on `trace` at time t."""
+    return Measures(
+        name=f.name,
+        t=t,
+        satisfied=satisfied(f, trace, t),
+        robustness=robustness(f, trace, t),
+        theta_left=temporal_robustness(f, trace, t),
+        theta_right=temporal_robustness(f, trace, t, side="right"),
+        delayed_robustness=None if delta is None else delayed_robustness(f, trace, delta, t),
+    )

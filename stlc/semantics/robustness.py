@@ -16,11 +16,11 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.syntax.horizon import hrz
 from stlc.errors import TraceError
 from stlc.semantics import kernels as K
 from stlc.syntax import ast as A
-from stlc.syntax.printer import to_text
+from stlc.syntax.horizon import hrz
+from stlc.syntax.printer import short_text
 
 Array = NDArray[np.float64]
 
@@ -30,14 +30,14 @@ def rho_signal(
 ) -> Array:
     """rho of `formula` at every sample of `columns` (time on the last axis, hold padding).
     `shape` is needed only when `columns` is empty (a formula over constants)."""
-    return _evaluate(formula, columns, False, shape)
+    return evaluate(formula, columns, False, shape)
 
 
 def sat_signal(
     formula: A.Formula, columns: Mapping[str, Array], shape: tuple[int, ...] | None = None
 ) -> NDArray[np.bool_]:
     """Boolean satisfaction of `formula` at every sample (time on the last axis, hold padding)."""
-    return _evaluate(formula, columns, True, shape) > 0
+    return evaluate(formula, columns, True, shape) > 0
 
 
 #: Long traces are evaluated in blocks of this many samples (times the batch size), which
@@ -47,9 +47,10 @@ def sat_signal(
 CHUNK = 1 << 16
 
 
-def _evaluate(
+def evaluate(
     formula: A.Formula, columns: Mapping[str, Array], boolean: bool, shape: tuple[int, ...] | None
 ) -> Array:
+    """rho of `formula` at every sample, or with `boolean` its truth as +-1."""
     if shape is None:
         shape = next(iter(columns.values())).shape
     n, batch = shape[-1], int(np.prod(shape[:-1]))
@@ -117,10 +118,13 @@ def _node(
             return _compare(node, columns, shape, boolean, offset)
         case A.Not(arg=a):
             return -e(a)
-        case A.And(left=l, right=r):
-            return np.minimum(e(l), e(r))
-        case A.Or(left=l, right=r):
-            return np.maximum(e(l), e(r))
+        case A.And() | A.Or():  # a chain, folded left to right without recursing down it
+            fold = np.minimum if isinstance(node, A.And) else np.maximum
+            first, *rest = A.operands(node)
+            out = e(first)
+            for operand in rest:
+                out = fold(out, e(operand))
+            return out
         case A.Implies(left=l, right=r):
             return np.maximum(-e(l), e(r))
         case A.Iff(left=l, right=r):
@@ -146,7 +150,8 @@ def _compare(
     bad = np.isnan(out)
     if bad.any():
         index = np.unravel_index(int(np.argmax(bad)), out.shape)
-        raise TraceError(f"'{to_text(node)}' is undefined (NaN) at sample {offset + index[-1]}")
+        where = offset + index[-1]
+        raise TraceError(f"'{short_text(node)}' is undefined (NaN) at sample {where}")
     return out
 
 

@@ -6,13 +6,18 @@ nodes of their own (`Or`, `Implies`, `Iff`, `Eventually`, ...) so that printing 
 messages show what the user wrote. Invariants the parser guarantees and the constructors check:
 `Num.value` is finite and >= 0 (a minus sign is a `Neg` node), intervals are half-open
 `[start, end)` with integers 0 <= start < end.
+
+Formulas are often DAGs (a predicate used twice is one shared node), and a chain `a & b & c`
+is a left-deep tree. Nothing here recurses or grows with sharing: a node's hash is computed
+once, from its children's, when it is built; equality walks pairs with an explicit stack and
+skips pairs it has seen; `operands` flattens a chain of one operator without recursion.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import TypeAlias
+from dataclasses import dataclass, field, fields
+from typing import Any, TypeAlias
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,38 +28,96 @@ class Span:
     column: int
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Node:
-    """Base of all AST nodes; holds the optional source span."""
+    """Base of all AST nodes; holds the optional source span and the cached hash."""
 
     span: Span | None = field(default=None, compare=False, repr=False, kw_only=True)
+    _hash: int = field(default=0, init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        _seal(self)
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Node):
+            return NotImplemented
+        return equal(self, other)
+
+
+_COMPARED: dict[type, tuple[str, ...]] = {}
+
+
+def _compared(kind: type) -> tuple[str, ...]:
+    names = _COMPARED.get(kind)
+    if names is None:
+        names = _COMPARED[kind] = tuple(f.name for f in fields(kind) if f.compare)
+    return names
+
+
+def _seal(node: Node) -> None:
+    """Compute the node's hash from its fields (children's hashes are already cached)."""
+    values = tuple(getattr(node, name) for name in _compared(type(node)))
+    object.__setattr__(node, "_hash", hash((type(node).__name__, values)))
+
+
+def equal(a: Node, b: Node) -> bool:
+    """Structural equality (spans excluded), iterative, each pair of nodes compared once."""
+    stack: list[tuple[Any, Any]] = [(a, b)]
+    seen: set[tuple[int, int]] = set()
+    while stack:
+        x, y = stack.pop()
+        if x is y:
+            continue
+        if type(x) is not type(y) or x._hash != y._hash:
+            return False
+        if (id(x), id(y)) in seen:
+            continue
+        seen.add((id(x), id(y)))
+        for name in _compared(type(x)):
+            u, v = getattr(x, name), getattr(y, name)
+            if isinstance(u, tuple) and isinstance(v, tuple):
+                if len(u) != len(v):
+                    return False
+                pairs = list(zip(u, v, strict=True))
+            else:
+                pairs = [(u, v)]
+            for p, q in pairs:
+                if isinstance(p, Node) and isinstance(q, Node):
+                    stack.append((p, q))
+                elif isinstance(p, Node) or isinstance(q, Node) or p != q:
+                    return False
+    return True
 
 
 # ---------------------------------------------------------------- arithmetic expressions
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Num(Node):
     value: float
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.value) and self.value >= 0):
             raise ValueError(f"Num needs a finite value >= 0, got {self.value!r}")
+        _seal(self)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Var(Node):
     """A signal used as a number inside a comparison."""
 
     name: str
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Neg(Node):
     arg: Expr
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class BinOp(Node):
     op: str  # one of + - * /
     left: Expr
@@ -63,6 +126,7 @@ class BinOp(Node):
     def __post_init__(self) -> None:
         if self.op not in ("+", "-", "*", "/"):
             raise ValueError(f"unknown arithmetic operator {self.op!r}")
+        _seal(self)
 
 
 Expr: TypeAlias = Num | Var | Neg | BinOp
@@ -71,7 +135,7 @@ Expr: TypeAlias = Num | Var | Neg | BinOp
 # ---------------------------------------------------------------- formulas
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Interval(Node):
     """The discrete half-open interval [start, end)."""
 
@@ -81,23 +145,24 @@ class Interval(Node):
     def __post_init__(self) -> None:
         if not (0 <= self.start < self.end):
             raise ValueError(f"interval needs 0 <= a < b, got [{self.start},{self.end})")
+        _seal(self)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Const(Node):
     """`true` (robustness +inf) or `false` (robustness -inf)."""
 
     value: bool
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Atom(Node):
     """A bare name: a named predicate, or a signal whose value is its robustness."""
 
     name: str
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Compare(Node):
     """A chain `e0 op0 e1 op1 e2 ...`, the conjunction of its adjacent comparisons."""
 
@@ -110,50 +175,67 @@ class Compare(Node):
         for op in self.ops:
             if op not in ("<", "<=", ">", ">="):
                 raise ValueError(f"unknown comparison {op!r}")
+        _seal(self)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False)
 class Not(Node):
     arg: Formula
 
 
-@dataclass(frozen=True, slots=True)
-class And(Node):
+@dataclass(frozen=True, slots=True, eq=False)
+class Binary(Node):
+    """Base of the binary connectives."""
+
     left: Formula
     right: Formula
 
 
-@dataclass(frozen=True, slots=True)
-class Or(Node):
-    left: Formula
-    right: Formula
+class And(Binary):
+    """min, the Boolean and; `a & b & c` is a chain along the left spine."""
+
+    __slots__ = ()
 
 
-@dataclass(frozen=True, slots=True)
-class Implies(Node):
-    left: Formula
-    right: Formula
+class Or(Binary):
+    """max, the Boolean or; chains like And."""
+
+    __slots__ = ()
 
 
-@dataclass(frozen=True, slots=True)
-class Iff(Node):
-    left: Formula
-    right: Formula
+class Implies(Binary):
+    """`a -> b` is `!a | b` (right associative)."""
+
+    __slots__ = ()
 
 
-@dataclass(frozen=True, slots=True)
-class Eventually(Node):
+class Iff(Binary):
+    """`a <-> b`: both or neither, max(min(a, b), min(-a, -b))."""
+
+    __slots__ = ()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Temporal(Node):
+    """Base of F and G: an interval and an argument."""
+
     interval: Interval
     arg: Formula
 
 
-@dataclass(frozen=True, slots=True)
-class Always(Node):
-    interval: Interval
-    arg: Formula
+class Eventually(Temporal):
+    """`F[a,b) arg`: the max of arg over [t + a, t + b)."""
+
+    __slots__ = ()
 
 
-@dataclass(frozen=True, slots=True)
+class Always(Temporal):
+    """`G[a,b) arg`: the min of arg over [t + a, t + b)."""
+
+    __slots__ = ()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
 class Until(Node):
     """`left U[a,b) right`: right holds at some t' in [t+a, t+b), left on [t, t')."""
 
@@ -168,7 +250,6 @@ Formula: TypeAlias = (
 FORMULA_TYPES = (Const, Atom, Compare, Not, And, Or, Implies, Iff, Eventually, Always, Until)
 EXPR_TYPES = (Num, Var, Neg, BinOp)
 
-BINARY_TYPES = (And, Or, Implies, Iff)
 TEMPORAL_TYPES = (Eventually, Always, Until)
 
 
@@ -195,37 +276,53 @@ def expr_children(node: Expr) -> tuple[Expr, ...]:
             return ()
 
 
-def depth(node: Formula) -> int:
-    """Nesting depth of a formula (an atom has depth 1), computed without recursion."""
-    best = 0
-    stack: list[tuple[Formula, int]] = [(node, 1)]
-    while stack:
-        current, d = stack.pop()
-        best = max(best, d)
-        stack.extend((child, d + 1) for child in children(current))
-    return best
+def operands(node: And | Or) -> list[Formula]:
+    """The operands of a chain of one operator along its left spine, left to right:
+    `a & b & c` (parsed as And(And(a, b), c)) gives [a, b, c]; a right operand of the same
+    operator, as in `a & (b & c)`, is one operand. Iterative."""
+    kind = type(node)
+    rights: list[Formula] = []
+    current: Formula = node
+    while type(current) is kind:
+        assert isinstance(current, And | Or)
+        rights.append(current.right)
+        current = current.left
+    return [current, *reversed(rights)]
 
 
-def size_and_depth(node: Formula) -> tuple[int, int]:
-    """Number of nodes and nesting depth of the formula as a tree, computed over the shared
-    structure (memoised by identity): linear in the distinct nodes even when a formula built by
-    inlining predicates shares sub-formulas exponentially often."""
-    memo: dict[int, tuple[int, int]] = {}
+def postorder(node: Formula) -> list[Formula]:
+    """The distinct sub-formulas of `node` (by identity), each after its children; iterative,
+    linear in the distinct nodes however much they are shared."""
+    order: list[Formula] = []
+    seen: set[int] = set()
     stack: list[tuple[Formula, bool]] = [(node, False)]
     while stack:
         current, ready = stack.pop()
-        if id(current) in memo:
+        if ready:
+            order.append(current)
             continue
-        kids = children(current)
-        if ready or not kids:
-            sizes = [memo[id(c)] for c in kids]
-            memo[id(current)] = (
-                1 + sum(s for s, _ in sizes),
-                1 + max((d for _, d in sizes), default=0),
-            )
-        else:
-            stack.append((current, True))
-            stack.extend((c, False) for c in kids if id(c) not in memo)
+        if id(current) in seen:
+            continue
+        seen.add(id(current))
+        stack.append((current, True))
+        stack.extend((c, False) for c in children(current) if id(c) not in seen)
+    return order
+
+
+def size_and_depth(node: Formula) -> tuple[int, int]:
+    """Number of nodes of the formula as a tree, and its nesting depth, where a chain of one
+    operator along the left spine (`a & b & c`) is one level: computed over the shared
+    structure, linear in the distinct nodes even when a formula built by inlining predicates
+    shares sub-formulas exponentially often."""
+    memo: dict[int, tuple[int, int]] = {}
+    for current in postorder(node):
+        size, depth = 1, 1
+        for i, c in enumerate(children(current)):
+            s, d = memo[id(c)]
+            size += s
+            chained = i == 0 and isinstance(current, And | Or) and type(c) is type(current)
+            depth = max(depth, d if chained else d + 1)
+        memo[id(current)] = (size, depth)
     return memo[id(node)]
 
 

@@ -14,17 +14,8 @@ from stlc.syntax import ast as A
 def hrz(formula: A.Formula) -> int:
     """The number of consecutive samples `formula` reads to decide its value at one instant."""
     memo: dict[int, int] = {}
-    stack: list[tuple[A.Formula, bool]] = [(formula, False)]
-    while stack:
-        node, ready = stack.pop()
-        if id(node) in memo:
-            continue
-        kids = A.children(node)
-        if kids and not ready:
-            stack.append((node, True))
-            stack.extend((c, False) for c in kids if id(c) not in memo)
-            continue
-        widest = max((memo[id(c)] for c in kids), default=1)
+    for node in A.postorder(formula):
+        widest = max((memo[id(c)] for c in A.children(node)), default=1)
         if isinstance(node, A.Eventually | A.Always | A.Until):
             widest += node.interval.end - 1
         memo[id(node)] = widest

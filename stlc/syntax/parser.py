@@ -1,36 +1,48 @@
-"""Text -> AST: the lark LALR parser over `grammars/stl.lark` and the tree-to-AST builder.
+"""Text -> AST: the lark LALR parser over `grammars/stl.lark` and its transformer to the AST.
 
-Lark's exceptions never escape: every syntax error becomes a `SpecSyntaxError` with line,
-column, the source line and the expected tokens in words. The lark tree is turned into the
-AST by an explicit-stack post-order walk, so input nested thousands of levels deep gets a
-clear error (see MAX_DEPTH) instead of exhausting the interpreter's stack.
+`_ToAst`, lark's non-recursive transformer (a method per grammar alias), builds the AST, so any
+nesting parses; the depth is checked afterwards. Lark's exceptions never escape: syntax errors
+become located `SpecSyntaxError`s, and a `VisitError` is unwrapped. Beyond the grammar:
+
+- **Depth**: at most MAX_DEPTH levels. An atom is one level; an operator adds one to its deepest
+  operand (arithmetic included), except along a chain of `&` or of `|`: `a1 & a2 & ... & an` is
+  one level however long (it is left-nested, so `(a & b) & c` is the same tree), while `!!!a`,
+  `F F F a` and `a & (b & (c & d))` count every level.
+- **Interval bounds** are written in digits and read as exact integers, never through a float
+  (`1.5`, `3.0` and `1e2` are refused), at most MAX_BOUND; `[a,b]` is exactly `[a,b+1)`. Signal
+  ranges (`signal x in [lo, hi]`) are floats.
+- **A line that starts with `-`** after a declaration is ambiguous: `pred P := x > 0` then a line
+  `-x > 1` reads `x > 0 - x > 1`. A subtraction whose `-` is the first token of its line, outside
+  parentheses, in the body of a `pred` or `spec`, is refused with a located error that says to
+  parenthesise. Formulas broken across lines stay legal otherwise (`a` newline `& b`).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 import lark
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
+from lark.visitors import Transformer_NonRecursive, VisitError, v_args
 
 from stlc.errors import Location, SpecSyntaxError
 from stlc.syntax import ast as A
 from stlc.syntax.grammar import grammar_text
 
-#: The deepest formula accepted. Deeper input is rejected with a located error, because
-#: every recursive pass over the AST (printing, semantics, equality) must stay far below
-#: Python's recursion limit.
+#: The deepest formula accepted (the depth rule above): recursive passes must stay far below
+#: Python's recursion limit. Deeper input gets a located error.
 MAX_DEPTH = 300
 
-KEYWORDS = frozenset(
-    {
-        "F", "G", "U", "true", "false", "not", "and", "or", "implies", "iff",
-        "eventually", "always", "until", "signal", "pred", "spec", "in", "inf",
-    }
-)  # fmt: skip
+#: The largest interval bound accepted, in samples. Larger bounds get a located error.
+MAX_BOUND = 10**9
+
+_OPERATOR_WORDS = "F G U true false not and or implies iff eventually always until"
+KEYWORDS = frozenset(f"{_OPERATOR_WORDS} signal pred spec in inf".split())
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,9 +83,17 @@ def parse_module(text: str, filename: str = "<string>") -> Module:
     """Parse a whole spec file (declarations, named formulas or one bare formula)."""
     try:
         tree = _lark().parse(text)
-    except lark.exceptions.UnexpectedInput as exc:
+    except UnexpectedInput as exc:
         raise _syntax_error(exc, text, filename) from None
-    return _Builder(text, filename).build(tree)
+    _check_line_minus(tree, text, filename)
+    try:
+        module: Module = _ToAst(text, filename).transform(tree)
+    except VisitError as exc:
+        raise exc.orig_exc from None
+    formulas = [d.body for d in module.definitions]
+    for formula in formulas if module.bare is None else [*formulas, module.bare]:
+        _check_depth(formula, text, filename)
+    return module
 
 
 def parse(text: str, filename: str = "<formula>") -> A.Formula:
@@ -94,312 +114,283 @@ def location(text: str, filename: str, span: A.Span | None) -> Location | None:
     return Location(filename, span.line, span.column, _line(text, span.line))
 
 
+@lru_cache(maxsize=4)
+def _lines(text: str) -> tuple[str, ...]:
+    """The lines as lark counts them (at '\\n'), split once however many diagnostics a text has."""
+    return tuple(line.removesuffix("\r") for line in text.split("\n"))
+
+
 def _line(text: str, line: int) -> str:
-    lines = text.splitlines()
+    lines = _lines(text)
     return lines[line - 1] if 0 < line <= len(lines) else ""
-
-
-# ---------------------------------------------------------------- syntax errors
-
-_WORDS = {
-    "NAME": "a name",
-    "NUMBER": "a number",
-    "CMP": "a comparison (< <= > >=)",
-    "$END": "end of input",
-}
-
-
-def _describe(terminal: str) -> str:
-    if terminal in _WORDS:
-        return _WORDS[terminal]
-    try:
-        pattern = _lark().get_terminal(terminal).pattern
-    except KeyError:
-        return terminal
-    return f"'{pattern.value}'"
-
-
-def _expected_words(expected: Sequence[str]) -> str:
-    words = sorted({_describe(t) for t in expected}, key=lambda w: (not w.startswith("a "), w))
-    if len(words) > 12:
-        words = [*words[:12], "..."]
-    return ", ".join(words)
-
-
-def _syntax_error(
-    exc: lark.exceptions.UnexpectedInput, text: str, filename: str
-) -> SpecSyntaxError:
-    line = getattr(exc, "line", None)
-    column = getattr(exc, "column", None)
-    token = getattr(exc, "token", None)
-    at_end = isinstance(exc, lark.exceptions.UnexpectedEOF) or (
-        token is not None and token.type == "$END"
-    )
-    if at_end or not isinstance(line, int) or line < 1:
-        # end of input: point just past the last character that is not white space
-        stripped = text.rstrip()
-        line = stripped.count("\n") + 1
-        column = len(stripped) - (stripped.rfind("\n") + 1) + 1
-    loc = Location(filename, line, int(column or 1), _line(text, line))
-    if isinstance(exc, lark.exceptions.UnexpectedCharacters):
-        position = exc.pos_in_stream if isinstance(exc.pos_in_stream, int) else 0
-        message = f"unexpected character {text[position]!r}"
-        expected = sorted(exc.allowed or ())
-    elif isinstance(exc, lark.exceptions.UnexpectedToken):
-        token = exc.token
-        expected = sorted(exc.expected or ())
-        if token.type == "$END":
-            message = "unexpected end of input"
-        elif str(token) in KEYWORDS and "NAME" in expected:
-            message = f"'{token}' is a keyword and cannot be used as a name"
-        else:
-            message = f"unexpected {_token_words(token)}"
-    else:
-        message = "unexpected end of input"
-        expected = sorted(getattr(exc, "expected", None) or ())
-    hint = f"expected {_expected_words(expected)}" if expected else ""
-    return SpecSyntaxError(message, loc, hint=hint)
-
-
-def _token_words(token: lark.Token) -> str:
-    if token.type == "NAME":
-        return f"name '{token}'"
-    if token.type == "NUMBER":
-        return f"number {token}"
-    return f"'{token}'"
 
 
 # ---------------------------------------------------------------- tree -> AST
 
 
-@dataclass(frozen=True, slots=True)
-class _Bound:
-    """An interval or range bound before validation: a number, possibly negative or infinite."""
-
-    value: float
-    span: A.Span | None
+def _span(meta_or_token: Any) -> A.Span | None:
+    """Where a rule (its lark meta) or a token starts; None for an empty rule."""
+    line, column = getattr(meta_or_token, "line", None), getattr(meta_or_token, "column", None)
+    return A.Span(line, column) if isinstance(line, int) and isinstance(column, int) else None
 
 
-class _Builder:
+def _binary(cls: type[A.Iff | A.Implies | A.Or | A.And]) -> Callable[..., A.Formula]:
+    def build(self: _ToAst, meta: Any, args: list[Any]) -> A.Formula:
+        return cls(self._formula(args[0]), self._formula(args[2]), span=_span(args[1]))
+
+    return build
+
+
+def _temporal(cls: type[A.Eventually | A.Always], op: str) -> Callable[..., A.Formula]:
+    def build(self: _ToAst, meta: Any, args: list[Any]) -> A.Formula:
+        if len(args) == 1:
+            raise self._unbounded(op, _span(meta))
+        return cls(args[0], self._formula(args[1]), span=_span(meta))
+
+    return build
+
+
+@v_args(meta=True)
+class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
+    """A method per grammar alias builds the AST class it is named after, a binary node located at
+    its operator; the helpers start with _."""
+
     def __init__(self, text: str, filename: str) -> None:
+        super().__init__()
         self.text = text
         self.filename = filename
 
-    def error(self, message: str, span: A.Span | None, hint: str = "") -> SpecSyntaxError:
+    def _error(self, message: str, span: A.Span | None, hint: str = "") -> SpecSyntaxError:
         return SpecSyntaxError(message, location(self.text, self.filename, span), hint=hint)
 
-    def build(self, tree: lark.Tree[Any]) -> Module:
-        order: list[lark.Tree[Any]] = []
-        stack = [tree]
-        while stack:
-            node = stack.pop()
-            order.append(node)
-            stack.extend(c for c in node.children if isinstance(c, lark.Tree))
-        done: dict[int, Any] = {}
-        depth: dict[int, int] = {}
-        for node in reversed(order):
-            args = [done.pop(id(c)) if isinstance(c, lark.Tree) else c for c in node.children]
-            d = 1 + max(
-                (depth.pop(id(c), 0) for c in node.children if isinstance(c, lark.Tree)), default=0
-            )
-            span = _span(node.meta)
-            if d > MAX_DEPTH and node.data != "start" and not node.data.endswith("_op"):
-                raise self.error(
-                    f"formula nested too deeply (more than {MAX_DEPTH} levels)",
-                    span,
-                    hint="split it into named predicates (pred NAME := ...)",
-                )
-            depth[id(node)] = d
-            handler: Callable[[A.Span | None, list[Any]], Any] = getattr(self, f"_{node.data}")
-            done[id(node)] = handler(span, args)
-        result: Module = done[id(tree)]
-        return result
-
-    # ---- conversions between the formula and expression worlds
-
-    def formula(self, x: Any) -> A.Formula:
+    def _formula(self, x: Any) -> A.Formula:
         if isinstance(x, A.Var):
             return A.Atom(x.name, span=x.span)
         if isinstance(x, A.FORMULA_TYPES):
             return x
-        if isinstance(x, A.Num):
-            raise self.error("a number is not a formula", x.span, hint="compare it, e.g. x > 0.5")
-        raise self.error(
-            "an arithmetic expression is not a formula", x.span, hint="compare it, e.g. x + y > 1"
-        )
+        what, example = ("a number", "x > 0.5") if isinstance(x, A.Num) else ("", "x + y > 1")
+        message = f"{what or 'an arithmetic expression'} is not a formula"
+        raise self._error(message, x.span, hint=f"compare it, e.g. {example}")
 
-    def expr(self, x: Any) -> A.Expr:
+    def _expr(self, x: Any) -> A.Expr:
         if isinstance(x, A.EXPR_TYPES):
             return x
         if isinstance(x, A.Const):
-            raise self.error(f"'{str(x.value).lower()}' cannot be used as a number", x.span)
-        raise self.error("a formula cannot be used as a number", getattr(x, "span", None))
+            raise self._error(f"'{str(x.value).lower()}' cannot be used as a number", x.span)
+        raise self._error("a formula cannot be used as a number", getattr(x, "span", None))
 
-    # ---- handlers, one per rule alias of the grammar
-
-    def _start(self, span: A.Span | None, args: list[Any]) -> Module:
-        signals: list[SignalDecl] = []
-        definitions: list[Definition] = []
-        bare: A.Formula | None = None
-        for item in args:
-            if isinstance(item, list):
-                signals.extend(item)
-            elif isinstance(item, Definition):
-                definitions.append(item)
-            else:
-                bare = self.formula(item)
+    def start(self, meta: Any, items: list[Any]) -> Module:
+        signals = tuple(item for item in items if isinstance(item, SignalDecl))
+        definitions = tuple(item for item in items if isinstance(item, Definition))
+        last = items[-1] if items else None
+        bare = None if isinstance(last, SignalDecl | Definition | None) else self._formula(last)
         if bare is not None and any(d.kind == "spec" for d in definitions):
-            raise self.error(
-                "a bare formula cannot stand beside named specs",
-                bare.span,
-                hint="name it: spec NAME := ...",
-            )
-        return Module(self.filename, self.text, tuple(signals), tuple(definitions), bare)
+            message = "a bare formula cannot stand beside named specs"
+            raise self._error(message, bare.span, hint="name it: spec NAME := ...")
+        return Module(self.filename, self.text, signals, definitions, bare)
 
-    def _signal_decl(self, span: A.Span | None, args: list[SignalDecl]) -> list[SignalDecl]:
-        return args
-
-    def _signal_item(self, span: A.Span | None, args: list[Any]) -> SignalDecl:
-        name = args[0]
+    def signal_item(self, meta: Any, args: list[Any]) -> SignalDecl:
+        name, span = str(args[0]), _span(meta)
         if len(args) == 1:
-            return SignalDecl(str(name), None, None, span)
-        low, high = (self.bound_value(b, allow_negative=True) for b in args[1:])
+            return SignalDecl(name, None, None, span)
+        low, high = (self._range_bound(b) for b in args[1:])
         if not low <= high:
-            raise self.error(f"signal range needs low <= high, got [{low:g}, {high:g}]", span)
-        return SignalDecl(str(name), low, high, span)
+            raise self._error(f"signal range needs low <= high, got [{low:g}, {high:g}]", span)
+        return SignalDecl(name, low, high, span)
 
-    def _pred_decl(self, span: A.Span | None, args: list[Any]) -> Definition:
-        return Definition("pred", str(args[0]), self.formula(args[1]), span)
+    def pred_decl(self, meta: Any, args: list[Any]) -> Definition:
+        return Definition("pred", str(args[0]), self._formula(args[1]), _span(meta))
 
-    def _spec_decl(self, span: A.Span | None, args: list[Any]) -> Definition:
-        return Definition("spec", str(args[0]), self.formula(args[1]), span)
+    def spec_decl(self, meta: Any, args: list[Any]) -> Definition:
+        return Definition("spec", str(args[0]), self._formula(args[1]), _span(meta))
 
-    def _op(self, span: A.Span | None, args: list[Any]) -> A.Span | None:
-        return span
+    def _op(self, meta: Any, tokens: list[lark.Token]) -> lark.Token:
+        return tokens[0]
 
-    _iff_op = _implies_op = _or_op = _and_op = _until_op = _op
+    iff_op = implies_op = or_op = and_op = until_op = sum_op = product_op = _op
 
-    # binary nodes are located at their operator
-    def _iff(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Iff(self.formula(args[0]), self.formula(args[2]), span=args[1])
+    def group(self, meta: Any, args: list[Any]) -> Any:
+        return args[0]
 
-    def _implies(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Implies(self.formula(args[0]), self.formula(args[2]), span=args[1])
+    iff = _binary(A.Iff)
+    implies = _binary(A.Implies)
+    or_ = _binary(A.Or)
+    and_ = _binary(A.And)
+    eventually = _temporal(A.Eventually, "F")
+    always = _temporal(A.Always, "G")
 
-    def _or_(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Or(self.formula(args[0]), self.formula(args[2]), span=args[1])
-
-    def _and_(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.And(self.formula(args[0]), self.formula(args[2]), span=args[1])
-
-    def _until(self, span: A.Span | None, args: list[Any]) -> A.Formula:
+    def until(self, meta: Any, args: list[Any]) -> A.Formula:
         if len(args) == 3:
-            raise self._unbounded("U", args[1])
-        return A.Until(args[2], self.formula(args[0]), self.formula(args[3]), span=args[1])
-
-    def _not_(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        return A.Not(self.formula(args[0]), span=span)
-
-    def _eventually(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        if len(args) == 1:
-            raise self._unbounded("F", span)
-        return A.Eventually(args[0], self.formula(args[1]), span=span)
-
-    def _always(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        if len(args) == 1:
-            raise self._unbounded("G", span)
-        return A.Always(args[0], self.formula(args[1]), span=span)
+            raise self._unbounded("U", _span(args[1]))
+        left, right = self._formula(args[0]), self._formula(args[3])
+        return A.Until(args[2], left, right, span=_span(args[1]))
 
     def _unbounded(self, op: str, span: A.Span | None) -> SpecSyntaxError:
-        return self.error(
-            f"unbounded '{op}' is not supported: stlc's semantics are bounded in time",
-            span,
-            hint=f"give an interval, e.g. {op}[0,10)",
-        )
+        message = f"unbounded '{op}' is not supported: stlc's semantics are bounded in time"
+        return self._error(message, span, hint=f"give an interval, e.g. {op}[0,10)")
 
-    def _compare(self, span: A.Span | None, args: list[Any]) -> A.Formula:
-        terms = tuple(self.expr(a) for a in args[0::2])
-        ops = tuple(str(op) for op in args[1::2])
-        return A.Compare(terms, ops, span=span)
+    def not_(self, meta: Any, args: list[Any]) -> A.Formula:
+        return A.Not(self._formula(args[0]), span=_span(meta))
 
-    def _binop(self, op: str, span: A.Span | None, args: list[Any]) -> A.Expr:
-        return A.BinOp(op, self.expr(args[0]), self.expr(args[1]), span=span)
+    def compare(self, meta: Any, args: list[Any]) -> A.Formula:
+        terms = tuple(self._expr(a) for a in args[0::2])
+        return A.Compare(terms, tuple(str(op) for op in args[1::2]), span=_span(meta))
 
-    def _add(self, span: A.Span | None, args: list[Any]) -> A.Expr:
-        return self._binop("+", span, args)
+    def const(self, meta: Any, tokens: list[lark.Token]) -> A.Const:
+        return A.Const(tokens[0] == "true", span=_span(meta))
 
-    def _sub(self, span: A.Span | None, args: list[Any]) -> A.Expr:
-        return self._binop("-", span, args)
+    def name(self, meta: Any, tokens: list[lark.Token]) -> A.Var:
+        return A.Var(str(tokens[0]), span=_span(meta))
 
-    def _mul(self, span: A.Span | None, args: list[Any]) -> A.Expr:
-        return self._binop("*", span, args)
+    def bin_op(self, meta: Any, args: list[Any]) -> A.Expr:
+        return A.BinOp(str(args[1]), self._expr(args[0]), self._expr(args[2]), span=_span(meta))
 
-    def _div(self, span: A.Span | None, args: list[Any]) -> A.Expr:
-        return self._binop("/", span, args)
+    def neg(self, meta: Any, args: list[Any]) -> A.Expr:
+        return A.Neg(self._expr(args[0]), span=_span(meta))
 
-    def _neg(self, span: A.Span | None, args: list[Any]) -> A.Expr:
-        return A.Neg(self.expr(args[0]), span=span)
-
-    def _number(self, span: A.Span | None, args: list[Any]) -> A.Num:
-        value = float(args[0])
+    def num(self, meta: Any, tokens: list[lark.Token]) -> A.Num:
+        value = float(tokens[0])
         if not math.isfinite(value):
-            raise self.error(f"number {args[0]} is too large", span)
-        return A.Num(value, span=span)
+            raise self._error(f"number {tokens[0]:.24} is too large", _span(meta))
+        return A.Num(value, span=_span(meta))
 
-    def _name(self, span: A.Span | None, args: list[Any]) -> A.Var:
-        return A.Var(str(args[0]), span=span)
+    def bound(self, meta: Any, tokens: list[lark.Token]) -> lark.Token:
+        """A bound as its text: an interval reads it as an exact integer, a signal range a float."""
+        if tokens[0] == "inf":
+            hint = "stlc's semantics are bounded in time; give a finite bound"
+            raise self._error("an infinite bound is not supported here", _span(meta), hint=hint)
+        return lark.Token.new_borrow_pos("BOUND", "".join(tokens), tokens[0])  # e.g. "-1.5"
 
-    def _true(self, span: A.Span | None, args: list[Any]) -> A.Const:
-        return A.Const(True, span=span)
+    def interval(self, meta: Any, tokens: list[lark.Token]) -> A.Interval:
+        lo, hi, closed = self._time_bound(tokens[1]), self._time_bound(tokens[3]), tokens[4] == "]"
+        if not lo < hi + closed:
+            message = f"empty interval [{lo},{hi}{tokens[4]}: need a < b (or a <= b for [a,b])"
+            raise self._error(message, _span(meta))
+        return A.Interval(lo, hi + closed, span=_span(meta))
 
-    def _false(self, span: A.Span | None, args: list[Any]) -> A.Const:
-        return A.Const(False, span=span)
+    def _time_bound(self, bound: lark.Token) -> int:
+        """An interval bound: digits only, read as an exact integer in [0, MAX_BOUND]."""
+        digits, shown = bound.lstrip("-"), f"{bound:.24}"
+        if bound.startswith("-") and float(digits) != 0:
+            raise self._error(f"interval bounds must be >= 0, got {shown}", _span(bound))
+        if not digits.isdecimal():
+            hint = "time is discrete: a bound counts samples and is written in digits"
+            raise self._error(f"interval bounds must be integers, got {shown}", _span(bound), hint)
+        if len(digits.lstrip("0")) > len(str(MAX_BOUND)) or int(digits) > MAX_BOUND:
+            message = f"interval bound {shown} is too large (at most {MAX_BOUND})"
+            hint = "bounds count samples; the limit is stlc.syntax.parser.MAX_BOUND"
+            raise self._error(message, _span(bound), hint)
+        return int(digits)
 
-    def _neg_number(self, span: A.Span | None, args: list[Any]) -> _Bound:
-        return _Bound(-float(args[0]), span)
+    def _range_bound(self, bound: lark.Token) -> float:
+        value = float(bound)
+        if not math.isfinite(value):
+            raise self._error(f"number {bound:.24} is too large", _span(bound))
+        return value
 
-    def _infinity(self, span: A.Span | None, args: list[Any]) -> _Bound:
-        return _Bound(math.inf, span)
 
-    def bound_value(self, bound: Any, allow_negative: bool = False) -> float:
-        if isinstance(bound, A.Num):
-            return bound.value
-        assert isinstance(bound, _Bound)
-        if math.isinf(bound.value):
-            raise self.error(
-                "an infinite bound is not supported here",
-                bound.span,
-                hint="stlc's semantics are bounded in time; give a finite bound",
-            )
-        if bound.value < 0 and not allow_negative:
-            raise self.error(f"interval bounds must be >= 0, got {bound.value:g}", bound.span)
-        return bound.value
+# ---------------------------------------------------------------- a '-' that starts a line
 
-    def _interval(self, span: A.Span | None, args: list[Any], closed: bool) -> A.Interval:
-        lo, hi = (self.bound_value(b) for b in args)
-        for value, b in ((lo, args[0]), (hi, args[1])):
-            if not float(value).is_integer():
-                raise self.error(
-                    f"interval bounds must be integers, got {value:g}",
-                    b.span,
-                    hint="time is discrete: bounds count samples",
+_INDENT = re.compile(r"[ \t\f\v\r]*")
+
+
+def _check_line_minus(tree: lark.Tree[Any], text: str, filename: str) -> None:
+    """Refuse a '-' that starts a line outside parentheses in the body of a declaration."""
+    for item in tree.children:
+        if not isinstance(item, lark.Tree) or item.data not in ("pred_decl", "spec_decl"):
+            continue
+        stack: list[Any] = [item.children[1]]
+        while stack:  # depth first, left to right: the first such '-' in the text
+            node = stack.pop()
+            if not isinstance(node, lark.Tree) or node.data == "group":
+                continue
+            op: Any = node.children[0]
+            indent = _INDENT.match(text, op.start_pos - op.column + 1) if op == "-" else None
+            if node.data == "sum_op" and indent is not None and indent.end() == op.start_pos:
+                kind, name = item.data.removesuffix("_decl"), item.children[0]
+                raise SpecSyntaxError(
+                    f"this '-' starts a line, so it continues the {kind} '{name}' above",
+                    location(text, filename, _span(op)),
+                    hint="parenthesise what you mean: a formula of its own as (-x > 1), "
+                    f"or the body of '{name}' as a whole",
                 )
-        start, end = int(lo), int(hi) + (1 if closed else 0)
-        if not start < end:
-            shown = f"[{int(lo)},{int(hi)}{']' if closed else ')'}"
-            raise self.error(f"empty interval {shown}: need a < b (or a <= b for [a,b])", span)
-        return A.Interval(start, end, span=span)
-
-    def _half_open(self, span: A.Span | None, args: list[Any]) -> A.Interval:
-        return self._interval(span, args, closed=False)
-
-    def _closed(self, span: A.Span | None, args: list[Any]) -> A.Interval:
-        return self._interval(span, args, closed=True)
+            stack.extend(reversed(node.children))
 
 
-def _span(meta: Any) -> A.Span | None:
-    line = getattr(meta, "line", None)
-    column = getattr(meta, "column", None)
-    if isinstance(line, int) and isinstance(column, int):
-        return A.Span(line, column)
-    return None
+# ---------------------------------------------------------------- depth
+
+
+def _nested(node: A.Formula | A.Expr) -> list[tuple[A.Formula | A.Expr, int]]:
+    """The operands of a node, each with the levels it adds: 0 along a chain of & or of |."""
+    match node:
+        case A.And(left=A.And() as left, right=right) | A.Or(left=A.Or() as left, right=right):
+            return [(left, 0), (right, 1)]
+        case A.Compare(terms=terms):
+            return [(term, 1) for term in terms]
+        case A.Neg() | A.BinOp():
+            return [(e, 1) for e in A.expr_children(node)]
+        case A.Num() | A.Var():
+            return []
+    return [(f, 1) for f in A.children(node)]
+
+
+def _check_depth(root: A.Formula, text: str, filename: str) -> None:
+    """Refuse a formula deeper than MAX_DEPTH at its innermost node that is; iterative."""
+    depth: dict[int, int] = {}
+    stack: list[tuple[A.Formula | A.Expr, bool]] = [(root, False)]
+    while stack:
+        node, ready = stack.pop()
+        operands = _nested(node)
+        if operands and not ready:
+            stack.append((node, True))
+            stack.extend((operand, False) for operand, _ in operands)
+            continue
+        d = max((depth[id(operand)] + adds for operand, adds in operands), default=1)
+        if d > MAX_DEPTH:
+            raise SpecSyntaxError(
+                f"formula nested too deeply (more than {MAX_DEPTH} levels)",
+                location(text, filename, node.span),
+                hint="split it into named predicates (pred NAME := ...)",
+            )
+        depth[id(node)] = d
+
+
+# ---------------------------------------------------------------- syntax errors
+
+
+@cache
+def _words() -> dict[str, str]:
+    """Each terminal of the grammar in words, for the `expected ...` hints."""
+    words = {t.name: f"'{t.pattern.value}'" for t in _lark().terminals}
+    words.update(NAME="a name", NUMBER="a number", CMP="a comparison (< <= > >=)")
+    return {**words, "$END": "end of input"}
+
+
+def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> SpecSyntaxError:
+    line, column = getattr(exc, "line", None), getattr(exc, "column", None)
+    token: lark.Token | None = getattr(exc, "token", None)
+    at_end = isinstance(exc, UnexpectedEOF) or getattr(token, "type", 0) == "$END"
+    if at_end or not isinstance(line, int) or line < 1:
+        # end of input: point just past the last character that is not white space
+        stripped = text.rstrip()
+        line = stripped.count("\n") + 1
+        column = len(stripped) - (stripped.rfind("\n") + 1) + 1
+    expected: Sequence[str] = sorted(
+        getattr(exc, "allowed", None) or getattr(exc, "expected", None) or ()
+    )
+    if isinstance(exc, UnexpectedCharacters):
+        position = exc.pos_in_stream if isinstance(exc.pos_in_stream, int) else 0
+        message = f"unexpected character {text[position]!r}"
+    elif token is None or at_end:
+        message = "unexpected end of input"
+    elif str(token) in KEYWORDS and "NAME" in expected:
+        message = f"'{token}' is a keyword and cannot be used as a name"
+    else:
+        quoted = f"'{token}'"
+        shown = {"NAME": f"name {quoted}", "NUMBER": f"number {token}"}.get(token.type, quoted)
+        message = f"unexpected {shown}"
+    words = sorted({_words().get(t, t) for t in expected})
+    words.sort(key=lambda w: not w.startswith("a "))  # stable: "a name" first, then the quoted
+    hint = "expected " + ", ".join(words[:12] + ["..."] * (len(words) > 12)) if words else ""
+    loc = Location(filename, line, int(column or 1), _line(text, line))
+    return SpecSyntaxError(message, loc, hint=hint)

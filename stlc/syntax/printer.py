@@ -18,6 +18,17 @@ def to_text(node: A.Formula | A.Expr) -> str:
     return _formula(node, 0)
 
 
+#: Formulas larger than this (as trees) are named, not printed, in messages.
+SHORT_NODES = 400
+
+
+def short_text(node: A.Formula) -> str:
+    """The text of a formula for a message: itself, or a description when it is so large (or
+    shares so much structure) that its text would be unreadable or exponentially long."""
+    size = A.size_and_depth(node)[0]
+    return to_text(node) if size <= SHORT_NODES else f"<a formula of {size} nodes>"
+
+
 def interval_text(interval: A.Interval) -> str:
     return f"[{interval.start},{interval.end})"
 
@@ -52,10 +63,13 @@ def _formula(node: A.Formula, need: int) -> str:
         case A.Until(interval=i, left=l, right=r):
             text = f"{_formula(l, _UNARY)} U{interval_text(i)} {_formula(r, _UNTIL)}"
             return _wrap(text, _UNTIL, need)
-        case A.And(left=l, right=r):
-            return _wrap(f"{_formula(l, _AND)} & {_formula(r, _UNTIL)}", _AND, need)
-        case A.Or(left=l, right=r):
-            return _wrap(f"{_formula(l, _OR)} | {_formula(r, _AND)}", _OR, need)
+        case A.And() | A.Or():
+            # a chain along the left spine, printed without recursing down it: the first
+            # operand binds like the chain's left side, the others like its right side
+            first, *rest = A.operands(node)
+            level, right = (_AND, _UNTIL) if isinstance(node, A.And) else (_OR, _AND)
+            parts = [_formula(first, level), *(_formula(o, right) for o in rest)]
+            return _wrap((" & " if isinstance(node, A.And) else " | ").join(parts), level, need)
         case A.Implies(left=l, right=r):
             return _wrap(f"{_formula(l, _OR)} -> {_formula(r, _IMPLIES)}", _IMPLIES, need)
         case A.Iff(left=l, right=r):

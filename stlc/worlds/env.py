@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from stlc.compiler.plugin import RewardFunction
 from stlc.errors import ConfigError
 from stlc.worlds.world import World
 
@@ -31,7 +32,6 @@ class WorldEnv(gym.Env[np.int64, np.int64]):
         self.horizon = horizon
         self.observation_space = spaces.Discrete(world.n_nodes)
         self.action_space = spaces.Discrete(world.n_actions)
-        self._cum = np.cumsum(world.probabilities, axis=2)
         self._node = world.start
         self._t = 0
 
@@ -50,10 +50,7 @@ class WorldEnv(gym.Env[np.int64, np.int64]):
         a = int(action)
         if not 0 <= a < self.world.n_actions:
             raise ConfigError(f"action {action!r} is outside 0..{self.world.n_actions - 1}")
-        cum = self._cum[self._node, a]
-        j = int(np.sum(self.np_random.random() * cum[-1] >= cum))
-        succ = self.world.successors[self._node, a]
-        self._node = int(succ[min(j, int(np.sum(succ >= 0)) - 1)])
+        self._node = self.world.step(self._node, a, float(self.np_random.random()))
         self._t += 1
         return np.int64(self._node), 0.0, False, self._t >= self.horizon, self._info()
 
@@ -61,14 +58,14 @@ class WorldEnv(gym.Env[np.int64, np.int64]):
 class TauHistory(gym.Wrapper[NDArray[np.int64], np.int64, np.int64, np.int64]):
     """Observe the last tau nodes (oldest first) and receive the compiled reward of their window."""
 
-    def __init__(self, env: WorldEnv, reward: Any) -> None:
+    def __init__(self, env: WorldEnv, reward: RewardFunction) -> None:
         super().__init__(env)  # type: ignore[arg-type]
         world = env.world
         missing = [s for s in reward.signals if s not in world.signals]
         if missing:
             raise ConfigError(f"the reward reads signals {missing} that the world does not label")
         self.reward_fn = reward
-        self.tau = int(reward.tau)
+        self.tau = reward.tau
         self._columns = [world.signals.index(s) for s in reward.signals]
         self._labels = world.labels
         self.observation_space = spaces.MultiDiscrete([world.n_nodes] * self.tau)

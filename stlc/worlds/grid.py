@@ -13,7 +13,7 @@ import networkx as nx
 
 from stlc.errors import ConfigError
 from stlc.worlds.slip import COMPASS, SlipModel, paper_slip
-from stlc.worlds.world import World, world_from_graph
+from stlc.worlds.world import World, check_world_size, world_from_graph
 
 STEPS = {
     "N": (0, 1),
@@ -32,6 +32,7 @@ def grid_graph(n: int, obstacles: Iterable[tuple[int, int]] = ()) -> nx.MultiDiG
     """The grid as a graph: nodes (i, j) labelled with their centre, one edge per action."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f"grid size must be an integer >= 1, got {n!r}")
+    check_world_size(n * n, len(STEPS))  # before building a graph of that size
     blocked = {tuple(c) for c in obstacles}
     for c in blocked:
         if not (0 <= c[0] < n and 0 <= c[1] < n):

@@ -1,0 +1,34 @@
+"""Gymnasium faces of stlc: temporally-robust rewards for any env, and the paper's case studies.
+
+`import stlc.gym` registers `stlc/GridReach-v0`, `stlc/GridPatrol-v0` (the paper's grids with
+the authors' slip) and `stlc/PointReach-v0`, `stlc/PointPatrol-v0` (a continuous point robot in
+the same squares); every one publishes its signals in `info["labels"]`.
+`TemporalRobustReward(env, spec, ...)` turns any env into one that pays Problem 1A/2A (or plain
+robustness) rewards and observes the tau-window or the exact product state:
+
+    import gymnasium as gym
+    import stlc.gym
+
+    env = stlc.gym.TemporalRobustReward(
+        gym.make("stlc/PointReach-v0"), "specs/reach.stl", problem="2A", delta=2
+    )
+"""
+
+from stlc.gym.envs import CASE_STUDIES, ENV_IDS, CaseStudy, grid_env, point_env, register_envs
+from stlc.gym.point import PointEnv
+from stlc.gym.wrapper import OBJECTIVES, PROBLEMS, TemporalRobustReward
+
+register_envs()
+
+__all__ = [
+    "CASE_STUDIES",
+    "ENV_IDS",
+    "OBJECTIVES",
+    "PROBLEMS",
+    "CaseStudy",
+    "PointEnv",
+    "TemporalRobustReward",
+    "grid_env",
+    "point_env",
+    "register_envs",
+]

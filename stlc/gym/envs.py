@@ -1,0 +1,111 @@
+"""The registered environments: the paper's two case studies, on the grid and as a point robot.
+
+    stlc/GridReach-v0    grid_world(6, (1, 1)), the authors' slip, specs/reach.stl, delta = 2
+    stlc/GridPatrol-v0   grid_world(4, (2, 2)), the authors' slip, specs/patrol.stl, delta = 1
+    stlc/PointReach-v0   PointEnv in [0, 6]^2 from (1.5, 1.5), the same spec and delta
+    stlc/PointPatrol-v0  PointEnv in [0, 4]^2 from (2.5, 2.5), the same spec and delta
+
+Each episode has T = hrz(Phi) - 1 actions (12 for reach, 13 for patrol), the length of the
+trace the formula reads. The grids are `stlc.worlds.env.WorldEnv` (observation: the node
+index, a `Discrete`); every env puts its signals x and y in `info["labels"]`.
+`CASE_STUDIES[env_id]` gives the spec path, delta and the exact range of rho(phi) over the
+square that go with an env id; pass the range as `rho_bounds=` to `TemporalRobustReward`: the
+spec's declared signal ranges give looser bounds (interval arithmetic), and a loose upper bound
+scales every F reward of Problem 2A down by exp(-beta * slack).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+
+from stlc.bundled import specs_dir
+from stlc.errors import ConfigError
+from stlc.gym.point import PointEnv
+from stlc.spec import SpecFormula, load_spec
+from stlc.worlds.env import WorldEnv
+from stlc.worlds.grid import grid_world
+from stlc.worlds.slip import SlipModel
+
+#: Point-robot defaults: a full-speed step moves one cell per axis, like the grid's compass
+#: moves; the noise is the standard deviation of the actuation error, in cells per step.
+POINT_STEP = 1.0
+POINT_NOISE = 0.1
+
+
+@dataclass(frozen=True)
+class CaseStudy:
+    """One of the paper's case studies: the square, the start cell, the spec and delta."""
+
+    task: str
+    size: int
+    start: tuple[int, int]  # cell (column, row); the robot starts at its centre
+    spec_file: str
+    delta: int
+    horizon: int  # T = hrz(Phi) - 1 actions
+    rho_bounds: tuple[float, float]  # the exact range of rho(phi) over the square
+
+    @property
+    def spec(self) -> Path:
+        """The bundled spec file (specs/ in a checkout, or inside the wheel)."""
+        return specs_dir() / self.spec_file
+
+    @property
+    def spec_formula(self) -> SpecFormula:
+        """The checked formula of the spec file."""
+        return load_spec(self.spec).select()
+
+
+TASKS = {
+    # rho(G[0,2) Goal) is at most 1.5 (Goal's half-width) and at least -3 (at a corner);
+    # rho(F[0,3) A & F[0,3) B) is at most 0.5 (both centres visited) and at least -3 (y = 0).
+    "reach": CaseStudy("reach", 6, (1, 1), "reach.stl", 2, 12, (-3.0, 1.5)),
+    "patrol": CaseStudy("patrol", 4, (2, 2), "patrol.stl", 1, 13, (-3.0, 0.5)),
+}
+
+ENV_IDS = {
+    "stlc/GridReach-v0": ("grid", "reach"),
+    "stlc/GridPatrol-v0": ("grid", "patrol"),
+    "stlc/PointReach-v0": ("point", "reach"),
+    "stlc/PointPatrol-v0": ("point", "patrol"),
+}
+
+CASE_STUDIES = {env_id: TASKS[task] for env_id, (_, task) in ENV_IDS.items()}
+
+
+def _task(task: str) -> CaseStudy:
+    if task not in TASKS:
+        raise ConfigError(f"task must be one of {', '.join(TASKS)}, got {task!r}")
+    return TASKS[task]
+
+
+def grid_env(task: str, slip: SlipModel | None = None, horizon: int | None = None) -> WorldEnv:
+    """The paper's grid of `task` ("reach" or "patrol") with the authors' slip by default."""
+    case = _task(task)
+    world = grid_world(case.size, case.start, slip)
+    return WorldEnv(world, case.horizon if horizon is None else horizon)
+
+
+def point_env(
+    task: str, step: float = POINT_STEP, noise: float = POINT_NOISE, horizon: int | None = None
+) -> PointEnv:
+    """The point robot in the square of `task`, starting at the centre of the start cell."""
+    case = _task(task)
+    start = (case.start[0] + 0.5, case.start[1] + 0.5)
+    return PointEnv(
+        case.size, start, case.horizon if horizon is None else horizon, step=step, noise=noise
+    )
+
+
+def register_envs() -> None:
+    """Register the four env ids with Gymnasium (idempotent)."""
+    for env_id, (kind, task) in ENV_IDS.items():
+        if env_id in gym.registry:
+            continue
+        gym.register(
+            id=env_id,
+            entry_point=f"stlc.gym.envs:{kind}_env",
+            kwargs={"task": task},
+        )

@@ -1,0 +1,123 @@
+"""The product state's memory of the past, minimised: windows of h - 1 nodes up to equivalence.
+
+The exact product state needs the last h - 1 nodes (h = hrz(phi)) only to know phi's values on
+the windows still to come. Read as a machine whose input is the next node and whose output is
+phi's value on the window that node completes, the windows are its states, and two of them are
+equivalent when they end at the same node (so they move alike) and every input sequence gives
+the same outputs. The coarsest such partition is the smallest exact memory; it is found by
+partition refinement (Moore's algorithm): split by (node, outputs), then by the classes of the
+successors, until nothing splits. The classes replace the windows in the product state of the
+learner and of the dynamic program, with the same values, on far fewer states: on a 5 x 5 grid
+with the delivery spec of the README, 5173 windows of 4 nodes fall into 26 classes for Boolean
+satisfaction and 572 for robustness.
+
+A class is coded (class index << b) | its node, b = bits per node, so that the node the world
+moves from is the code's low bits, as it is for a window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stlc.learn.windows import PhiWindows, neighbours, node_bits
+from stlc.limits import check_memory
+from stlc.worlds.world import World
+
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True, eq=False)
+class WindowQuotient:
+    """The minimal machine of phi's windows over a world."""
+
+    trans: IntArray  # (C, D): the class code after the j-th successor of the class's node
+    mids: IntArray  # (C, D): phi's value (as id + 1) on the window that move completes
+    position: IntArray  # (N, N): j of node x among the successors of node u, -1 if none
+    start: int  # the class code of s0 s0 ... s0
+    start_mid: int  # phi's value on the h-window s0 ... s0, as id + 1
+    n_windows: int  # the windows of max(h - 1, 1) nodes that were minimised
+
+    @property
+    def n_classes(self) -> int:
+        return int(self.trans.shape[0])
+
+    @property
+    def code_bits(self) -> int:
+        """Bits of a class code."""
+        return max(1, (self.n_classes - 1).bit_length()) + node_bits(self.position.shape[0])
+
+
+def minimise(world: World, windows: PhiWindows) -> WindowQuotient:
+    """The classes of the reachable windows of max(h - 1, 1) nodes, h = windows.length."""
+    h, n = windows.length, world.n_nodes
+    bits = node_bits(n)
+    node_mask = (1 << bits) - 1
+    length = max(h - 1, 1)
+    keep_h = (1 << (bits * (h - 1))) - 1  # the last h - 1 nodes of a state
+    keep_s = (1 << (bits * (length - 1))) - 1  # the last length - 1 nodes of a state
+    states = np.unique(windows.codes >> bits) if h > 1 else windows.codes
+    nbrs = neighbours(world)
+    degree = np.array([len(x) for x in nbrs], dtype=np.int64)
+    width = int(degree.max())
+    check_memory(
+        f"minimising {states.size} windows of {length} nodes",
+        states.size * (2 * width + 1) * 8 * 4,
+        "use a smaller world or a formula with a shorter hrz(phi)",
+    )
+    table = np.full((n, width), -1, dtype=np.int64)  # the successors of each node, padded
+    position = np.full((n, n), -1, dtype=np.int64)
+    for u, row in enumerate(nbrs):
+        table[u, : row.size] = row
+        position[u, row] = np.arange(row.size)
+    node = states & node_mask
+    succ = table[node]  # (S, D)
+    valid = succ >= 0
+    x = np.maximum(succ, 0)
+    hcode = ((states[:, None] & keep_h) << bits) | x
+    ids = windows.ids[np.minimum(np.searchsorted(windows.codes, hcode), windows.count - 1)]
+    mids = np.where(valid, ids + 1, -1)
+    nxt = np.searchsorted(states, ((states[:, None] & keep_s) << bits) | x)
+    nxt = np.where(valid, np.minimum(nxt, states.size - 1), -1)
+    classes = _refine(node, mids, nxt)
+    count = int(classes.max()) + 1
+    first = np.full(count, -1, dtype=np.int64)  # a representative window of each class
+    first[classes[::-1]] = np.arange(states.size)[::-1]
+    code = (np.arange(count, dtype=np.int64) << bits) | node[first]
+    rep_next = nxt[first]
+    trans = np.where(rep_next >= 0, code[classes[np.maximum(rep_next, 0)]], -1)
+    start_state = 0
+    for _ in range(length):
+        start_state = (start_state << bits) | world.start
+    start_h = 0
+    for _ in range(h):
+        start_h = (start_h << bits) | world.start
+    s0 = int(np.searchsorted(states, start_state))
+    return WindowQuotient(
+        trans=trans,
+        mids=mids[first],
+        position=position,
+        start=int(code[classes[s0]]),
+        start_mid=int(windows.ids[np.searchsorted(windows.codes, start_h)]) + 1,
+        n_windows=int(states.size),
+    )
+
+
+def _refine(node: IntArray, mids: IntArray, nxt: IntArray) -> IntArray:
+    """The coarsest partition of the states that separates different nodes and outputs and is
+    stable under the successor map (class ids 0..C-1)."""
+    classes = _relabel(np.column_stack([node, mids]))
+    while True:
+        successor_class = np.where(nxt >= 0, classes[np.maximum(nxt, 0)], -1)
+        refined = _relabel(np.column_stack([classes, successor_class]))
+        if refined.max() == classes.max():
+            return refined
+        classes = refined
+
+
+def _relabel(rows: IntArray) -> IntArray:
+    _, inverse = np.unique(rows, axis=0, return_inverse=True)
+    out: IntArray = inverse.reshape(-1).astype(np.int64)
+    return out

@@ -1,0 +1,64 @@
+"""Size limits: what a computation will allocate is estimated before it is allocated.
+
+Every allocation that grows with user input (world sizes, horizons, window codes, learning
+tables, episodes, rollouts, dynamic-programming layers, files read) is checked against one
+budget first, and refused with a message that names the estimate, the limit and how to raise
+it. The budget is STLC_MAX_MEMORY bytes (suffixes K, M, G; default 4G).
+"""
+
+from __future__ import annotations
+
+import os
+
+from stlc.errors import StlcError
+
+DEFAULT_MEMORY = 4 << 30
+#: The most steps an episode (learning, rollouts, dynamic programming) may have.
+MAX_STEPS = 10_000
+#: The largest spec file and trace file read.
+MAX_SPEC_BYTES = 16 << 20
+MAX_TRACE_BYTES = 2 << 30
+
+_UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+
+
+def memory_limit() -> int:
+    """The budget in bytes: STLC_MAX_MEMORY, else 4 GiB."""
+    text = os.environ.get("STLC_MAX_MEMORY", "").strip().upper().removesuffix("B")
+    if not text:
+        return DEFAULT_MEMORY
+    unit = text[-1] if text[-1] in _UNITS else ""
+    try:
+        value = float(text[: len(text) - len(unit)]) * _UNITS[unit]
+    except ValueError:
+        raise StlcError(f"STLC_MAX_MEMORY must be a size such as 8G, got {text!r}") from None
+    if not value > 0:
+        raise StlcError(f"STLC_MAX_MEMORY must be positive, got {text!r}")
+    return int(value)
+
+
+def size_text(n: float) -> str:
+    for unit, scale in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= scale:
+            return f"{n / scale:.1f} {unit}"
+    return f"{n:.0f} B"
+
+
+def check_memory(what: str, nbytes: float, advice: str = "") -> None:
+    """Refuse `what` when it would need more than the budget."""
+    limit = memory_limit()
+    if nbytes > limit:
+        raise StlcError(
+            f"{what} would need about {size_text(nbytes)}, more than the limit of "
+            f"{size_text(limit)}",
+            hint=(advice + "; or " if advice else "") + "raise the limit, e.g. STLC_MAX_MEMORY=16G",
+        )
+
+
+def check_steps(what: str, steps: int) -> None:
+    """Refuse episodes longer than MAX_STEPS."""
+    if steps > MAX_STEPS:
+        raise StlcError(
+            f"{what} has {steps} steps per episode, more than the {MAX_STEPS} stlc handles",
+            hint="shorten the formula's horizon (the H of F[0,H) / G[0,H) and its windows)",
+        )
