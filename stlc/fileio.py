@@ -8,9 +8,10 @@ import fcntl
 import os
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import BinaryIO
 
 from stlc.errors import StlcError
 
@@ -32,8 +33,10 @@ def _mode_for(target: Path) -> int:
     return stat.S_IMODE(info.st_mode)
 
 
-def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Write `data` to a temporary file beside `path`, fsync it, then rename it over `path`."""
+def write_atomic(path: str | Path, data: str | bytes | Callable[[BinaryIO], object]) -> Path:
+    """Write `data` to a temporary file beside `path`, fsync it, then rename it over `path`.
+    `data` may be a function that writes into the open binary file (for large payloads that
+    should not be held in memory twice)."""
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
     directory = target.parent if str(target.parent) else Path(".")
@@ -46,7 +49,10 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
         raise StlcError(f"cannot write {target}: {_reason(exc)}") from None
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
+            if isinstance(payload, bytes):
+                fh.write(payload)
+            else:
+                payload(fh)
             fh.flush()
             os.fchmod(fh.fileno(), mode)
             os.fsync(fh.fileno())

@@ -203,8 +203,8 @@ def _metric_lines(m: dict[str, Any], delta: int) -> list[str]:
 def _exact_line(value: float | None) -> str:
     if value is None:
         return (
-            "  exact value        not computed: the policy's state distribution outgrows an "
-            "eighth of STLC_MAX_MEMORY"
+            "  exact value        not computed: the policy's state distribution outgrows 1/16 "
+            "of STLC_MAX_MEMORY"
         )
     return f"  exact value        {value:.6f}   (of the problem's objective, no sampling)"
 

@@ -7,9 +7,12 @@
     def test_my_monitor(phi, trace): ...
 
 Formulas are bounded (`max_leaves`, `max_bound`) so that their horizon stays small; every
-generated AST obeys the parser's invariants, so `parse(to_text(phi)) == phi`. Trace values are
-multiples of 1/4 by default: arithmetic on them is exact, which makes differential tests against
-other monitors meaningful. This module needs `hypothesis` (a test dependency).
+generated AST obeys the parser's invariants, so `parse(to_text(phi)) == phi`. Every pair of
+precedence levels, on both sides (SHAPES: `a U (b & c)` as well as `(a U b) & c`), can be drawn
+at any level of a formula, and `shaped(shape)` draws formulas of one of them, for a test that
+meets each pair in every run. Trace values are multiples of 1/4 by default, and expressions
+divide only by constant powers of two: arithmetic on them is exact, which makes differential
+tests against other monitors meaningful. This module needs `hypothesis` (a test dependency).
 """
 
 from __future__ import annotations
@@ -171,14 +174,15 @@ def shaped(
     signals: Sequence[str] = ("x", "y"),
     atoms: Sequence[str] = (),
     max_bound: int = 4,
+    max_leaves: int = 3,
 ) -> st.SearchStrategy[A.Formula]:
-    """Formulas of one shape of SHAPES at the top, over small random operands; an arithmetic
-    shape is the left side of a comparison with a number."""
+    """Formulas of one shape of SHAPES at the top, over random operands of up to `max_leaves`
+    leaves each; an arithmetic shape is the left side of a comparison with a number."""
     if shape[0] in (*ARITHMETIC, "neg"):
         number = _numbers()
-        expr = _expr_shape(shape, expressions(signals, 2))
+        expr = _expr_shape(shape, expressions(signals, max_leaves))
         return st.builds(lambda e, n: A.Compare((e, n), (">",)), expr, number)
-    small = formulas(signals, atoms, max_leaves=3, max_bound=max_bound)
+    small = formulas(signals, atoms, max_leaves=max_leaves, max_bound=max_bound)
     return _shape(shape, small, _comparisons(signals), intervals(max_bound))
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import stlc
@@ -218,20 +218,11 @@ def trained(scratch):
     return paths
 
 
-def _protocol_of_a_wrong_kind(text):
-    """The one family that still crashes (see the xfail test below)."""
-    with contextlib.suppress(tomllib.TOMLDecodeError):
-        learning = tomllib.loads(text).get("learning")
-        return isinstance(learning, dict) and isinstance(learning.get("protocol"), list | dict)
-    return False
-
-
 @settings(max_examples=15)
 @given(mutated_configs(), st.booleans())
 def test_train_and_eval_on_mutated_configs_never_crash(scratch, trained, case, json_output):
     """Every generated config is refused with exit code 1 or 2, or runs: never a traceback."""
     base, text = case
-    assume(not _protocol_of_a_wrong_kind(text))
     path = scratch / "specs" / "fuzz.toml"  # beside the specs that the configs name
     path.write_text(text, encoding="utf-8")
     extra = ["--json"] if json_output else []
@@ -242,19 +233,13 @@ def test_train_and_eval_on_mutated_configs_never_crash(scratch, trained, case, j
         assert main(["eval", str(path), checkpoint, "--rollouts", "5", *extra]) in (0, 1, 2)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    raises=TypeError,
-    reason="issue 9.9, in progress elsewhere: [learning] protocol = an array or a table raises "
-    "TypeError (unhashable type) in stlc/experiments/config.py, `v in PROTOCOLS`",
-)
 @pytest.mark.parametrize("value", ["[]", '["authors"]', "{}"])
 @pytest.mark.parametrize("command", ["train", "eval"])
-def test_protocol_of_a_wrong_kind_is_a_config_error(scratch, trained, value, command):
+def test_issue_9_9_a_protocol_of_a_wrong_kind_is_a_config_error(scratch, trained, value, command):
+    """The fuzz found `protocol = []` (any array or table) ending in TypeError: unhashable."""
     text = (ROOT / "specs" / "patrol-1A.toml").read_text()
     path = scratch / "specs" / "fuzz-protocol.toml"
     path.write_text(text.replace('protocol = "authors"', f"protocol = {value}"), encoding="utf-8")
-    assert _protocol_of_a_wrong_kind(path.read_text())
     argv = {
         "train": ["train", str(path), "--episodes", "5", "--out", "runs/fuzz", "--force"],
         "eval": ["eval", str(path), str(trained["patrol-1A"]), "--rollouts", "5"],

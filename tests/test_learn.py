@@ -214,7 +214,12 @@ def test_checkpoint_kill_and_resume_gives_the_uninterrupted_run(tmp_path, state)
     mdp = build_mdp(world, patrol, "2A", 1, state, rewards=config.rewards)
     whole = train(mdp, config, seed=1, progress=False)
     ckpt = tmp_path / "ck.npz"
-    every = {"checkpoint": ckpt, "checkpoint_every": 100, "progress": False}
+    every = {
+        "checkpoint": ckpt,
+        "checkpoint_every": 100,
+        "checkpoint_seconds": 0,
+        "progress": False,
+    }
     train(mdp, config, seed=1, stop_after=250, **every)
     assert read_meta(ckpt)["episodes_done"] == 250
     resumed = train(mdp, config, seed=1, resume=True, **every)

@@ -333,6 +333,7 @@ def writer(out, json_lines=False):
 
     return write
 
+
 PATROL = stlc.load_spec("specs/patrol.stl")
 CSV = "t,x,y\n" + "".join(
     f"{k},{2.5 if k % 2 == 0 else 1.5},{2.5 if k % 2 == 0 else 3.5}\n" for k in range(14)

@@ -5,8 +5,8 @@ A printer bug that drops the parentheses of one pair, e.g. `a U[0,2) (b & c)` pr
 `a U[0,2) b & c`, fails `test_round_trip_of_every_shape` for that pair, whatever the seed.
 """
 
+import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from stlc import strategies as sst
 from stlc.syntax import ast as A
@@ -74,17 +74,19 @@ def test_shapes_are_every_operator_pair():
     assert shapes(A.Compare((A.Neg(A.BinOp("*", x, y)), x), (">",))) == {("neg", "*", "arg")}
 
 
-EVERY_SHAPE = st.tuples(*(sst.shaped(s, atoms=("A", "B"), max_bound=20) for s in sst.SHAPES))
+@pytest.mark.parametrize("shape", sst.SHAPES, ids=" ".join)
+def test_round_trip_of_every_shape(shape):
+    """Every pair of precedence levels, both sides, is checked in every run, not only in a lucky
+    one: one small property per shape (one tuple of all 162 strategies overruns Hypothesis's
+    buffer and spends minutes on retries)."""
 
-
-@settings(max_examples=10, deadline=None, suppress_health_check=list(HealthCheck))
-@given(EVERY_SHAPE)
-def test_round_trip_of_every_shape(phis):
-    """Each example holds a formula of every shape: all pairs of precedence levels, both sides,
-    are checked in every run, not only in a lucky one."""
-    for shape, phi in zip(sst.SHAPES, phis, strict=True):
+    @settings(max_examples=8, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @given(sst.shaped(shape, atoms=("A", "B"), max_bound=20))
+    def check(phi):
         assert shape in shapes(phi)
         assert parse(to_text(phi)) == phi, (shape, to_text(phi))
+
+    check()
 
 
 def test_formulas_meet_the_shapes_that_escaped_before():

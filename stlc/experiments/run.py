@@ -128,24 +128,46 @@ def run_experiment(
     return RunResult(experiment=experiment, seed=seed, training=trained, evaluation=ev)
 
 
-def learning_curve(result: TrainResult, window: int = 100) -> dict[str, Array]:
-    """Episodic return and satisfaction of the training episodes, with rolling means."""
+#: Rows of a learning curve at most: longer runs are summarised in equal blocks of episodes.
+CURVE_POINTS = 10_000
+
+
+def learning_curve(
+    result: TrainResult, window: int = 100, points: int = CURVE_POINTS
+) -> dict[str, Array]:
+    """Episodic return and satisfaction of the training episodes, with rolling means over the
+    last `window` episodes. A run of more than `points` episodes is summarised: each row is a
+    block of consecutive episodes (`episode` is its last one, `return` and `satisfied` are the
+    block's means, the rolling means end at that episode)."""
     if result.satisfied is None:
         raise ValueError("the run was trained without scoring its learning curve")
     sat = result.satisfied.astype(np.float64)
-    kernel = np.ones(window) / window
+    n = len(sat)
+    block = max(1, -(-n // points))
+    ends = np.arange(block - 1, n, block)
+    if n and ends[-1] != n - 1:
+        ends = np.append(ends, n - 1)
 
-    def rolling(x: Array) -> Array:
-        counts = np.minimum(np.arange(1, len(x) + 1), window)
-        out: Array = np.convolve(x, kernel, mode="full")[: len(x)] * window / counts
+    def cumulative(x: Array) -> Array:
+        return np.concatenate([[0.0], np.cumsum(x)])
+
+    def mean_before(cs: Array, span: int) -> Array:
+        starts = np.maximum(ends + 1 - span, 0)
+        out: Array = (cs[ends + 1] - cs[starts]) / (ends + 1 - starts)
         return out
 
+    def block_means(cs: Array) -> Array:
+        starts = np.concatenate([[0], ends[:-1] + 1])
+        out: Array = (cs[ends + 1] - cs[starts]) / (ends + 1 - starts)
+        return out
+
+    cr, cs = cumulative(result.returns), cumulative(sat)
     return {
-        "episode": np.arange(len(sat), dtype=np.float64),
-        "return": result.returns,
-        "satisfied": sat,
-        "rolling_return": rolling(result.returns),
-        "rolling_satisfied": rolling(sat),
+        "episode": ends.astype(np.float64),
+        "return": block_means(cr),
+        "satisfied": block_means(cs),
+        "rolling_return": mean_before(cr, window),
+        "rolling_satisfied": mean_before(cs, window),
     }
 
 
@@ -155,4 +177,4 @@ def write_curve(path: Path, curve: dict[str, Array]) -> None:
     columns = np.stack([curve[k] for k in keys], axis=1)
     rows = [",".join(keys)]
     rows += [",".join(f"{v:.10g}" for v in row) for row in columns.tolist()]
-    write_atomic(path, "\n".join(rows) + "\n")
+    write_atomic(path, "\n".join(rows) + "\n")  # at most CURVE_POINTS rows

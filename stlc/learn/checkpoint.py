@@ -10,13 +10,12 @@ a `ConfigError`, never a traceback or a silently different answer.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +25,7 @@ from stlc.errors import ConfigError
 from stlc.fileio import write_atomic
 from stlc.learn.config import QLearningConfig, is_int, is_number
 
-FORMAT = 2
+FORMAT = 3
 ARRAYS = ("keys", "q", "acted", "visits", "returns", "satisfied")
 #: The largest checkpoint member, inflated (a larger one is refused before it is read).
 MAX_MEMBER_BYTES = 4 << 30
@@ -39,7 +38,7 @@ class Checkpoint:
     keys: NDArray[np.int64]  # (n, 2) learner states, in row order
     q: NDArray[np.float64]  # (n, A)
     acted: NDArray[np.bool_]  # (n,)
-    visits: NDArray[np.float64]  # (n, A) updates of each state-action pair
+    visits: NDArray[np.float32]  # (n, A) updates of each state-action pair
     returns: NDArray[np.float64]  # (episodes_done,)
     satisfied: NDArray[np.bool_]  # (episodes_done,), or (0,) without a learning curve
     episodes_done: int
@@ -66,13 +65,12 @@ def save_checkpoint(
         "schedule": [float(x) for x in state.schedule],
         "rng": state.rng,
     }
-    buf = io.BytesIO()
-    np.savez_compressed(
-        buf,
-        meta=np.array(json.dumps(meta)),
-        **{name: getattr(state, name) for name in ARRAYS},
-    )
-    write_atomic(path, buf.getvalue())
+    arrays = {name: getattr(state, name) for name in ARRAYS}
+
+    def write(fh: BinaryIO) -> None:  # uncompressed: Q values barely compress, and fast
+        np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+
+    write_atomic(path, write)
 
 
 def read_meta(path: str | Path) -> dict[str, Any]:
@@ -163,7 +161,7 @@ def _validate(
         "keys": (keys, np.int64, (n, 2)),
         "q": (q, np.float64, (n, n_actions)),
         "acted": (acted, np.bool_, (n,)),
-        "visits": (visits, np.float64, (n, n_actions)),
+        "visits": (visits, np.float32, (n, n_actions)),
         "returns": (returns, np.float64, (done,)),
         "satisfied": (satisfied, np.bool_, (done if satisfied.shape == (done,) else 0,)),
     }

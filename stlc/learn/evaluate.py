@@ -92,7 +92,7 @@ def rollouts(
     need = n * (steps + 1) * 8 * (2 + 6 * len(mdp.world.signals))
     check_memory(f"{n} rollouts", need, "evaluate with fewer rollouts")
     paths = np.zeros((n, steps + 1), dtype=np.int64)
-    succ, cum, hcodes, hid, trans, tmids, position, act = mdp.model()[:8]
+    succ, cum, hcodes, hid, trans, tmids, position, _, act = mdp.model()[:9]
     policy = (table.slots, table.keys, acting_q(table, config))
     lookup = (hcodes, hid, trans, tmids, position)
     K.rollouts(ip, succ, cum, *lookup, act, *policy, paths, np.random.default_rng(seed))
@@ -113,14 +113,14 @@ def acting_q(table: QTable, config: QLearningConfig) -> Array:
 #: The share of STLC_MAX_MEMORY the exact value of a policy may use; beyond it the value is
 #: not computed (the sampled metrics stand): a policy that acts at random in unseen states
 #: spreads over far more (window, M) states than the learner ever saw.
-EXACT_SHARE = 8
+EXACT_SHARE = 16
 
 
 def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> float | None:
     """The evaluation policy's exact value of the row's objective (no sampling), or None when
     its distribution would outgrow 1/EXACT_SHARE of the memory limit."""
     ip, _ = mdp.parameters(config)
-    succ, _, hcodes, hid, trans, tmids, position, act = mdp.model()[:8]
+    succ, _, hcodes, hid, trans, tmids, position, _, act = mdp.model()[:9]
     lookup = (hcodes, hid, trans, tmids, position)
     model = (succ, mdp.world.probabilities, *lookup, act, mdp.objective_by_mid, mdp.settle)
     limit = exact_states_limit(mdp)
@@ -131,7 +131,9 @@ def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> flo
 
 def exact_states_limit(mdp: LearningMDP) -> int:
     """The most (window, M) states per layer `exact_value` keeps."""
-    per_state = 8 * (2 * 3 + 2 * mdp.active.shape[1] + 2)  # slots, keys, M, weights; 2 layers
+    # a candidate's slots (up to 4), key (2), M and weight in the next layer, and the current
+    # layer's code, M and weight, twice while it is copied
+    per_state = 8 * (6 + 3 * (mdp.active.shape[1] + 2))
     return memory_limit() // EXACT_SHARE // per_state
 
 

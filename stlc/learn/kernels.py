@@ -211,6 +211,20 @@ def _potential(ip, potential, m, k):
 
 
 @njit(cache=True, inline="always")
+def _prior(ahead, k, ci, m, maximum, identity, terminal_by_mid):
+    """The optimistic prior of a product state: the terminal reward at the best case of its
+    objective, min_d max(M_d, best) under F, min(min_d M_d, best) under G (see
+    stlc.learn.quotient.best_case)."""
+    b = ahead[k, ci]
+    bound = identity
+    for d in range(m.shape[0]):
+        v = (m[d] if m[d] > b else b) if maximum else min(m[d], b)
+        if v < bound:
+            bound = v
+    return terminal_by_mid[bound]
+
+
+@njit(cache=True, inline="always")
 def _choose(q, r, explore, ties_random, untried_first, rng):
     """The epsilon-greedy action at row r (r < 0: an unseen state, all zeros): if `explore`,
     uniformly among the actions whose Q is exactly 0 (`untried_first`) or among all; else
@@ -256,6 +270,7 @@ def train_episodes(
     trans,
     tmids,
     position,
+    ahead,
     act,
     reward_by_mid,
     terminal_by_mid,
@@ -318,7 +333,10 @@ def train_episodes(
         s = insert(slots, keys, count, a0, b0)
         phi_s = _potential(ip, potential, m, 0)
         if optimistic and count[0] > seen:
-            q[s, :] = upper * (1.0 if product else steps) - phi_s
+            if product:
+                q[s, :] = _prior(ahead, 0, w >> bits, m, maximum, identity, terminal_by_mid) - phi_s
+            else:
+                q[s, :] = upper * steps
         total = 0.0
         paths[e - first, 0] = ip[START]
         k = 0
@@ -375,9 +393,9 @@ def train_episodes(
                 phi_s2 = 0.0
             if optimistic and count[0] > seen:
                 # a new state: its Q starts at an upper bound of the (shaped) return from it
-                if product:  # under G the objective can only fall below min_d M_d's
-                    bound = upper if maximum else min(upper, terminal_by_mid[low_m])
-                    q[s2, :] = bound - phi_s2
+                if product:
+                    prior = _prior(ahead, k, w >> bits, m, maximum, identity, terminal_by_mid)
+                    q[s2, :] = prior - phi_s2
                 elif kind == TAU_TIME:
                     q[s2, :] = upper * (steps - step - 1)
                 else:

@@ -31,7 +31,7 @@ from stlc.errors import ConfigError
 from stlc.learn import kernels as K
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
-from stlc.learn.quotient import WindowQuotient, minimise
+from stlc.learn.quotient import WindowQuotient, best_case, minimise
 from stlc.learn.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.limits import check_steps
 from stlc.spec import Fragment, FragmentView, SpecFormula
@@ -67,6 +67,7 @@ class LearningMDP(FragmentView):
     active: NDArray[np.bool_]  # (T + 1, delta + 1): the window ending at e counts for delay d
     lookup: tuple[IntArray, IntArray]  # phi's id by window code: (codes, ids), or dense ((), ids)
     quotient: WindowQuotient | None  # the classes of windows the product state moves through
+    best: IntArray  # (T + 1, C) the best case of phi's counted windows ahead (product), or ()
 
     def steps(self, config: QLearningConfig) -> int:
         """Actions per training episode and evaluation rollout."""
@@ -142,12 +143,13 @@ class LearningMDP(FragmentView):
             self.potential,
         )
 
-    def moves(self) -> tuple[IntArray, IntArray, IntArray]:
-        """The window quotient's (trans, mids, position), empty for the window states."""
+    def moves(self) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+        """The window quotient's (trans, mids, position) and the best-case table, empty for
+        the window states."""
         if self.quotient is None:
             empty = np.zeros((0, 0), dtype=np.int64)
-            return empty, empty, empty
-        return self.quotient.trans, self.quotient.mids, self.quotient.position
+            return empty, empty, empty, empty
+        return self.quotient.trans, self.quotient.mids, self.quotient.position, self.best
 
     def fingerprint(self) -> str:
         """Identifies the MDP for checkpoints: the world, phi's windows, rewards and state."""
@@ -240,6 +242,7 @@ def build_mdp(
         active=_active(objective),
         lookup=_lookup(windows),
         quotient=quotient,
+        best=_best(quotient, objective),
     )
 
 
@@ -309,6 +312,13 @@ def _check_codes(
             f"{last + 1} steps do not fit an int64 code",
             hint="use a smaller world or a shorter horizon",
         )
+
+
+def _best(quotient: WindowQuotient | None, objective: ExactObjective) -> IntArray:
+    if quotient is None:
+        return np.zeros((0, 0), dtype=np.int64)
+    counted: NDArray[np.bool_] = np.asarray(_active(objective).any(axis=1))
+    return best_case(quotient, counted, objective.outer == "F")
 
 
 def _repeat(node: int, length: int, bits: int) -> int:

@@ -123,7 +123,7 @@ def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
 
 def _arrays(mdp: LearningMDP) -> tuple[IntArray, tuple[Any, ...]]:
     ip, _ = mdp.parameters(QLearningConfig())
-    return ip, (mdp.world.successors, *mdp.moves(), mdp.active)
+    return ip, (mdp.world.successors, *mdp.moves()[:3], mdp.active)
 
 
 def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[IntArray]:

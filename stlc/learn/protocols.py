@@ -20,16 +20,18 @@
 `normalized` is stlc's own variant of the paper's protocol: the paper's reward definitions
 (rb in {0, 1}) shifted into [-1, 1], episodes of hrz(Phi) - 1 actions, no bootstrapping past the
 last one, first-best ties. `long` is for the time-indexed states (the exact product state above
-all): 2 x 10^5 episodes without discounting; visit-count learning rates (1 + n(s, a))^-0.7,
-which average the noise of the slip away where a per-episode schedule leaves a floor of it;
-each episode's updates applied from its end back to its start, so a terminal reward reaches the
-first state at once; optimistic initial values (a state's Q starts at an upper bound of its
-return), so that the greedy choices themselves try what has not been tried, which finds a sparse
-terminal reward that undirected exploration misses (on a 5 x 5 delivery task, 200 000 uniformly
-exploring episodes never once satisfied the spec); and epsilon decaying from 1 to 0.3 over the
-first 30 % of the run, then held, which corrects estimates that noise pushed below the others
-(with epsilon = 0, optimism alone locked such actions out on the patrol task). The learned
-policy is greedy, so exploring costs only samples. `decay` is a plain decaying epsilon-greedy.
+all): 10^6 episodes without discounting; visit-count learning rates (1 + n(s, a))^-0.7, which
+average the noise of the slip away where a per-episode schedule leaves a floor of it; each
+episode's updates applied from its end back to its start, so a terminal reward reaches the first
+state at once; optimistic initial values, so that the greedy choices themselves try what has not
+been tried: a product state's Q starts at the terminal reward of its best case (the best value of
+phi's windows reachable in the graph from it, stlc.learn.quotient.best_case; no probability is
+read), which finds a sparse terminal reward that undirected exploration misses (on a 5 x 5
+delivery task, 200 000 uniformly exploring episodes never once satisfied the spec); and a
+constant epsilon = 0.1, which corrects estimates that noise pushed below the others (with
+epsilon = 0 optimism alone locks such actions out: 0.86-0.92 of the optimum on the delivery task
+against 0.97-0.99). The learned policy is greedy, so exploring costs only samples. `decay` is a
+plain epsilon-greedy whose epsilon decays from 1 to its floor at 80 % of the run.
 """
 
 from __future__ import annotations
@@ -61,12 +63,10 @@ PROTOCOLS: dict[str, QLearningConfig] = {
     ),
     "normalized": QLearningConfig(),
     "long": QLearningConfig(
-        episodes=200_000,
+        episodes=1_000_000,
         alpha_visits_power=0.7,
         gamma=1.0,
-        epsilon=1.0,
-        epsilon_min=0.3,
-        epsilon_floor_at=0.3,
+        epsilon=0.1,
         explore="uniform",
         backward=True,
         optimistic=True,

@@ -10,6 +10,7 @@ with the Q table, resumes exactly where it was written.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,8 @@ from stlc.semantics.api import satisfied_batch
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+Visits = NDArray[np.float32]
+Slots = NDArray[np.int32]
 
 #: Episodes per kernel call (the learning curve is scored between calls).
 BLOCK = 10_000
@@ -43,8 +46,9 @@ class QTable:
     keys: IntArray  # (capacity, 2)
     q: Array  # (capacity, A)
     acted: NDArray[np.bool_]  # (capacity,) the learner chose an action there
-    visits: Array  # (capacity, A) updates of each (s, a), for visit-count learning rates
-    slots: IntArray  # (2 * capacity,)
+    visits: Visits  # (capacity, A) updates of each (s, a), for visit-count learning rates:
+    # float32, exact below 2^24 and saturating beyond it, where (1 + n)^-power is below 1e-5
+    slots: Slots  # (2 * capacity,) int32 rows
     count: IntArray  # (1,) rows in use
 
     @classmethod
@@ -53,14 +57,14 @@ class QTable:
             keys=np.zeros((capacity, 2), dtype=np.int64),
             q=np.zeros((capacity, n_actions)),
             acted=np.zeros(capacity, dtype=bool),
-            visits=np.zeros((capacity, n_actions)),
-            slots=np.full(2 * capacity, -1, dtype=np.int64),
+            visits=np.zeros((capacity, n_actions), dtype=np.float32),
+            slots=np.full(2 * capacity, -1, dtype=np.int32),
             count=np.zeros(1, dtype=np.int64),
         )
 
     @classmethod
     def from_rows(
-        cls, keys: IntArray, q: Array, acted: NDArray[np.bool_], visits: Array | None = None
+        cls, keys: IntArray, q: Array, acted: NDArray[np.bool_], visits: Visits | None = None
     ) -> QTable:
         table = cls.empty(q.shape[1], max(1024, _power_of_two(len(keys))))
         n = len(keys)
@@ -71,7 +75,7 @@ class QTable:
         K.rehash(table.slots, table.keys, n)
         return table
 
-    def arrays(self) -> tuple[IntArray, IntArray, IntArray, Array, NDArray[np.bool_], Array]:
+    def arrays(self) -> tuple[Slots, IntArray, IntArray, Array, NDArray[np.bool_], Visits]:
         """The table as the learning kernel takes it."""
         return self.slots, self.keys, self.count, self.q, self.acted, self.visits
 
@@ -86,18 +90,24 @@ class QTable:
         if rows <= capacity:
             return
         capacity = _power_of_two(rows)
-        per_row = 2 * 8 * self.q.shape[1] + 2 * 16 + 8 + 1  # q, visits, key, slots, acted
+        per_row = 12 * self.q.shape[1] + 16 + 8 + 1  # q, visits, key, slots, acted
         check_memory(f"a Q table of {capacity} states", capacity * per_row)
         n = self.n
-        keys = np.zeros((capacity, 2), dtype=np.int64)
-        q = np.zeros((capacity, self.q.shape[1]))
-        acted = np.zeros(capacity, dtype=bool)
-        visits = np.zeros((capacity, self.q.shape[1]))
-        keys[:n], q[:n], acted[:n] = self.keys[:n], self.q[:n], self.acted[:n]
-        visits[:n] = self.visits[:n]
-        self.keys, self.q, self.acted, self.visits = keys, q, acted, visits
-        self.slots = np.full(2 * capacity, -1, dtype=np.int64)
+        # one array at a time, so that the old and the new table never coexist whole
+        self.keys = _grown(self.keys, n, capacity)
+        self.q = _grown(self.q, n, capacity)
+        self.acted = _grown(self.acted, n, capacity)
+        self.visits = _grown(self.visits, n, capacity)
+        self.slots = np.full(1, -1, dtype=np.int32)
+        self.slots = np.full(2 * capacity, -1, dtype=np.int32)
         K.rehash(self.slots, self.keys, n)
+
+
+def _grown(arr: Any, n: int, capacity: int) -> Any:
+    """`arr` with room for `capacity` rows, its first n rows kept, the rest zero."""
+    out = np.zeros((capacity, *arr.shape[1:]), dtype=arr.dtype)
+    out[:n] = arr[:n]
+    return out
 
 
 def _power_of_two(n: int) -> int:
@@ -128,6 +138,7 @@ def train(
     seed: int = 0,
     checkpoint: str | Path | None = None,
     checkpoint_every: int = 10_000,
+    checkpoint_seconds: float = 60.0,
     resume: bool = False,
     progress: bool | None = None,
     stop_after: int | None = None,
@@ -135,10 +146,12 @@ def train(
 ) -> TrainResult:
     """Train for `config.episodes` episodes.
 
-    With `checkpoint`, the state is written atomically every `checkpoint_every` episodes and
-    at the end; `resume=True` continues from it. `stop_after` ends the run early after that
-    many episodes (as if killed right after a checkpoint), for testing resumption. `curve`
-    scores every training trajectory for the learning curve (it costs about as much as the
+    With `checkpoint`, the state is written atomically at the end and, during the run, at
+    multiples of `checkpoint_every` episodes at least `checkpoint_seconds` apart (a large table
+    is not rewritten every few seconds); `resume=True` continues from it. `stop_after` ends the
+    run early after that many episodes (as if killed right after a checkpoint), for testing
+    resumption. `curve` scores every training trajectory for the learning curve (it costs about
+    as much as the
     training itself on short episodes).
     """
     steps = mdp.steps(config)
@@ -160,6 +173,7 @@ def train(
         returns[:done], satisfied[:done] = state.returns, state.satisfied
     end = config.episodes if stop_after is None else min(config.episodes, done + stop_after)
     bar = _progress(config.episodes, done, progress)
+    saved = time.monotonic()
     while done < end:
         stop = min(end, done + BLOCK, (done // checkpoint_every + 1) * checkpoint_every)
         paths = np.zeros((stop - done, steps + 1), dtype=np.int64)
@@ -167,7 +181,7 @@ def train(
         while episode < stop:
             # room for a few more episodes: a compact table stays in cache; the kernel returns
             # early when it could overflow, and the table doubles
-            table.reserve(max(2 * table.n, table.n + 64 * (steps + 1)))
+            table.reserve(table.n + 64 * (steps + 1))
             episode = K.train_episodes(
                 ip,
                 fp,
@@ -186,7 +200,9 @@ def train(
         if bar is not None:
             bar.update(stop - done)
         done = stop
-        if checkpoint is not None and (done % checkpoint_every == 0 or done == end):
+        due = done % checkpoint_every == 0 and time.monotonic() - saved >= checkpoint_seconds
+        if checkpoint is not None and (due or done == end):
+            saved = time.monotonic()
             n = table.n
             state = Checkpoint(
                 keys=table.keys[:n],
@@ -212,10 +228,14 @@ def train(
     )
 
 
-def _satisfied(mdp: LearningMDP, paths: IntArray) -> NDArray[np.bool_]:
-    """Whether each trajectory (its first hrz(Phi) states) satisfies the formula."""
-    trace = mdp.world.trace(paths[:, : mdp.last + 1])
-    return np.asarray(satisfied_batch(mdp.formula, trace), dtype=bool)
+def _satisfied(mdp: LearningMDP, paths: IntArray, chunk: int = 2048) -> NDArray[np.bool_]:
+    """Whether each trajectory (its first hrz(Phi) states) satisfies the formula, scored in
+    chunks (the semantics' window arrays grow with paths x samples x interval)."""
+    out = np.empty(paths.shape[0], dtype=bool)
+    for start in range(0, paths.shape[0], chunk):
+        trace = mdp.world.trace(paths[start : start + chunk, : mdp.last + 1])
+        out[start : start + chunk] = np.asarray(satisfied_batch(mdp.formula, trace), dtype=bool)
+    return out
 
 
 def _progress(total: int, start: int, progress: bool | None) -> Any:

@@ -121,3 +121,23 @@ def _relabel(rows: IntArray) -> IntArray:
     _, inverse = np.unique(rows, axis=0, return_inverse=True)
     out: IntArray = inverse.reshape(-1).astype(np.int64)
     return out
+
+
+def best_case(quotient: WindowQuotient, counted: NDArray[np.bool_], maximum: bool) -> IntArray:
+    """best[k, c]: over every path of the graph from class c after sample k, the best (largest)
+    max (F, `maximum`) or min (G) of phi's values, as mids, on the windows completed at samples
+    k + 1.. that count (`counted[e]`: the window ending at e counts for some delay). It uses
+    the graph, never a probability, and bounds the objective: the optimistic learner's prior."""
+    last = counted.shape[0] - 1
+    n = quotient.n_classes
+    bits = quotient.code_bits - max(1, (n - 1).bit_length())
+    none = -1 if maximum else np.iinfo(np.int64).max
+    best = np.full((last + 1, n), none, dtype=np.int64)
+    valid = quotient.trans >= 0
+    nxt = np.where(valid, quotient.trans >> bits, 0)
+    for k in range(last - 1, -1, -1):
+        here = quotient.mids if counted[k + 1] else np.full_like(quotient.mids, none)
+        later = best[k + 1][nxt]
+        joined = np.maximum(here, later) if maximum else np.minimum(here, later)
+        best[k] = np.where(valid, joined, -1).max(axis=1)
+    return best

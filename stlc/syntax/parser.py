@@ -305,8 +305,9 @@ def _check_line_minus(tree: lark.Tree[Any], text: str, filename: str) -> None:
             if not isinstance(node, lark.Tree) or node.data == "group":
                 continue
             op: Any = node.children[0]
-            indent = _INDENT.match(text, op.start_pos - op.column + 1) if op == "-" else None
-            if node.data == "sum_op" and indent is not None and indent.end() == op.start_pos:
+            minus = node.data == "sum_op" and op == "-"
+            indent = _INDENT.match(text, op.start_pos - op.column + 1) if minus else None
+            if indent is not None and indent.end() == op.start_pos:
                 kind, name = item.data.removesuffix("_decl"), item.children[0]
                 raise SpecSyntaxError(
                     f"this '-' starts a line, so it continues the {kind} '{name}' above",
