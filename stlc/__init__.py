@@ -1,12 +1,14 @@
 """stlc: Signal Temporal Logic specs, monitors and temporally-robust reward plug-ins."""
 
 from stlc._version import __version__
+from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import compile_exact
 from stlc.compiler.plugin import load_plugin
 from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
 from stlc.semantics.api import (
     delayed_robustness,
+    delayed_robustness_signal,
     robustness,
     robustness_signal,
     satisfied,
@@ -25,11 +27,13 @@ __all__ = [
     "Spec",
     "SpecFormula",
     "StlcError",
+    "StlcWarning",
     "Verdicts",
     "__version__",
     "compile_exact",
     "compile_reward",
     "delayed_robustness",
+    "delayed_robustness_signal",
     "hrz",
     "load_csv",
     "load_plugin",

@@ -10,6 +10,9 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,6 +86,22 @@ class PluginError(StlcError):
 
 class ConfigError(StlcError):
     """An experiment config or checkpoint is malformed or does not match."""
+
+
+class ArgumentError(StlcError, TypeError):
+    """A function of the Python API was called with an argument of the wrong type or value; the
+    message names the argument. Also a `TypeError`, as Python's own argument errors are."""
+
+
+def require(value: T, kind: type | tuple[type, ...], argument: str) -> T:
+    """`value` if it is an instance of `kind` (never a bool where a number is asked for), else an
+    `ArgumentError` that names the argument: the one type check of the public entry points."""
+    numeric = kind in (int, float) or (isinstance(kind, tuple) and int in kind)
+    if isinstance(value, kind) and not (numeric and isinstance(value, bool)):
+        return value
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    expected = " or ".join(k.__name__ for k in kinds)
+    raise ArgumentError(f"{argument} must be a {expected}, got {type(value).__name__}")
 
 
 def escape(text: str) -> str:

@@ -37,6 +37,8 @@ def write_atomic(path: str | Path, data: str | bytes | Callable[[BinaryIO], obje
     """Write `data` to a temporary file beside `path`, fsync it, then rename it over `path`.
     `data` may be a function that writes into the open binary file (for large payloads that
     should not be held in memory twice)."""
+    if str(path).endswith(("/", os.sep)):
+        raise StlcError(f"cannot write {path}: the name ends in '/', so it names a directory")
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
     directory = target.parent if str(target.parent) else Path(".")
@@ -66,6 +68,37 @@ def write_atomic(path: str | Path, data: str | bytes | Callable[[BinaryIO], obje
     return target
 
 
+def read_limited(path: str | Path, limit: int, what: str) -> bytes:
+    """The bytes of a file a user names, at most `limit` of them: a larger file, or a device such
+    as /dev/zero that never ends, is refused after reading limit + 1 bytes, never read whole."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise StlcError(f"cannot read {what} {p}: {_reason(exc)}") from None
+    if len(data) > limit:
+        raise StlcError(
+            f"cannot read {what} {p}: it is larger than {limit} bytes",
+            hint=f"a {what} is a small text file",
+        )
+    return data
+
+
+def output_directory(path: Path) -> Path:
+    """`path` as a directory to write files into, created if needed; checked before the work
+    whose results go there, so that a bad path is refused before anything runs."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise StlcError(f"cannot write {path}: it exists and is not a directory") from None
+    except OSError as exc:
+        raise StlcError(f"cannot write {path}: {_reason(exc)}") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise StlcError(f"cannot write {path}: Permission denied")
+    return path
+
+
 LOCK_NAME = ".stlc-lock"
 
 
@@ -76,12 +109,7 @@ def run_directory(path: Path, resume: bool = False, force: bool = False) -> Iter
     A directory that already holds a run is refused unless `resume` (continue it) or `force`
     (replace it) is given; a second writer gets a clear error instead of silently losing a run.
     """
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise StlcError(f"cannot write {path}: it exists and is not a directory") from None
-    except OSError as exc:
-        raise StlcError(f"cannot write {path}: {_reason(exc)}") from None
+    output_directory(path)
     lock = path / LOCK_NAME
     try:
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)

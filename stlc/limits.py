@@ -15,9 +15,16 @@ from stlc.errors import StlcError
 DEFAULT_MEMORY = 4 << 30
 #: The most steps an episode (learning, rollouts, dynamic programming) may have.
 MAX_STEPS = 10_000
-#: The largest spec file and trace file read.
+#: The largest spec file, experiment config and trace file read.
 MAX_SPEC_BYTES = 16 << 20
+MAX_CONFIG_BYTES = 16 << 20
 MAX_TRACE_BYTES = 2 << 30
+#: The largest formula, counted as a tree (after inlining predicates, or of an AST built by
+#: hand that shares sub-formulas): every pass that reads a formula as a tree is linear in it.
+MAX_NODES = 100_000
+#: The largest delay bound delta: a time bound, as the interval bounds of a formula are
+#: (stlc.syntax.parser.MAX_BOUND). An experiment's delta is at most MAX_STEPS.
+MAX_DELTA = 10**9
 
 _UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
 
@@ -62,3 +69,11 @@ def check_steps(what: str, steps: int) -> None:
             f"{what} has {steps} steps per episode, more than the {MAX_STEPS} stlc handles",
             hint="shorten the formula's horizon (the H of F[0,H) / G[0,H) and its windows)",
         )
+
+
+def check_rollouts(n: int, steps: int, n_signals: int) -> None:
+    """Refuse `n` evaluation rollouts of `steps` steps over `n_signals` signals when their paths
+    and, in the metrics, a few float copies of their traces would not fit: the one estimate, so
+    that `stlc train` refuses a run before it trains, not after."""
+    need = n * (steps + 1) * 8 * (2 + 6 * n_signals)
+    check_memory(f"{n} rollouts", need, "evaluate with fewer rollouts")

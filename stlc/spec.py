@@ -14,83 +14,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
-from stlc.errors import FragmentError, Location, SpecError, SpecWarning, StlcError, did_you_mean
-from stlc.limits import MAX_SPEC_BYTES
+from stlc.errors import (
+    ArgumentError,
+    FragmentError,
+    Location,
+    SpecError,
+    SpecWarning,
+    StlcError,
+    did_you_mean,
+)
+from stlc.fileio import read_limited
+from stlc.limits import MAX_NODES, MAX_SPEC_BYTES
 from stlc.syntax import ast as A
+from stlc.syntax.fragment import Fragment as Fragment
+from stlc.syntax.fragment import FragmentView as FragmentView
+from stlc.syntax.fragment import SignalInfo as SignalInfo
+from stlc.syntax.fragment import check_delta as check_delta
 from stlc.syntax.horizon import hrz
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Definition, Module, parse_module
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
-
-#: The largest formula, counted as a tree after inlining predicates. Specs that share
-#: predicates exponentially (p2 := p1 & p1, p3 := p2 & p2, ...) are refused here instead of
-#: making every later pass exponential.
-MAX_NODES = 100_000
-
-
-@dataclass(frozen=True, slots=True)
-class SignalInfo:
-    """A declared signal and its optional range [low, high]."""
-
-    name: str
-    low: float | None = None
-    high: float | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class Fragment:
-    """Phi = F[0,H) phi or G[0,H) phi: what the reward compiler and the learners read."""
-
-    outer: str  # "F" or "G"
-    H: int
-    inner: A.Formula  # phi as written
-    inner_expanded: A.Formula  # phi with its predicates inlined
-    hrz_inner: int  # hrz(phi)
-
-    @property
-    def last(self) -> int:
-        """T = hrz(Phi) - 1: the index of the last sample Phi reads."""
-        return self.H + self.hrz_inner - 2
-
-    def tau(self, delta: int) -> int:
-        """tau = hrz(phi) + delta, the window of the tau-MDP."""
-        if isinstance(delta, bool) or not isinstance(delta, int) or delta < 0:
-            raise StlcError(f"delta must be an integer >= 0, got {delta!r}")
-        return self.hrz_inner + delta
-
-
-class FragmentView:
-    """The fragment's parts on an object compiled from it (a reward, a plug-in, an exact
-    objective): it holds `fragment` and `delta`."""
-
-    fragment: Fragment
-    delta: int
-
-    @property
-    def outer(self) -> str:
-        return self.fragment.outer
-
-    @property
-    def H(self) -> int:
-        return self.fragment.H
-
-    @property
-    def hrz_inner(self) -> int:
-        return self.fragment.hrz_inner
-
-    @property
-    def inner(self) -> A.Formula:
-        """phi, with its predicates inlined."""
-        return self.fragment.inner_expanded
-
-    @property
-    def tau(self) -> int:
-        return self.fragment.tau(self.delta)
-
-    @property
-    def last(self) -> int:
-        return self.fragment.last
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +86,8 @@ class Spec:
 
     def select(self, name: str | None = None) -> SpecFormula:
         """The formula called `name`, or the only one when `name` is None."""
+        if name is not None and not isinstance(name, str):
+            raise ArgumentError(f"a formula name must be a str or None, got {type(name).__name__}")
         known = ", ".join(self.formulas) or "none"
         if name is None:
             if len(self.formulas) == 1:
@@ -160,25 +106,38 @@ class Spec:
 def loads_spec(text: str, filename: str = "<string>") -> Spec:
     """Parse and check spec text."""
     if not isinstance(text, str):
-        raise StlcError(f"spec text must be a str, got {type(text).__name__}")
+        raise ArgumentError(f"loads_spec: text must be a str, got {type(text).__name__}")
+    if not isinstance(filename, str):
+        raise ArgumentError(f"loads_spec: filename must be a str, got {type(filename).__name__}")
     return check_module(parse_module(text, filename))
 
 
 def load_spec(path: str | Path) -> Spec:
     """Read, parse and check a spec file."""
     if not isinstance(path, str | Path):
-        raise StlcError(f"a spec path must be a str or Path, got {type(path).__name__}")
-    p = Path(path)
+        raise ArgumentError(f"load_spec: path must be a str or Path, got {type(path).__name__}")
+    data = read_limited(path, MAX_SPEC_BYTES, "spec file")
     try:
-        with p.open("rb") as fh:
-            data = fh.read(MAX_SPEC_BYTES + 1)  # a device like /dev/zero never ends
-        if len(data) > MAX_SPEC_BYTES:
-            raise StlcError(f"cannot read spec file {p}: it is larger than {MAX_SPEC_BYTES} bytes")
         text = data.decode("utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise StlcError(f"cannot read spec file {p}: {reason}") from None
-    return loads_spec(text, str(p))
+    except UnicodeDecodeError as exc:
+        raise StlcError(f"cannot read spec file {path}: {exc}") from None
+    return loads_spec(text, str(path))
+
+
+def check_formula(formula: A.Formula, what: str = "the formula") -> A.Formula:
+    """`formula` if it passes the limits every formula passes at a public entry point, however
+    it was built: its nesting (every recursive pass stays far below Python's stack limit) and its
+    size as a tree (an AST that shares sub-formulas, `p = And(p, p)` n times, is 2^n nodes to
+    every pass that reads it as a tree). Linear in the distinct nodes."""
+    size, depth = A.size_and_depth(formula, arithmetic=True)
+    if depth > MAX_DEPTH:
+        raise SpecError(f"{what} is nested {depth} levels deep (the limit is {MAX_DEPTH})")
+    if size > MAX_NODES:
+        raise SpecError(
+            f"{what} has {size} nodes as a tree (the limit is {MAX_NODES})",
+            hint="a sub-formula used twice is read twice; restructure the formula",
+        )
+    return formula
 
 
 def check_module(module: Module) -> Spec:
@@ -253,7 +212,7 @@ class _Checker:
         """Predicates, each after the predicates its body uses (Kahn's algorithm, iterative);
         a cycle is reported as an error naming it."""
         uses = {
-            name: {n.name for n in A.walk(d.body) if isinstance(n, A.Atom)} & set(self.pred_decls)
+            name: {n.name for n in A.walk(d.body) if isinstance(n, A.Atom)} & self.pred_decls.keys()
             for name, d in self.pred_decls.items()
         }
         waiting = {name: len(deps) for name, deps in uses.items()}

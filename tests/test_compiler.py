@@ -173,7 +173,8 @@ def test_shift_needs_bounds():
         compile_reward("spec s := F[0,3) x > 0", "2A", 1, normalize="shift")
     r = compile_reward("spec s := F[0,3) x > 0", "2A", 1, rho_bounds=(-2, 5))
     assert (r.normalization, r.offset) == ("shift", 5.0)
-    assert compile_reward("spec s := F[0,3) x > 0", "2A", 1).normalization == "none"
+    with pytest.raises(StlcError, match="cannot normalise"):
+        compile_reward("spec s := F[0,3) x > 0", "2A", 1)
 
 
 def test_bad_windows():
@@ -220,7 +221,7 @@ _ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate", "append"}
 
 def test_attack_spec_compiles_to_a_module_that_only_computes_rewards(tmp_path):
     spec = stlc.loads_spec(ATTACK, "attack.stl")
-    r = compile_reward(spec, "2A", 2)
+    r = compile_reward(spec, "2A", 2, normalize="none")
     source = emit_plugin(r)
     tree = ast.parse(source)
     imports = [n for n in ast.walk(tree) if isinstance(n, ast.Import | ast.ImportFrom)]
@@ -249,7 +250,7 @@ def test_attack_spec_compiles_to_a_module_that_only_computes_rewards(tmp_path):
 
 
 def test_infinite_bounds_are_emitted_as_math_inf(tmp_path):
-    r = compile_reward("spec s := F[0,2) x > 0", "2A", 0)
+    r = compile_reward("spec s := F[0,2) x > 0", "2A", 0, normalize="none")
     source = emit_plugin(r)
     assert "RHO_LOW = -math.inf" in source and "RHO_HIGH = math.inf" in source
 

@@ -52,7 +52,7 @@ def test_readme_console_output_is_current(tmp_path, monkeypatch, capsys):
     shutil.copytree(root / "examples", tmp_path / "examples")
     monkeypatch.chdir(tmp_path)
     blocks = _console_blocks()
-    assert len(blocks) == 3
+    assert len(blocks) == 4
     for command, expected in blocks:
         assert main(command.split()) == 0, command
         assert capsys.readouterr().out.rstrip("\n") == expected, command
@@ -66,3 +66,39 @@ def test_readme_error_example():
         shown = err.format()
     block = README.split("$ stlc check bad.stl\n", 1)[1].split("```", 1)[0].rstrip("\n")
     assert shown == block
+
+
+def test_readme_rl_loop_runs_verbatim(tmp_path, monkeypatch):
+    """The plug-in loop of the README, executed as printed, on the paper's 4 x 4 grid."""
+    import importlib.util
+    import sys
+
+    from stlc.compiler.plugin import write_plugin
+    from stlc.worlds.env import WorldEnv
+    from stlc.worlds.grid import grid_world
+
+    block = next(
+        chunk.split("```", 1)[0]
+        for chunk in README.split("```python\n")[1:]
+        if "import reward_patrol as R" in chunk
+    )
+    spec = stlc.load_spec(Path(__file__).resolve().parents[1] / "specs" / "patrol.stl")
+    path = write_plugin(stlc.compile_reward(spec, "1A", delta=1), tmp_path / "reward_patrol.py")
+    loader = importlib.util.spec_from_file_location("reward_patrol", path)
+    assert loader is not None and loader.loader is not None
+    module = importlib.util.module_from_spec(loader)
+    loader.loader.exec_module(module)
+    monkeypatch.setitem(sys.modules, "reward_patrol", module)
+    rng = np.random.default_rng(0)
+    seen = []
+
+    def policy(obs, window):
+        assert window.shape == (module.TAU, len(module.SIGNALS))
+        seen.append(obs)
+        return np.int64(rng.integers(9))
+
+    env = WorldEnv(grid_world(4, (2, 2)), horizon=module.H + module.HRZ_INNER - 2)
+    scope = {"env": env, "policy": policy}
+    exec(compile(block, "README.md", "exec"), scope)
+    assert len(seen) == module.H + module.HRZ_INNER - 2 == 13
+    assert isinstance(scope["r"], float) and -1.0 <= scope["r"] <= 0.0

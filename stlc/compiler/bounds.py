@@ -11,8 +11,9 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from stlc.compiler import degeneracy
 from stlc.compiler.runtime import reward_range
-from stlc.errors import SpecError, StlcError
+from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
 
@@ -102,13 +103,18 @@ def argument_bounds(f: SpecFormula, problem: str, ranges: Mapping[str, Bounds]) 
 NORMALIZATIONS = ("auto", "shift", "none")
 
 
-def normalization_for(lo: float, hi: float, requested: str) -> str:
-    """The normalisation used: `auto` is `shift` when both bounds are finite, else `none`."""
+def normalization_for(
+    lo: float, hi: float, requested: str, name: str = "", unranged: tuple[str, ...] = ()
+) -> str:
+    """The normalisation used: `auto` is `shift`, and refused (never a silent `none`) when a
+    bound is infinite; `name` and `unranged` (signals without a range) go into that error."""
     if requested not in NORMALIZATIONS:
         raise StlcError(f"normalize must be one of {', '.join(NORMALIZATIONS)}, got {requested!r}")
     finite = math.isfinite(lo) and math.isfinite(hi)
     if requested == "auto":
-        return "shift" if finite else "none"
+        if not finite:
+            raise degeneracy.refusal(name, lo, hi, unranged)
+        return "shift"
     if requested == "shift" and not finite:
         raise StlcError(
             f"normalize='shift' needs finite bounds of rho, got [{lo}, {hi}]",
@@ -117,12 +123,18 @@ def normalization_for(lo: float, hi: float, requested: str) -> str:
     return requested
 
 
-def check_bounds(bounds: Mapping[str, Any], what: str) -> dict[str, Bounds]:
-    """User-given (low, high) pairs as floats, each a pair of numbers with low <= high."""
+def check_bounds(
+    bounds: Mapping[str, Any], what: str, names: tuple[str, ...] | None = None
+) -> dict[str, Bounds]:
+    """User-given (low, high) pairs as floats, each a pair of numbers with low <= high. With
+    `names` (a formula's signals), each key must be one of them and the pairs finite, as a
+    declared range is (`signal x in [lo, hi]`)."""
     if not isinstance(bounds, Mapping):
         raise StlcError(f"{what} must map names to (low, high), got {type(bounds).__name__}")
     out: dict[str, Bounds] = {}
     for name, pair in bounds.items():
+        if names is not None:
+            _check_name(name, what, names)
         try:
             lo, hi = (float(v) for v in pair)
             if isinstance(pair, str) or any(isinstance(v, bool | str) for v in pair):
@@ -131,21 +143,48 @@ def check_bounds(bounds: Mapping[str, Any], what: str) -> dict[str, Bounds]:
             raise StlcError(f"{what}: {name!r} needs (low, high) numbers, got {pair!r}") from None
         if not lo <= hi:  # also refuses NaN
             raise StlcError(f"{what}: {name!r} needs low <= high, got [{lo}, {hi}]")
+        if names is not None and not (math.isfinite(lo) and math.isfinite(hi)):
+            raise StlcError(
+                f"{what}: {name!r} needs a finite range, got [{lo}, {hi}]",
+                hint="leave an unbounded signal out; a signal without a range is unbounded",
+            )
         out[str(name)] = (lo, hi)
     return out
+
+
+def _check_name(name: object, what: str, names: tuple[str, ...]) -> None:
+    if isinstance(name, str) and name in names:
+        return
+    known = ", ".join(names) or "none"
+    if not isinstance(name, str):
+        raise ArgumentError(
+            f"{what} must map signal names (str) to (low, high), got the key "
+            f"{type(name).__name__} {name!r} (the formula reads: {known})"
+        )
+    raise StlcError(
+        f"{what}: the formula reads no signal {name!r} (it reads: {known})",
+        hint=did_you_mean(name, names),
+    )
 
 
 def reward_ranges(
     f: SpecFormula, delta: int, beta: float, ranges: Mapping[str, Bounds] | None = None
 ) -> dict[str, Any]:
-    """Per-step reward ranges of Problems 1A and 2A, as `stlc check --delta` reports them."""
+    """Per-step reward ranges of Problems 1A and 2A, as `stlc check --delta` reports them:
+    those `stlc compile` gives with normalize 'auto' (the raw ones where it refuses). Rewards
+    that degenerate in float64 are reported as `StlcWarning`s (stlc.compiler.degeneracy)."""
     fragment = f.require_fragment()
     fragment.tau(delta)
+    ranges = ranges if ranges is not None else {}
+    unranged = tuple(s for s in f.signals if s not in ranges)
     out: dict[str, Any] = {}
     for problem in ("1A", "2A"):
-        lo, hi = argument_bounds(f, problem, ranges if ranges is not None else {})
-        norm = normalization_for(lo, hi, "auto")
+        lo, hi = argument_bounds(f, problem, ranges)
+        finite = math.isfinite(lo) and math.isfinite(hi)
+        norm = normalization_for(lo, hi, "auto") if finite else "none"
         offset = (hi if fragment.outer == "F" else lo) if norm == "shift" else 0.0
+        shape = degeneracy.RewardShape(f.name, problem, fragment.outer, beta, lo, hi, offset, norm)
+        degeneracy.warn(degeneracy.findings(shape, unranged, "auto", f.location))
         r_lo, r_hi = reward_range(problem, fragment.outer, beta, lo, hi, offset)
         out[problem] = {
             "low": r_lo,

@@ -17,7 +17,7 @@ import math
 from typing import Any
 
 from stlc._version import __version__
-from stlc.compiler import runtime
+from stlc.compiler import degeneracy, runtime
 from stlc.compiler.reward import Reward
 from stlc.errors import PluginError
 from stlc.semantics import kernels
@@ -202,7 +202,18 @@ def _docstring(reward: Reward) -> str:
 
 
 def emit_plugin(reward: Reward) -> str:
-    """The plug-in module source for `reward` (deterministic: same reward, same text)."""
+    """The plug-in module source for `reward` (deterministic: same reward, same text).
+
+    A reward that can return +-inf is refused unless it asks for the raw rewards
+    (normalization 'none')."""
+    low, high = reward.reward_range()
+    if reward.normalization != "none" and not (math.isfinite(low) and math.isfinite(high)):
+        raise PluginError(
+            f"refusing to emit a plug-in for '{reward.name}' that can return +-inf: its "
+            f"Problem {reward.problem} rewards span [{low:g}, {high:g}] with normalization "
+            f"{reward.normalization!r}",
+            hint=f"{degeneracy.BOUNDS_HINT}, or ask for the raw rewards with --normalize none",
+        )
     constants: dict[str, Any] = {"STLC_PLUGIN_VERSION": PLUGIN_VERSION, "STLC_VERSION": __version__}
     constants.update(reward.metadata())
     body: list[ast.stmt] = [

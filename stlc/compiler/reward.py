@@ -14,7 +14,9 @@ With c = 0 ("none") this is the paper's reward verbatim. With beta = 50 it overf
 and c = lo for G: a positive scale factor (e^(-beta c)) on every step, which leaves the optimal
 policy of the finite-horizon objective unchanged and keeps every reward in [-1, 1], finite and
 distinguishable as long as beta * (hi - lo) < ~700. The bounds come from `rho_bounds` (given)
-or from signal ranges by interval arithmetic (compiler.bounds).
+or from signal ranges by interval arithmetic (compiler.bounds). Without finite bounds "auto"
+refuses 2A rather than fall back to the raw rewards, and rewards that degenerate in float64
+are reported as warnings (compiler.degeneracy).
 
 The computation itself is stlc.compiler.runtime, the code every plug-in embeds: a `Reward`
 hands it phi evaluated by stlc's semantics, a plug-in its generated straight-line phi, so the
@@ -32,9 +34,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.compiler import runtime
+from stlc.compiler import degeneracy, runtime
 from stlc.compiler.bounds import Bounds, argument_bounds, check_bounds, normalization_for
-from stlc.errors import StlcError
+from stlc.errors import ArgumentError, StlcError
 from stlc.semantics.robustness import evaluate
 from stlc.spec import Fragment, FragmentView, Spec, SpecFormula, load_spec, loads_spec
 from stlc.syntax.printer import to_text
@@ -66,13 +68,33 @@ class SingleWindow:
 
 
 def _single(window: Any) -> Array:
-    try:
-        w = np.asarray(window, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise StlcError(f"a window is an array of numbers, got {type(window).__name__}") from None
+    w = _numbers(window, "window")
     if w.ndim != 2:
         raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
     return w
+
+
+def _numbers(value: Any, what: str) -> Array:
+    """`value` as a float array, if it is an array of real numbers: a complex one is refused, not
+    cast (which would drop its imaginary part), and so is text."""
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "cSUV":
+            return np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raw = None
+    if raw is not None and raw.dtype.kind == "c":
+        raise ArgumentError(f"{what} must hold real numbers, got complex values ({_short(value)})")
+    raise ArgumentError(f"{what} must be an array of numbers, got {_short(value)}")
+
+
+def _short(value: Any, width: int = 60) -> str:
+    """A short description of a bad argument: its type and, briefly, its value."""
+    if isinstance(value, np.ndarray):
+        return f"an array of dtype {value.dtype} and shape {value.shape}"
+    text = repr(value)
+    text = text if len(text) <= width else text[: width - 3] + "..."
+    return f"{type(value).__name__} {text}"
 
 
 @dataclass(frozen=True)
@@ -117,6 +139,23 @@ class RewardHeader(FragmentView):
             self.problem, self.outer, self.beta, self.rho_low, self.rho_high, self.offset
         )
 
+    def shape(self) -> degeneracy.RewardShape:
+        """What fixes the float64 values of the reward (for stlc.compiler.degeneracy)."""
+        return degeneracy.RewardShape(
+            self.name,
+            self.problem,
+            self.outer,
+            self.beta,
+            self.rho_low,
+            self.rho_high,
+            self.offset,
+            self.normalization,
+        )
+
+    def degeneracies(self) -> list[degeneracy.StlcWarning]:
+        """Every way the rewards degenerate in float64 (those compile_reward warns about)."""
+        return degeneracy.findings(self.shape())
+
 
 @dataclass(frozen=True)
 class Reward(RewardHeader, SingleWindow):
@@ -124,8 +163,9 @@ class Reward(RewardHeader, SingleWindow):
 
     def windows(self, windows: Any) -> Array:
         """`windows` as a float array of shape (n, tau, len(signals)), validated."""
+        array = _numbers(windows, "windows")
         try:
-            return runtime.check_windows(windows, self.tau, len(self.signals))
+            return runtime.check_windows(array, self.tau, len(self.signals))
         except (TypeError, ValueError) as exc:
             raise StlcError(str(exc)) from None
 
@@ -222,7 +262,10 @@ def compile_reward(
     """Compile the step reward of Problem 1A or 2A for a fragment formula F[0,H) phi / G[0,H) phi.
 
     `signal_ranges` (or the ranges declared in the spec) bound rho by interval arithmetic;
-    `rho_bounds` gives the bounds of phi's rho directly. See the module docstring.
+    `rho_bounds` gives the bounds of phi's rho directly. `normalize` is 'shift', 'none' (the
+    paper's raw rewards) or 'auto' (shift; for 2A with unbounded rho an StlcError, never a
+    silent 'none'). Rewards that degenerate in float64 (infinite, or distinct rb / rho mapping
+    to one float) raise a `StlcWarning` (stlc.compiler.degeneracy). See the module docstring.
     """
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
@@ -230,14 +273,16 @@ def compile_reward(
         raise StlcError(f"beta must be a finite number > 0, got {beta!r}")
     f, common = compiled_from(spec, delta, name)
     fragment = common["fragment"]
-    ranges = {**f.signal_ranges(), **check_bounds(signal_ranges or {}, "signal_ranges")}
+    ranges = {**f.signal_ranges(), **check_bounds(signal_ranges or {}, "signal_ranges", f.signals)}
+    unranged: tuple[str, ...] = ()
     if problem == "2A" and rho_bounds is not None:
         lo, hi = check_bounds({"rho_bounds": rho_bounds}, "rho_bounds")["rho_bounds"]
     else:
         lo, hi = argument_bounds(f, problem, ranges)
-    norm = normalization_for(lo, hi, normalize)
+        unranged = tuple(s for s in f.signals if s not in ranges)
+    norm = normalization_for(lo, hi, normalize, f.name, unranged)
     offset = (hi if fragment.outer == "F" else lo) if norm == "shift" else 0.0
-    return Reward(
+    reward = Reward(
         problem=problem,
         **common,
         beta=float(beta),
@@ -246,3 +291,5 @@ def compile_reward(
         normalization=norm,
         offset=offset,
     )
+    degeneracy.warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
+    return reward

@@ -20,6 +20,8 @@ Phi = Callable[[list[Any], tuple[int, ...], bool], NDArray[np.float64]]
 
 def check_windows(windows: Any, tau: int, n_signals: int) -> NDArray[np.float64]:
     """`windows` as float (n, tau, n_signals); a single (tau, n_signals) window becomes n = 1."""
+    if np.iscomplexobj(windows):
+        raise ValueError("windows must hold real numbers, got complex values")
     w = np.asarray(windows, dtype=np.float64)
     if w.ndim == 2:
         w = w[None]

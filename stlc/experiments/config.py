@@ -25,9 +25,11 @@ from typing import Any
 
 import networkx as nx
 
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, StlcError, require
+from stlc.fileio import read_limited
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
 from stlc.learn.protocols import PROTOCOLS
+from stlc.limits import MAX_CONFIG_BYTES, MAX_STEPS, check_steps
 from stlc.spec import SpecFormula, load_spec
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import COMPASS, SLIP_MODELS, slip_from_config
@@ -36,6 +38,7 @@ from stlc.worlds.world import World, world_from_graph
 SECTIONS = ("world", "task", "learning", "evaluation", "paper")
 PAPER_KEYS = ("q_entries", "pr_sat", "pr_robust", "mean_rho", "mean_theta")
 DEFAULT_EVAL_SEED = 12345
+DELTAS = f"an integer in [0, {MAX_STEPS}] (a delay longer than any episode is never met)"
 
 
 @dataclass(frozen=True)
@@ -103,11 +106,11 @@ def _cell(v: Any) -> bool:
 
 def load_config(path: str | Path) -> ExperimentConfig:
     """Read and validate an experiment config; every error names the file and key."""
-    p = Path(path)
+    p = Path(require(path, (str, Path), "config path"))
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"cannot read config {p}: {exc.strerror or exc}") from None
+        data = tomllib.loads(read_limited(p, MAX_CONFIG_BYTES, "config").decode("utf-8"))
+    except StlcError as exc:
+        raise ConfigError(exc.message, hint=exc.hint) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
     except RecursionError:
@@ -120,7 +123,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
             raise ConfigError(f"{p}: missing section [{name}]")
     task = _Section(data["task"], f"{p}: task")
     problem = task.get("problem", _one_of(("1A", "2A")), "'1A' or '2A'")
-    delta = task.get("delta", _nonneg_int, "an integer >= 0")
+    delta = task.get("delta", lambda v: _nonneg_int(v) and v <= MAX_STEPS, DELTAS)
     beta = task.get("beta", lambda v: is_number(v) and 0 < v < float("inf"), "a number > 0", 50.0)
     spec = task.get("spec", _str, "a path")
     name = task.get("name", _str, "a formula name", None)
@@ -184,12 +187,15 @@ def _check_world(config: ExperimentConfig) -> None:
     probability = "a number in [0, 1]"
     section.get("slip_probability", lambda v: is_number(v) and 0 <= v <= 1, probability, None)
     if kind == "grid":
-        section.get("size", lambda v: is_int(v) and v >= 1, "an integer >= 1")
-        section.get("start", _cell, "[column, row] of integers")
+        size = section.get("size", lambda v: is_int(v) and v >= 1, "an integer >= 1")
+        inside = f"[column, row] of integers in [0, {size - 1}]"
+        start = section.get("start", lambda v: _cell(v) and max(v) < size, inside)
         obstacles = section.get("obstacles", lambda v: isinstance(v, list), "a list", [])
         for c in obstacles:
-            if not _cell(c):
-                raise ConfigError(f"{section.where}.obstacles: expected [column, row], got {c!r}")
+            if not _cell(c) or max(c) >= size:
+                raise ConfigError(f"{section.where}.obstacles: expected {inside}, got {c!r}")
+            if c == start:
+                raise ConfigError(f"{section.where}.obstacles: {c!r} is the start cell")
     else:
         section.get("start", _str, "a node name")
         section.get("actions", _actions, "a list of distinct action names")
@@ -233,6 +239,8 @@ def build_world(config: ExperimentConfig) -> World:
 
 
 def load_formula(config: ExperimentConfig) -> SpecFormula:
+    """The config's formula, in the fragment and with episodes stlc can run: the horizon is
+    checked here, before any table is built for it."""
     f = load_spec(config.spec_path).select(config.spec_name)
-    f.require_fragment()
+    check_steps(f"'{f.name}'", f.require_fragment().last)
     return f

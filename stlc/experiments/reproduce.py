@@ -95,14 +95,27 @@ def _optimum(path: str) -> Optimum:
 
 
 def labels(paths: list[Path]) -> dict[str, str]:
-    """A short label per config: its file stem, or parent/stem where stems collide."""
-    keys = [str(p) for p in paths]
-    if len(set(keys)) != len(keys):
-        raise ConfigError("the same config is given twice")
-    stems = [p.stem for p in paths]
-    return {
-        str(p): p.stem if stems.count(p.stem) == 1 else f"{p.parent.name}/{p.stem}" for p in paths
-    }
+    """A short label per config, unique among them: its file stem, or as many of its parent
+    directories before it as it takes to tell it from the others (d1/exp, d2/exp; a/d1/exp,
+    b/d1/exp). Rows and figures are keyed on these labels, so two experiments never merge; the
+    same file given twice (by any path) is refused."""
+    resolved = [p.resolve() for p in paths]
+    for i, r in enumerate(resolved):
+        if r in resolved[:i]:
+            raise ConfigError(f"the config {paths[i]} is given twice")
+    out: dict[str, str] = {}
+    for p, r in zip(paths, resolved, strict=True):
+        parts = r.with_suffix("").parts
+        for n in range(1, len(parts) + 1):
+            label = "/".join(parts[-n:])
+            others = [o.with_suffix("").parts[-n:] for o in resolved if o != r]
+            if tuple(parts[-n:]) not in others:
+                break
+        out[str(p)] = label
+    figures = [label.replace("/", "-") for label in out.values()]
+    if len(set(figures)) != len(figures):  # a-b/exp and a/b-exp would share a figure name
+        raise ConfigError(f"the configs' labels {sorted(out.values())} name the same figures")
+    return out
 
 
 def reproduce(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -11,11 +12,12 @@ from numpy.typing import NDArray
 
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.fileio import write_atomic
-from stlc.learn.config import QLearningConfig
+from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
 from stlc.learn.evaluate import Evaluation, evaluate
 from stlc.learn.mdp import LearningMDP, build_mdp
+from stlc.learn.optimum import reachable_states
 from stlc.learn.protocols import PROTOCOLS
-from stlc.learn.qlearning import TrainResult, train
+from stlc.learn.qlearning import TrainResult, check_curve, row_bytes, train
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
 
@@ -49,7 +51,7 @@ def choose_learning(
         own = name == config.protocol and state == config.state
         learning = config.learning if own else PROTOCOLS[name]
     if episodes is not None:
-        learning = replace(learning, episodes=episodes)
+        learning = replace(learning, episodes=episodes, episodes_per_state=0.0)
     return name, learning
 
 
@@ -65,11 +67,64 @@ def prepare(
     trained with)."""
     state = state or config.state
     name, chosen = choose_learning(config, state, protocol, episodes)
-    learning = learning or chosen
     world, f = build_world(config), load_formula(config)
-    mdp = build_mdp(world, f, config.problem, config.delta, state, config.beta, learning.rewards)
+    rewards = (learning or chosen).rewards
+    mdp = build_mdp(world, f, config.problem, config.delta, state, config.beta, rewards)
+    if learning is None:
+        learning = scaled(chosen, mdp)
     mdp.steps(learning)  # refuse an episode length the state option cannot run, before training
     return Experiment(config, state, name, learning, world, f, mdp)
+
+
+def scaled(learning: QLearningConfig, mdp: LearningMDP) -> QLearningConfig:
+    """`learning` with its episodes raised to `episodes_per_state` per reachable product state
+    (stlc.learn.config), for the product state; otherwise `learning` itself."""
+    if learning.episodes_per_state <= 0 or mdp.state != "product":
+        return learning
+    need = math.ceil(learning.episodes_per_state * reachable_states(mdp))
+    return replace(learning, episodes=max(learning.episodes, min(need, MAX_AUTO_EPISODES)))
+
+
+@dataclass(frozen=True)
+class TrainPlan:
+    """What `stlc train` will build and run, known before it starts (`--dry-run`)."""
+
+    label: str
+    state: str
+    protocol: str
+    episodes: int
+    steps: int
+    phi_windows: int
+    """Reachable windows of hrz(phi) nodes, with phi's value on each (the reward tables)."""
+    classes: int | None
+    """The product state: the classes of the minimal window machine."""
+    reachable_states: int | None
+    """The product state: states the exact optimum's forward pass reaches unsettled."""
+    max_table_states: int
+    """At most one new state per step: episodes x steps + 1."""
+    bytes_per_state: int
+    curve_bytes: int
+
+
+def train_plan(experiment: Experiment) -> TrainPlan:
+    """The sizes of an experiment's training run; refused as training would refuse it."""
+    mdp, learning = experiment.mdp, experiment.learning
+    check_curve(learning.episodes)
+    steps = mdp.steps(learning)
+    product = mdp.quotient is not None
+    return TrainPlan(
+        label=experiment.config.label,
+        state=experiment.state,
+        protocol=experiment.protocol,
+        episodes=learning.episodes,
+        steps=steps,
+        phi_windows=mdp.windows.count,
+        classes=mdp.quotient.n_classes if mdp.quotient is not None else None,
+        reachable_states=reachable_states(mdp) if product else None,
+        max_table_states=learning.episodes * steps + 1,
+        bytes_per_state=row_bytes(mdp.world.n_actions),
+        curve_bytes=9 * learning.episodes,
+    )
 
 
 @dataclass(frozen=True)

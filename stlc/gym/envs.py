@@ -22,7 +22,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from stlc.bundled import specs_dir
-from stlc.errors import ConfigError
+from stlc.errors import ArgumentError, ConfigError
 from stlc.gym.point import PointEnv
 from stlc.spec import SpecFormula, load_spec
 from stlc.worlds.env import WorldEnv
@@ -84,6 +84,12 @@ def _task(task: str) -> CaseStudy:
 def grid_env(task: str, slip: SlipModel | None = None, horizon: int | None = None) -> WorldEnv:
     """The paper's grid of `task` ("reach" or "patrol") with the authors' slip by default."""
     case = _task(task)
+    if slip is not None and not isinstance(slip, SlipModel):
+        raise ArgumentError(
+            f"slip must be None (the authors' slip) or a SlipModel, got {type(slip).__name__} "
+            f"{slip!r}",
+            hint="build one with stlc.worlds.slip.paper_slip(p), uniform_slip(p) or no_slip()",
+        )
     world = grid_world(case.size, case.start, slip)
     return WorldEnv(world, case.horizon if horizon is None else horizon)
 

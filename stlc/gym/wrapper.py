@@ -25,7 +25,9 @@ On the last step `info["stl"]` holds the offline verdicts of the episode's label
 
 from __future__ import annotations
 
+import copy
 import math
+import warnings
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -34,13 +36,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.compiler.bounds import Bounds
+from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, ProductTracker, compile_exact
 from stlc.compiler.reward import Reward, compile_reward, spec_formula
-from stlc.errors import ConfigError, StlcError
+from stlc.errors import ArgumentError, ConfigError, StlcError
 from stlc.gym.labels import LabelsArg, label_source, signal_bounds
 from stlc.gym.observe import OBSERVE, Layout
 from stlc.semantics.api import delayed_robustness, robustness, satisfied, temporal_robustness
-from stlc.spec import Spec, SpecFormula
+from stlc.spec import Spec, SpecFormula, check_delta
 
 PROBLEMS = ("1A", "2A", "rho", "rho-dense")
 OBJECTIVES = ("auto", "step", "exact")
@@ -55,6 +58,11 @@ def _formula(spec: Spec | SpecFormula | str | Path, name: str | None) -> SpecFor
     f = spec_formula(spec, name)
     f.require_fragment()
     return f
+
+
+def _short(value: object, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _choice(what: str, value: object, options: tuple[str, ...]) -> str:
@@ -94,10 +102,16 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         shaping_gamma: float = 1.0,
         end: str = "terminated",
     ) -> None:
-        gym.utils.RecordConstructorArgs.__init__(
-            self,
+        if not isinstance(env, gym.Env):
+            raise ArgumentError(
+                f"env must be a gymnasium.Env, got {type(env).__name__} {_short(env)}",
+                hint="e.g. TemporalRobustReward(gymnasium.make('stlc/GridReach-v0'), spec)",
+            )
+        gym.utils.RecordConstructorArgs.__init__(  # a Spec is immutable, and no deepcopy of
+            self,  # it is possible (its tables are read-only mapping proxies)
+            _disable_deepcopy=True,
             spec=spec,
-            labels=labels,
+            labels=copy.deepcopy(labels),
             problem=problem,
             delta=delta,
             beta=beta,
@@ -116,6 +130,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         self.end = _choice("end", end, ENDS)
         if isinstance(delta, bool) or not isinstance(delta, int) or delta < 0:
             raise ConfigError(f"delta must be an integer >= 0, got {delta!r}")
+        check_delta(delta)  # and at most stlc.limits.MAX_DELTA
         if isinstance(shaping_gamma, bool) or not isinstance(shaping_gamma, int | float):
             raise ConfigError(f"shaping_gamma must be in [0, 1], got {shaping_gamma!r}")
         if not 0 <= shaping_gamma <= 1:
@@ -158,15 +173,17 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             for s, (lo, hi) in zip(self.signals, bounds, strict=True)
             if math.isfinite(lo) and math.isfinite(hi)
         }
-        self._rho = compile_reward(
-            self.formula,
-            "2A",
-            self.delta,
-            beta,
-            normalize="none",
-            rho_bounds=rho_bounds,
-            signal_ranges=ranges,
-        )
+        with warnings.catch_warnings():  # read for rho alone: its 2A reward is never paid
+            warnings.simplefilter("ignore", StlcWarning)
+            self._rho = compile_reward(
+                self.formula,
+                "2A",
+                self.delta,
+                beta,
+                normalize="none",
+                rho_bounds=rho_bounds,
+                signal_ranges=ranges,
+            )
         self.rho_bounds = (self._rho.rho_low, self._rho.rho_high)
         self.reward_fn: Reward | None = None
         if self.problem in ("1A", "2A") and self.objective == "step":

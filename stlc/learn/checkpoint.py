@@ -3,9 +3,11 @@
 A checkpoint is an `.npz` archive (no pickles) with a JSON `meta` (format, stlc version, the
 learning config, seed, the MDP's fingerprint, state option, episodes done, the generator's
 state and the schedule) and the arrays of the Q table in row order and of the learning curve.
-Reading checks the archive's sizes before inflating anything, then the dtype, shape, range and
-finiteness of every array and the type of every metadata field: a crafted or corrupt file gets
-a `ConfigError`, never a traceback or a silently different answer.
+Reading checks each array's header (dtype, shape, the bytes it claims against the bytes the
+archive member holds) and estimates the memory of them all against STLC_MAX_MEMORY before
+inflating any; then the shape, range and finiteness of every array and the type of every
+metadata field: a crafted or corrupt file gets a `ConfigError`, never a traceback or a
+silently different answer. Only the arrays needed are read: evaluation skips the curve.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import zipfile
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -21,14 +24,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._version import __version__
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, StlcError
 from stlc.fileio import write_atomic
-from stlc.learn.config import QLearningConfig, is_int, is_number
+from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
+from stlc.limits import check_memory, memory_limit
 
 FORMAT = 3
 ARRAYS = ("keys", "q", "acted", "visits", "returns", "satisfied")
-#: The largest checkpoint member, inflated (a larger one is refused before it is read).
-MAX_MEMBER_BYTES = 4 << 30
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,7 @@ def save_checkpoint(
 
 def read_meta(path: str | Path) -> dict[str, Any]:
     """The metadata of a checkpoint, validated."""
-    return _read(Path(path), arrays=False)[0]
+    return _read(Path(path), ())[0]
 
 
 def load_checkpoint(
@@ -89,15 +91,19 @@ def load_checkpoint(
     """A checkpoint for the MDP with `fingerprint`; with `config` and `seed`, also of that run;
     with `curve`, it must hold the learning curve of every episode done."""
     p = Path(path)
-    meta, arrays = _read(p, arrays=True)
-    if meta["fingerprint"] != fingerprint:
-        raise ConfigError(
-            f"checkpoint {p} was written for other tables ({meta['fingerprint']}); these are "
-            f"{fingerprint}",
-            hint="use the config and state option it was trained with",
-        )
-    if config is not None and (meta["config"] != asdict(config) or meta["seed"] != seed):
-        raise ConfigError(f"checkpoint {p} was written with another learning config or seed")
+    needed = ARRAYS if config is not None or curve else ARRAYS[:4]  # no curve to evaluate
+
+    def matches(meta: dict[str, Any]) -> None:  # before any array is looked at
+        if meta["fingerprint"] != fingerprint:
+            raise ConfigError(
+                f"checkpoint {p} was written for other tables ({meta['fingerprint']}); these "
+                f"are {fingerprint}",
+                hint="use the config and state option it was trained with",
+            )
+        if config is not None and (meta["config"] != asdict(config) or meta["seed"] != seed):
+            raise ConfigError(f"checkpoint {p} was written with another learning config or seed")
+
+    meta, arrays = _read(p, needed, n_actions, matches)
     state = _validate(p, meta, arrays, n_actions)
     if curve and state.satisfied.shape[0] != state.episodes_done:
         raise ConfigError(f"checkpoint {p} was written without a learning curve")
@@ -106,25 +112,121 @@ def load_checkpoint(
     return state
 
 
-def _read(p: Path, arrays: bool) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+#: Each array's dtype and number of axes.
+DTYPES: dict[str, tuple[type, int]] = {
+    "keys": (np.int64, 2),
+    "q": (np.float64, 2),
+    "acted": (np.bool_, 1),
+    "visits": (np.float32, 2),
+    "returns": (np.float64, 1),
+    "satisfied": (np.bool_, 1),
+}
+#: The largest metadata (a JSON string: the config, the generator state, a few numbers).
+MAX_META_BYTES = 1 << 20
+
+
+def _read(
+    p: Path,
+    names: tuple[str, ...],
+    n_actions: int = 0,
+    matches: Callable[[dict[str, Any]], None] | None = None,
+) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+    """The validated metadata and the arrays `names`: each array's header (dtype and shape) is
+    read and checked, and the memory of them all estimated, before any of them is inflated."""
     try:
         with zipfile.ZipFile(p) as archive:
-            for info in archive.infolist():
-                if info.file_size > MAX_MEMBER_BYTES:
-                    raise ConfigError(
-                        f"checkpoint {p}: member {info.filename} inflates to {info.file_size} "
-                        f"bytes (the limit is {MAX_MEMBER_BYTES})"
-                    )
-        with np.load(p, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"][()]))
-            loaded = {name: data[name] for name in ARRAYS} if arrays else {}
+            members = {info.filename: info for info in archive.infolist()}
+            text = _member(p, archive, members, "meta", (np.str_, 0), MAX_META_BYTES)
+            meta = _check_meta(p, json.loads(str(text[()])))
+            if matches is not None:
+                matches(meta)
+            shapes = {name: _header(p, archive, members, name, DTYPES[name]) for name in names}
+            _check_shapes(p, shapes, meta["episodes_done"], n_actions)
+            nbytes = sum(math.prod(shapes[n]) * np.dtype(DTYPES[n][0]).itemsize for n in names)
+            try:
+                check_memory(f"the arrays of checkpoint {p}", nbytes)
+            except StlcError as exc:
+                raise ConfigError(exc.message, hint=exc.hint) from None
+            budget = memory_limit()
+            arrays = {n: _member(p, archive, members, n, DTYPES[n], budget) for n in names}
     except FileNotFoundError:
         raise ConfigError(f"checkpoint {p} does not exist") from None
     except ConfigError:
         raise
     except Exception as exc:  # zip, npy and JSON errors alike: the file is not a checkpoint
         raise ConfigError(f"checkpoint {p} is corrupt or not an stlc checkpoint ({exc})") from None
-    return _check_meta(p, meta), loaded
+    return meta, arrays
+
+
+def _header(
+    p: Path,
+    archive: zipfile.ZipFile,
+    members: dict[str, zipfile.ZipInfo],
+    name: str,
+    kind: tuple[type, int],
+) -> tuple[int, ...]:
+    """The shape of array `name` by its header, checked against the bytes the member holds."""
+    info = members.get(f"{name}.npy")
+    if info is None:
+        raise ConfigError(f"checkpoint {p} is corrupt or not an stlc checkpoint (no '{name}')")
+    with archive.open(info) as fh:
+        version = np.lib.format.read_magic(fh)
+        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else None
+        read = read or np.lib.format.read_array_header_2_0
+        shape, _, dtype = read(fh)
+        start = fh.tell()
+    dtype_ok = dtype == np.dtype(kind[0]) and len(shape) == kind[1]
+    if not dtype_ok or not all(isinstance(n, int) and n >= 0 for n in shape):
+        raise ConfigError(
+            f"checkpoint {p}: '{name}' must be {np.dtype(kind[0]).name} of {kind[1]} axes, "
+            f"got {dtype} {shape}"
+        )
+    nbytes = math.prod(shape) * dtype.itemsize
+    if info.file_size != start + nbytes:
+        raise ConfigError(
+            f"checkpoint {p}: '{name}' holds {info.file_size - start} bytes of data, its header "
+            f"says {nbytes}: the file is corrupt"
+        )
+    return tuple(shape)
+
+
+def _check_shapes(p: Path, shapes: dict[str, tuple[int, ...]], done: int, n_actions: int) -> None:
+    """The shapes the headers claim fit these tables: a row per state, n_actions columns, an
+    entry per episode done (checked before anything is inflated)."""
+    n = shapes["keys"][0] if "keys" in shapes else 0
+    expected = {
+        "keys": (n, 2),
+        "q": (n, n_actions),
+        "acted": (n,),
+        "visits": (n, n_actions),
+        "returns": (done,),
+        "satisfied": (done if shapes.get("satisfied") == (done,) else 0,),
+    }
+    for name, shape in shapes.items():
+        if shape != expected[name]:
+            raise ConfigError(
+                f"checkpoint {p}: '{name}' must be {np.dtype(DTYPES[name][0]).name} of shape "
+                f"{expected[name]}, got {shape}"
+            )
+
+
+def _member(
+    p: Path,
+    archive: zipfile.ZipFile,
+    members: dict[str, zipfile.ZipInfo],
+    name: str,
+    kind: tuple[type, int],
+    limit: int,
+) -> NDArray[Any]:
+    info = members.get(f"{name}.npy")
+    if info is None or info.file_size > limit:
+        what = "missing" if info is None else f"{info.file_size} bytes (the limit is {limit})"
+        raise ConfigError(f"checkpoint {p}: its '{name}' is {what}")
+    with archive.open(info) as fh:
+        arr: NDArray[Any] = np.lib.format.read_array(fh, allow_pickle=False)
+    if arr.dtype.type is not kind[0] or arr.ndim != kind[1]:
+        raise ConfigError(f"checkpoint {p}: '{name}' is a {arr.dtype} array of {arr.ndim} axes")
+    return arr
 
 
 def _check_meta(p: Path, meta: Any) -> dict[str, Any]:
@@ -144,6 +246,8 @@ def _check_meta(p: Path, meta: Any) -> dict[str, Any]:
     for key in ("seed", "episodes_done"):
         if not is_int(meta.get(key)) or meta[key] < 0:
             raise ConfigError(f"checkpoint {p}: '{key}' must be an integer >= 0")
+    if meta["state"] not in STATE_OPTIONS:
+        raise ConfigError(f"checkpoint {p}: 'state' must be one of {', '.join(STATE_OPTIONS)}")
     schedule = meta["schedule"]
     if len(schedule) != 2 or not all(is_number(x) and 0 <= x <= 1 for x in schedule):
         raise ConfigError(f"checkpoint {p}: 'schedule' must be two numbers in [0, 1]")
@@ -154,15 +258,17 @@ def _validate(
     p: Path, meta: dict[str, Any], arrays: dict[str, NDArray[Any]], n_actions: int
 ) -> Checkpoint:
     keys, q, acted, visits = arrays["keys"], arrays["q"], arrays["acted"], arrays["visits"]
-    returns, satisfied = arrays["returns"], arrays["satisfied"]
     done = meta["episodes_done"]
+    curve = "returns" in arrays  # not loaded to evaluate: then empty
+    returns = arrays["returns"] if curve else np.zeros(0)
+    satisfied = arrays["satisfied"] if curve else np.zeros(0, dtype=bool)
     n = keys.shape[0] if keys.ndim == 2 else -1
     expected = {
         "keys": (keys, np.int64, (n, 2)),
         "q": (q, np.float64, (n, n_actions)),
         "acted": (acted, np.bool_, (n,)),
         "visits": (visits, np.float32, (n, n_actions)),
-        "returns": (returns, np.float64, (done,)),
+        "returns": (returns, np.float64, (done if curve else 0,)),
         "satisfied": (satisfied, np.bool_, (done if satisfied.shape == (done,) else 0,)),
     }
     for name, (arr, dtype, shape) in expected.items():

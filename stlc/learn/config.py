@@ -24,6 +24,8 @@ _RATES = ("alpha0", "alpha_decay", "alpha_min", "gamma", "epsilon", "epsilon_dec
 
 #: The largest number of training episodes (the per-episode curve is kept in memory).
 MAX_EPISODES = 10**8
+#: The most episodes `episodes_per_state` asks for.
+MAX_AUTO_EPISODES = 2 * 10**7
 
 
 def is_int(value: object) -> bool:
@@ -42,6 +44,11 @@ class QLearningConfig:
 
     episodes: int = 10_000
     """Training episodes (the paper: 10^4; the authors' scripts: 5000)."""
+    episodes_per_state: float = 0.0
+    """If > 0, the product state trains for at least this many episodes per product state the
+    exact optimum's forward pass reaches, at most MAX_AUTO_EPISODES, so that a larger world or
+    horizon gets a longer run. Setting `episodes` (in a config or with --episodes) turns it
+    off: then `episodes` is the count."""
     episode_length: str = "horizon"
     """Actions per episode: 'horizon' = hrz(Phi) - 1 (the trajectory s_0..s_T the formula reads)
     or 'T+h' = H + hrz(phi) (the authors' scripts). Time-indexed states need 'horizon'."""
@@ -96,6 +103,9 @@ class QLearningConfig:
             raise ConfigError(
                 f"episodes must be an integer in [1, {MAX_EPISODES}], got {self.episodes!r}"
             )
+        per_state = self.episodes_per_state
+        if not is_number(per_state) or not 0 <= per_state <= 10**6:
+            raise ConfigError(f"episodes_per_state must be a number in [0, 1e6], got {per_state!r}")
         for name in _RATES:
             value = getattr(self, name)
             if not is_number(value) or not 0 <= value <= 1:
@@ -138,6 +148,8 @@ class QLearningConfig:
         if extra:
             raise ConfigError(f"{where}: unknown keys {extra} (known: {sorted(known)})")
         merged = {f: getattr(base, f) for f in known}
+        if "episodes" in values and "episodes_per_state" not in values:
+            merged["episodes_per_state"] = 0.0  # an explicit count is the count
         merged.update(values)
         try:
             return cls(**merged)

@@ -13,16 +13,9 @@ codes of all layers plus two layers of values; no (state, action, successor) tab
 import numpy as np
 from numba import njit
 
-from stlc.learn.kernels import (
-    BITS,
-    MAXIMUM,
-    RADIX,
-    START_MID,
-    START_STATE,
-    _slot,
-    find,
-    insert,
-)
+from stlc.learn.kernel_cache import drop_stale_caches
+from stlc.learn.kernel_layout import BITS, MAXIMUM, RADIX, START_MID, START_STATE
+from stlc.learn.kernels import _slot, find, insert
 
 
 @njit(cache=True)
@@ -181,3 +174,6 @@ def terminal_values(layer, objective_by_mid, radix, n_delays):
         _decode(layer[i, 1], m, radix)
         out[i] = objective_by_mid[np.min(m)]
     return out
+
+
+drop_stale_caches(__name__)

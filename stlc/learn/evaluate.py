@@ -1,8 +1,9 @@
 """Evaluation of a learned Q table: sampled rollouts with the paper's metrics, and exact values.
 
 Rollouts follow the evaluation policy (greedy, ties as the protocol breaks them; an unseen state
-has an all-zero row) through the same compiled simulator the learner used, from a seeded
-generator; the trajectories' first hrz(Phi) states are scored in one batched call per metric:
+has an all-zero row; after optimistic training, greedy among the actions tried at a state)
+through the same compiled simulator the learner used, from a seeded generator; the
+trajectories' first hrz(Phi) states are scored in one batched call per metric:
 
     pr_sat       Pr[s |= Phi] (Boolean semantics)
     pr_robust    Pr[theta-(Phi, s) >= delta], theta- by Definition 2 (never via Proposition 1)
@@ -24,11 +25,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import StlcError
-from stlc.learn import kernels as K
+from stlc.learn import eval_kernel as K
 from stlc.learn.config import QLearningConfig
 from stlc.learn.mdp import LearningMDP
 from stlc.learn.qlearning import QTable
-from stlc.limits import check_memory, memory_limit
+from stlc.limits import check_rollouts, memory_limit
 from stlc.semantics.api import (
     delayed_robustness_batch,
     robustness_batch,
@@ -88,26 +89,13 @@ def rollouts(
     steps = mdp.steps(config)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise StlcError(f"the number of rollouts must be an integer >= 1, got {n!r}")
-    # the paths and, in the metrics, a few float copies of their traces
-    need = n * (steps + 1) * 8 * (2 + 6 * len(mdp.world.signals))
-    check_memory(f"{n} rollouts", need, "evaluate with fewer rollouts")
+    check_rollouts(n, steps, len(mdp.world.signals))  # the paths and the metrics' traces
     paths = np.zeros((n, steps + 1), dtype=np.int64)
     succ, cum, hcodes, hid, trans, tmids, position, _, act = mdp.model()[:9]
-    policy = (table.slots, table.keys, acting_q(table, config))
+    policy = (table.slots, table.keys, table.q, table.visits)
     lookup = (hcodes, hid, trans, tmids, position)
     K.rollouts(ip, succ, cum, *lookup, act, *policy, paths, np.random.default_rng(seed))
     return paths
-
-
-def acting_q(table: QTable, config: QLearningConfig) -> Array:
-    """The Q values the evaluation policy is greedy on. After optimistic training, an action
-    never tried at a state has only its prior (the upper bound), so the policy chooses among
-    the tried ones where there are any; otherwise the table itself."""
-    if not config.optimistic:
-        return table.q
-    tried = table.visits > 0
-    q = np.where(tried | ~tried.any(axis=1, keepdims=True), table.q, -np.inf)
-    return np.ascontiguousarray(q)
 
 
 #: The share of STLC_MAX_MEMORY the exact value of a policy may use; beyond it the value is
@@ -124,8 +112,8 @@ def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> flo
     lookup = (hcodes, hid, trans, tmids, position)
     model = (succ, mdp.world.probabilities, *lookup, act, mdp.objective_by_mid, mdp.settle)
     limit = exact_states_limit(mdp)
-    q = acting_q(table, config)
-    value, fits = K.exact_value(ip, *model, table.slots, table.keys, q, limit)
+    policy = (table.slots, table.keys, table.q, table.visits)
+    value, fits = K.exact_value(ip, *model, *policy, limit)
     return float(value) if fits else None
 
 

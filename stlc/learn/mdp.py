@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
-from stlc.learn import kernels as K
+from stlc.learn import kernel_layout as K
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
 from stlc.learn.quotient import WindowQuotient, best_case, minimise
@@ -197,7 +197,7 @@ def build_mdp(
     quotient = minimise(world, windows) if state == "product" else None
     _check_codes(world.n_nodes, window, objective.last, state, quotient)
     values = windows.values
-    if float(values.shape[0] + 2) ** (delta + 1) >= 2.0**MAX_BITS:
+    if not _product_fits(values.shape[0] + 2, delta + 1):
         raise ConfigError(
             f"phi takes {values.shape[0]} distinct values on this world: the product state's "
             f"M_0..M_{delta} do not fit an int64 code",
@@ -298,6 +298,12 @@ def _active(objective: ExactObjective) -> NDArray[np.bool_]:
     for e in range(1, objective.last + 1):
         table[e] = objective.active(e)
     return table
+
+
+def _product_fits(base: int, digits: int) -> bool:
+    """Whether `digits` digits in base `base` >= 2 (the product state's M_0..M_delta) fit below
+    2**MAX_BITS: exact integers, and no power is computed when the answer is plainly no."""
+    return digits < MAX_BITS and base**digits < 2**MAX_BITS
 
 
 def _check_codes(

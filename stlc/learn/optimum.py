@@ -25,7 +25,7 @@ from stlc.errors import StlcError
 from stlc.learn import dynamic as D
 from stlc.learn.config import QLearningConfig
 from stlc.learn.mdp import LearningMDP, build_mdp
-from stlc.limits import memory_limit, size_text
+from stlc.limits import memory_limit
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
 
@@ -68,14 +68,6 @@ class Plan:
     def peak_bytes(self) -> int:
         widest = max(self.layer_states)
         return KEEP_BYTES * self.states + (BUILD_BYTES + 2 * VALUE_BYTES) * widest
-
-    def text(self) -> str:
-        return (
-            f"{self.name}: {self.world_nodes} world nodes, {self.phi_windows} windows of phi "
-            f"with {self.phi_values} distinct values, {self.horizon} steps, {self.delays} "
-            f"delays: {self.states} product states (widest layer {max(self.layer_states)}), "
-            f"about {size_text(self.peak_bytes)}"
-        )
 
 
 class Bar(Protocol):
@@ -176,6 +168,12 @@ def _backward(
             layers[k + 1] = layers[k + 1][:0]  # the codes are no longer needed
             bar.update(1)
     return float(values[0])
+
+
+def reachable_states(mdp: LearningMDP) -> int:
+    """The states of a product-state MDP that the optimum's forward pass reaches unsettled: what
+    a learner of that MDP must tell apart (within the memory budget)."""
+    return sum(map(len, _forward(mdp, _label(mdp.formula, mdp.problem[0], mdp.delta), None)))
 
 
 def plan_of(mdp: LearningMDP, layers: list[IntArray], name: str) -> Plan:

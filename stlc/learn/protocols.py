@@ -17,21 +17,27 @@
   is the number of keys;
 - evaluation: rollouts of T + h steps, greedy with random ties (uniform where unseen).
 
-`normalized` is stlc's own variant of the paper's protocol: the paper's reward definitions
-(rb in {0, 1}) shifted into [-1, 1], episodes of hrz(Phi) - 1 actions, no bootstrapping past the
-last one, first-best ties. `long` is for the time-indexed states (the exact product state above
-all): 10^6 episodes without discounting; visit-count learning rates (1 + n(s, a))^-0.7, which
-average the noise of the slip away where a per-episode schedule leaves a floor of it; each
-episode's updates applied from its end back to its start, so a terminal reward reaches the first
-state at once; optimistic initial values, so that the greedy choices themselves try what has not
-been tried: a product state's Q starts at the terminal reward of its best case (the best value of
-phi's windows reachable in the graph from it, stlc.learn.quotient.best_case; no probability is
-read), which finds a sparse terminal reward that undirected exploration misses (on a 5 x 5
-delivery task, 200 000 uniformly exploring episodes never once satisfied the spec); and a
-constant epsilon = 0.1, which corrects estimates that noise pushed below the others (with
-epsilon = 0 optimism alone locks such actions out: 0.86-0.92 of the optimum on the delivery task
-against 0.97-0.99). The learned policy is greedy, so exploring costs only samples. `decay` is a
-plain epsilon-greedy whose epsilon decays from 1 to its floor at 80 % of the run.
+`normalized` is stlc's own variant of the paper's protocol: the paper's reward definitions (rb
+in {0, 1}) shifted into [-1, 1], episodes of hrz(Phi) - 1 actions, no bootstrapping past the
+last one, first-best ties.
+
+`long` is for the time-indexed states (the exact product state above all): 10^6 episodes without
+discounting, and in the product state at least 40 per product state the exact optimum reaches (a
+5 x 5 delivery task has 31 593: 10^6 episodes reach 0.98 of the optimum; on 6 x 6 and 7 x 7
+grids 10^6 reach 0.23 and -0.02 of it, 40 per state 0.98 and more); visit-count learning rates
+(1 + n(s, a))^-0.7, which average the noise of the slip away where a per-episode schedule leaves
+a floor of it; each episode's updates applied from its end back to its start, so a terminal
+reward reaches the first state at once; optimistic initial values, so that the greedy choices
+themselves try what has not been tried: a product state's Q starts at the terminal reward of its
+best case (the best value of phi's windows reachable in the graph from it,
+stlc.learn.quotient.best_case; no probability is read), which finds a sparse terminal reward
+that undirected exploration misses (on a 5 x 5 delivery task, 200 000 uniformly exploring
+episodes never once satisfied the spec); and a constant epsilon = 0.1, which corrects estimates
+that noise pushed below the others (with epsilon = 0 optimism alone locks such actions out:
+0.86-0.92 of the optimum on the delivery task against 0.97-0.99). The learned policy is greedy,
+so exploring costs only samples.
+
+`decay` is a plain epsilon-greedy whose epsilon decays from 1 to its floor at 80 % of the run.
 """
 
 from __future__ import annotations
@@ -64,6 +70,7 @@ PROTOCOLS: dict[str, QLearningConfig] = {
     "normalized": QLearningConfig(),
     "long": QLearningConfig(
         episodes=1_000_000,
+        episodes_per_state=40.0,
         alpha_visits_power=0.7,
         gamma=1.0,
         epsilon=0.1,

@@ -19,10 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from stlc.learn import kernels as K
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
+from stlc.learn.kernels import rehash
 from stlc.learn.mdp import LearningMDP
+from stlc.learn.train_kernel import train_episodes
 from stlc.limits import check_memory
 from stlc.semantics.api import satisfied_batch
 
@@ -72,7 +73,7 @@ class QTable:
         if visits is not None:
             table.visits[:n] = visits
         table.count[0] = n
-        K.rehash(table.slots, table.keys, n)
+        rehash(table.slots, table.keys, n)
         return table
 
     def arrays(self) -> tuple[Slots, IntArray, IntArray, Array, NDArray[np.bool_], Visits]:
@@ -90,8 +91,7 @@ class QTable:
         if rows <= capacity:
             return
         capacity = _power_of_two(rows)
-        per_row = 12 * self.q.shape[1] + 16 + 8 + 1  # q, visits, key, slots, acted
-        check_memory(f"a Q table of {capacity} states", capacity * per_row)
+        check_memory(f"a Q table of {capacity} states", capacity * row_bytes(self.q.shape[1]))
         n = self.n
         # one array at a time, so that the old and the new table never coexist whole
         self.keys = _grown(self.keys, n, capacity)
@@ -100,7 +100,20 @@ class QTable:
         self.visits = _grown(self.visits, n, capacity)
         self.slots = np.full(1, -1, dtype=np.int32)
         self.slots = np.full(2 * capacity, -1, dtype=np.int32)
-        K.rehash(self.slots, self.keys, n)
+        rehash(self.slots, self.keys, n)
+
+
+def check_curve(episodes: int) -> None:
+    """Refuse a run whose learning curve (a return and a flag per episode) outgrows memory."""
+    check_memory(
+        f"the learning curve of {episodes} episodes", episodes * 9.0, "train fewer episodes"
+    )
+
+
+def row_bytes(n_actions: int) -> int:
+    """The bytes of one state of a Q table: q (float64) and visits (float32) per action, its
+    key, its two slots and its `acted` flag."""
+    return 12 * n_actions + 16 + 8 + 1
 
 
 def _grown(arr: Any, n: int, capacity: int) -> Any:
@@ -159,8 +172,7 @@ def train(
     rng = np.random.default_rng(seed)
     table = QTable.empty(mdp.world.n_actions)
     schedule = np.array([config.alpha0, config.epsilon], dtype=np.float64)
-    what = f"the learning curve of {config.episodes} episodes"
-    check_memory(what, config.episodes * 9.0, "train fewer episodes")
+    check_curve(config.episodes)
     returns = np.zeros(config.episodes)
     satisfied = np.zeros(config.episodes, dtype=bool)
     done, fingerprint = 0, mdp.fingerprint()
@@ -182,7 +194,7 @@ def train(
             # room for a few more episodes: a compact table stays in cache; the kernel returns
             # early when it could overflow, and the table doubles
             table.reserve(table.n + 64 * (steps + 1))
-            episode = K.train_episodes(
+            episode = train_episodes(
                 ip,
                 fp,
                 *mdp.model(),
@@ -228,9 +240,10 @@ def train(
     )
 
 
-def _satisfied(mdp: LearningMDP, paths: IntArray, chunk: int = 2048) -> NDArray[np.bool_]:
+def _satisfied(mdp: LearningMDP, paths: IntArray, chunk: int = 512) -> NDArray[np.bool_]:
     """Whether each trajectory (its first hrz(Phi) states) satisfies the formula, scored in
-    chunks (the semantics' window arrays grow with paths x samples x interval)."""
+    chunks (the semantics' window arrays grow with paths x samples x interval, and the
+    allocator keeps the largest working set: 512 paths hold it near 40 MB at full speed)."""
     out = np.empty(paths.shape[0], dtype=bool)
     for start in range(0, paths.shape[0], chunk):
         trace = mdp.world.trace(paths[start : start + chunk, : mdp.last + 1])

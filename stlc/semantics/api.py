@@ -1,32 +1,34 @@
 """The public semantics: rho, satisfaction, theta-/theta+ and rho_delta of a formula on a trace.
 
-Formulas are given as text, AST or a checked `SpecFormula`; traces as a mapping from signal
-name to samples. Arrays may carry leading batch axes in the `*_batch` functions (time last).
+Formulas are given as text, AST or a checked `SpecFormula`; traces in any form `as_trace`
+takes: a mapping from signal name to samples, a data frame, a structured array, or a 2-D array
+with `signals=[names]`. Arrays may carry leading batch axes in the `*_batch` functions (time
+last). Only the signals a formula reads are converted and checked.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from typing import Any, TypeAlias
 
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.errors import StlcError, TraceError
+from stlc.errors import ArgumentError, StlcError, TraceError
+from stlc.semantics import kernels as K
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.semantics.temporal import chi, theta_from_chi
-from stlc.semantics.trace import as_trace, require_signals, trace_length
-from stlc.spec import SpecFormula, loads_spec
+from stlc.semantics.trace import TraceLike, as_trace, trace_length
+from stlc.spec import SpecFormula, check_delta, check_formula, loads_spec
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
-from stlc.syntax.parser import MAX_DEPTH
 from stlc.syntax.printer import short_text
 from stlc.syntax.transform import rebuild
 
 Array = NDArray[np.float64]
 FormulaLike: TypeAlias = "str | A.Formula | SpecFormula"
+Names: TypeAlias = "Sequence[str] | None"
 SIDES = ("left", "right")
 VARIANTS = ("definition2", "first_change", "synchronous")
 
@@ -41,10 +43,7 @@ def as_formula(formula: FormulaLike) -> A.Formula:
     if isinstance(formula, SpecFormula):
         return formula.expanded
     if isinstance(formula, A.FORMULA_TYPES):
-        depth = A.size_and_depth(formula)[1]
-        if depth > MAX_DEPTH:  # every recursive pass stays far below Python's stack limit
-            raise StlcError(f"the formula is nested {depth} levels deep (the limit is {MAX_DEPTH})")
-        return formula
+        return check_formula(formula)  # its nesting and its size as a tree, linear in its nodes
     if isinstance(formula, str):
         return _parse_cached(formula)
     raise StlcError(f"expected a formula (text, AST or SpecFormula), got {type(formula).__name__}")
@@ -55,15 +54,12 @@ def formula_hrz(formula: FormulaLike) -> int:
     return hrz(as_formula(formula))
 
 
-def _columns(phi: A.Formula, trace: Mapping[str, Any]) -> dict[str, Array]:
-    cols = as_trace(trace, batched=True)
+def _columns(
+    phi: A.Formula, trace: TraceLike, signals: Names = None, batched: bool = True
+) -> dict[str, Array]:
+    """The columns `phi` reads (a formula over constants gets one, for the trace's length)."""
     atoms, variables = A.names(phi)
-    needed = sorted(atoms | variables)
-    require_signals(cols, needed)
-    if not needed:  # a formula over constants only still needs the trace's length
-        first = next(iter(cols))
-        return {first: cols[first]}
-    return {name: cols[name] for name in needed}
+    return as_trace(trace, batched, signals=signals, needed=sorted(atoms | variables))
 
 
 def _check_time(phi: A.Formula, n: int, t: int) -> int:
@@ -101,46 +97,54 @@ def _pad_back_zeros(cols: Mapping[str, Array], count: int) -> dict[str, Array]:
 # ---------------------------------------------------------------- rho and satisfaction
 
 
-def robustness_signal(formula: FormulaLike, trace: Mapping[str, Any]) -> Array:
-    """rho at every sample; windows past the end hold the last sample (Remark 1)."""
+def _prepared(
+    formula: FormulaLike, trace: TraceLike, t: int, signals: Names, batched: bool = True
+) -> tuple[A.Formula, dict[str, Array], int]:
     phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    _check_time(phi, trace_length(cols), 0)
+    cols = _columns(phi, trace, signals, batched)
+    return phi, cols, _check_time(phi, trace_length(cols), t)
+
+
+def robustness_signal(formula: FormulaLike, trace: TraceLike, *, signals: Names = None) -> Array:
+    """rho at every sample; windows past the end hold the last sample (Remark 1)."""
+    phi, cols, _ = _prepared(formula, trace, 0, signals)
     return rho_signal(phi, cols)
 
 
-def robustness_batch(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> Array:
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    t = _check_time(phi, trace_length(cols), t)
+def robustness_batch(
+    formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
+) -> Array:
+    phi, cols, t = _prepared(formula, trace, t, signals)
     return rho_signal(phi, cols)[..., t]
 
 
-def robustness(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> float:
-    """Spatial robustness rho(formula, trace, t)."""
-    return float(robustness_batch(formula, as_trace(trace), t))
+def robustness(
+    formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
+) -> float:
+    """Spatial robustness rho(formula, trace, t); `signals` names a 2-D array's columns."""
+    phi, cols, t = _prepared(formula, trace, t, signals, batched=False)
+    return float(rho_signal(phi, cols)[t])
 
 
 def satisfied_batch(
-    formula: FormulaLike, trace: Mapping[str, Any], t: int = 0
+    formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
 ) -> NDArray[np.bool_]:
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    t = _check_time(phi, trace_length(cols), t)
+    phi, cols, t = _prepared(formula, trace, t, signals)
     return sat_signal(phi, cols)[..., t]
 
 
-def satisfied_signal(formula: FormulaLike, trace: Mapping[str, Any]) -> NDArray[np.bool_]:
+def satisfied_signal(
+    formula: FormulaLike, trace: TraceLike, *, signals: Names = None
+) -> NDArray[np.bool_]:
     """Boolean satisfaction at every sample (hold padding past the end)."""
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    _check_time(phi, trace_length(cols), 0)
+    phi, cols, _ = _prepared(formula, trace, 0, signals)
     return sat_signal(phi, cols)
 
 
-def satisfied(formula: FormulaLike, trace: Mapping[str, Any], t: int = 0) -> bool:
+def satisfied(formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None) -> bool:
     """Boolean satisfaction (qualitative semantics; agrees with rho > 0 wherever rho != 0)."""
-    return bool(satisfied_batch(formula, as_trace(trace), t))
+    phi, cols, t = _prepared(formula, trace, t, signals, batched=False)
+    return bool(sat_signal(phi, cols)[t])
 
 
 # ---------------------------------------------------------------- temporal robustness
@@ -205,16 +209,16 @@ def _cap(theta: Array, max_shift: int | None) -> Array:
 
 def _theta(
     formula: FormulaLike,
-    trace: Mapping[str, Any],
+    trace: TraceLike,
     t: int,
     side: str = "left",
     max_shift: int | None = None,
     variant: str = "definition2",
+    signals: Names = None,
+    batched: bool = True,
 ) -> tuple[Array, int]:
     _check_theta_options(side, variant, max_shift)
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    t = _check_time(phi, trace_length(cols), t)
+    phi, cols, t = _prepared(formula, trace, t, signals, batched)
     if variant == "synchronous":
         return _cap(_synchronous_signal(phi, cols, side), max_shift), t
     return _cap(_theta_signal(phi, cols, side, variant == "first_change"), max_shift), t
@@ -222,17 +226,19 @@ def _theta(
 
 def temporal_robustness_signal(
     formula: FormulaLike,
-    trace: Mapping[str, Any],
+    trace: TraceLike,
     side: str = "left",
     max_shift: int | None = None,
     variant: str = "definition2",
+    *,
+    signals: Names = None,
 ) -> Array:
     """theta- (or theta+) at every sample, in one linear-time pass over the trace."""
-    return _theta(formula, trace, 0, side, max_shift, variant)[0]
+    return _theta(formula, trace, 0, side, max_shift, variant, signals)[0]
 
 
 def temporal_robustness_batch(
-    formula: FormulaLike, trace: Mapping[str, Any], t: int = 0, **options: Any
+    formula: FormulaLike, trace: TraceLike, t: int = 0, **options: Any
 ) -> Array:
     """theta at t of traces with leading batch axes; options as temporal_robustness's."""
     signal, t = _theta(formula, trace, t, **options)
@@ -241,11 +247,13 @@ def temporal_robustness_batch(
 
 def temporal_robustness(
     formula: FormulaLike,
-    trace: Mapping[str, Any],
+    trace: TraceLike,
     t: int = 0,
     side: str = "left",
     max_shift: int | None = None,
     variant: str = "definition2",
+    *,
+    signals: Names = None,
 ) -> float:
     """theta- (side="left") or theta+ (side="right") of Definition 2; +-inf when unbounded.
 
@@ -254,54 +262,63 @@ def temporal_robustness(
     `variant="synchronous"` is the recursive time robustness of Rodionova et al. (each
     predicate's own theta, combined by the robustness recursion): a different quantity.
     """
-    options = {"side": side, "max_shift": max_shift, "variant": variant}
-    return float(temporal_robustness_batch(formula, as_trace(trace), t, **options))
+    signal, t = _theta(formula, trace, t, side, max_shift, variant, signals, batched=False)
+    return float(signal[t])
 
 
 # ---------------------------------------------------------------- delayed robustness
 
 
-def delayed_robustness_batch(
-    formula: FormulaLike, trace: Mapping[str, Any], delta: int, t: int = 0
-) -> Array:
+def _check_delta(delta: int) -> int:
+    """`delta` as an int (numpy integers too), if it is a delay bound: an integer in
+    [0, stlc.limits.MAX_DELTA] (stlc.spec.check_delta)."""
     if isinstance(delta, bool) or not isinstance(delta, int | np.integer) or delta < 0:
-        raise StlcError(f"delta must be an integer >= 0, got {delta!r}")
-    phi = as_formula(formula)
-    cols = _columns(phi, trace)
-    t = _check_time(phi, trace_length(cols), t)
-    rho = rho_signal(phi, _pad_front(cols, int(delta), zero=False))
-    return np.min(rho[..., t : t + int(delta) + 1], axis=-1)
+        raise ArgumentError(f"delta must be an integer >= 0, got {delta!r}")
+    return check_delta(int(delta))
+
+
+def _delayed(phi: A.Formula, cols: Mapping[str, Array], delta: int) -> Array:
+    """rho of the trace with `delta` copies of its first sample prepended: its entry t + delta - d
+    is rho at t of the trace delayed by d (hold padding before the start)."""
+    return rho_signal(phi, _pad_front(cols, delta, zero=False))
+
+
+def _enough(delta: int, last: int, h: int) -> int:
+    """The largest delay that can change rho_delta at times 0..`last`. Under a delay of
+    d >= t + h - 1, the window at t reads only the held first sample, so every larger delay
+    gives the same value, and min(delta, last + h - 1) gives the same rho_delta as delta. The
+    padding therefore grows with the trace, not with delta."""
+    return min(delta, max(last + h - 1, 0))
+
+
+def delayed_robustness_batch(
+    formula: FormulaLike, trace: TraceLike, delta: int, t: int = 0, *, signals: Names = None
+) -> Array:
+    delta = _check_delta(delta)
+    phi, cols, t = _prepared(formula, trace, t, signals)
+    delta = _enough(delta, t, hrz(phi))
+    return np.min(_delayed(phi, cols, delta)[..., t : t + delta + 1], axis=-1)
 
 
 def delayed_robustness(
-    formula: FormulaLike, trace: Mapping[str, Any], delta: int, t: int = 0
+    formula: FormulaLike, trace: TraceLike, delta: int, t: int = 0, *, signals: Names = None
 ) -> float:
     """rho_delta: the minimum of rho over the trace delayed by d = 0..delta (hold padding)."""
-    return float(delayed_robustness_batch(formula, as_trace(trace), delta, t))
+    delta = _check_delta(delta)
+    phi, cols, t = _prepared(formula, trace, t, signals, batched=False)
+    delta = _enough(delta, t, hrz(phi))
+    return float(np.min(_delayed(phi, cols, delta)[t : t + delta + 1]))
 
 
-@dataclass(frozen=True)
-class Measures:
-    """Every measure of one formula at one instant, as `stlc monitor` reports them."""
-
-    name: str
-    t: int
-    satisfied: bool
-    robustness: float
-    theta_left: float
-    theta_right: float
-    delayed_robustness: float | None
-
-
-def measures(f: SpecFormula, trace: Mapping[str, Any], t: int, delta: int | None) -> Measures:
-    """Satisfaction (the Boolean semantics), rho, theta- and theta+ (Definition 2) and, with
-    `delta`, rho_delta of `f` on `trace` at time t."""
-    return Measures(
-        name=f.name,
-        t=t,
-        satisfied=satisfied(f, trace, t),
-        robustness=robustness(f, trace, t),
-        theta_left=temporal_robustness(f, trace, t),
-        theta_right=temporal_robustness(f, trace, t, side="right"),
-        delayed_robustness=None if delta is None else delayed_robustness(f, trace, delta, t),
-    )
+def delayed_robustness_signal(
+    formula: FormulaLike, trace: TraceLike, delta: int, *, signals: Names = None
+) -> Array:
+    """rho_delta at every sample, in one pass: entry t equals `delayed_robustness(formula,
+    trace, delta, t)`, and past the last t that function accepts (t + hrz > n) the windows hold
+    the last sample, as `robustness_signal`'s do. Cost: one rho pass over n + delta samples and
+    a sliding minimum, whatever delta."""
+    delta = _check_delta(delta)
+    phi, cols, _ = _prepared(formula, trace, 0, signals)
+    n = trace_length(cols)
+    delta = _enough(delta, n - 1, hrz(phi))
+    return K.window_min(_delayed(phi, cols, delta), 0, delta + 1)[..., :n]

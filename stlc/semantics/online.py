@@ -26,22 +26,28 @@ the state: a sample that is rejected (missing signal, not a number, NaN or infin
 comparison that is undefined, e.g. 0 / 0) leaves the monitor as it was before it, so the stream
 can go on. When a chunk is rejected at its k-th sample, the samples before it are kept and the
 verdicts they made final are returned by the next call. Signals a formula does not read are
-ignored. After `finish()` every call is an error.
+ignored (in a chunk, only their lengths are checked). A chunk is any form of trace
+`stlc.semantics.trace.as_trace` takes. After `finish()` every call is an error.
 
 Memory: O(hrz + delta) numbers per node of the formula, never the trace (`engine` says how).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.errors import StlcError, TraceError, did_you_mean
+from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
+from stlc.limits import check_memory
 from stlc.semantics.api import FormulaLike, as_formula
+from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.semantics.verdicts import COLUMNS, Verdict, Verdicts
+from stlc.spec import check_delta
+from stlc.syntax import ast as A
+from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:
@@ -52,12 +58,20 @@ __all__ = ["Monitor", "Verdict", "Verdicts"]
 Array = NDArray[np.float64]
 
 
-def _check_delta(delta: int | None) -> int | None:
+def _check_delta(formula: A.Formula, delta: int | None) -> int | None:
+    """`delta` as an int, if it is None or a delay bound (stlc.spec.check_delta) whose state
+    fits the memory budget: a queue of about 2 (delta + 1) numbers, and the first sample held
+    for max(hrz - 1, delta) steps before the start."""
     if delta is None:
         return None
     if isinstance(delta, bool) or not isinstance(delta, int | np.integer) or delta < 0:
-        raise StlcError(f"delta must be None or an integer >= 0, got {delta!r}")
-    return int(delta)
+        raise ArgumentError(f"delta must be None or an integer >= 0, got {delta!r}")
+    delta = check_delta(int(delta))
+    atoms, variables = A.names(formula)
+    pre = max(hrz(formula) - 1, delta)
+    need = 16 * (1 << delta.bit_length()) + 16 * pre * max(len(atoms | variables), 1)
+    check_memory(f"a monitor with delta = {delta}", need, "monitor with a smaller delta")
+    return delta
 
 
 class Monitor:
@@ -74,7 +88,7 @@ class Monitor:
             raise StlcError(f"the online monitor needs numba ({exc}): pip install numba") from None
 
         self.formula = as_formula(formula)
-        self.delta = _check_delta(delta)
+        self.delta = _check_delta(self.formula, delta)
         self._program: Program = program.compile_program(self.formula, self.delta)
         self._run = engine.run
         self._status = (engine.H_ERROR, engine.H_ERROR_ROW, engine.H_ERROR_ARG)
@@ -129,11 +143,13 @@ class Monitor:
         self._emitted += 1
         return Verdicts(self._emitted - 1, out, self.delta is not None)
 
-    def push_many(self, columns: Mapping[str, Any]) -> Verdicts:
-        """Take a chunk (signal -> 1-D array of equal lengths); return the final verdicts."""
+    def push_many(self, columns: TraceLike, *, signals: Sequence[str] | None = None) -> Verdicts:
+        """Take a chunk (signal -> 1-D array of equal lengths, or any form of trace: a data
+        frame, a structured array, a 2-D array with `signals=[names]`); return the final
+        verdicts."""
         if self._finished:
             raise self._after_finish()
-        rows = _chunk(columns, self.signals)
+        rows = _chunk(columns, self.signals, signals)
         if not len(rows):
             return self._take_pending(self._none)
         return self._feed(rows)
@@ -232,32 +248,13 @@ def _bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
     return TraceError(f"the sample could not be read: {sample!r}")
 
 
-def _chunk(columns: Mapping[str, Any], signals: tuple[str, ...]) -> Array:
-    """A chunk as a (samples x signals) array, with the signals' lengths checked."""
-    if not isinstance(columns, Mapping):
-        raise TraceError(
-            f"a chunk is a mapping from signal name to samples, got {type(columns).__name__}"
-        )
-    if not signals and not columns:
-        raise TraceError("a chunk needs at least one column (it gives the number of samples)")
-    names = signals or (next(iter(columns)),)
-    arrays: list[Array] = []
-    for name in names:
-        if name not in columns:
-            raise _missing(columns, name, "chunk")
-        try:
-            x = np.asarray(columns[name], dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TraceError(f"signal '{name}' is not numeric") from None
-        if x.ndim != 1:
-            raise TraceError(f"signal '{name}' must be a 1-D array, got shape {x.shape}")
-        if arrays and len(x) != len(arrays[0]):
-            raise TraceError(
-                f"signals have unequal lengths: '{names[0]}' has {len(arrays[0])} samples, "
-                f"'{name}' has {len(x)}"
-            )
-        arrays.append(x)
-    rows = np.empty((len(arrays[0]), len(signals)))
-    for j in range(len(signals)):
-        rows[:, j] = arrays[j]
+def _chunk(columns: TraceLike, signals: tuple[str, ...], names: Sequence[str] | None) -> Array:
+    """A chunk in any form of trace as a (samples x signals) array, the lengths checked; its
+    values are checked sample by sample by the engine."""
+    arrays = as_trace(
+        columns, signals=names, needed=signals, what="chunk", finite=False, allow_empty=True
+    )
+    rows = np.empty((trace_length(arrays), len(signals)))
+    for j, name in enumerate(signals):
+        rows[:, j] = arrays[name]
     return rows

@@ -1,7 +1,9 @@
-"""Traces: a mapping from signal name to samples, validated; CSV loading.
+"""Traces: every form a user holds one in, validated into one mapping of columns; CSV loading.
 
-A trace is any mapping of signal name to a 1-D array of equal lengths. Internally arrays may
-carry leading batch axes (time is always the last axis), which lets the evaluation score many
+`as_trace` is the one place a trace is read: a mapping of signal name to samples (lists, arrays,
+pandas Series), a data frame, a structured numpy array, or a 2-D array with `signals=[names]`
+(stlc.semantics.forms takes them apart; pandas is never imported). Internally arrays may carry
+leading batch axes (time is always the last axis), which lets the evaluation score many
 rollouts in one vectorised call.
 """
 
@@ -9,7 +11,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
@@ -17,46 +19,67 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.errors import TraceError, did_you_mean
+from stlc.errors import ArgumentError, TraceError, did_you_mean
 from stlc.limits import MAX_TRACE_BYTES
+from stlc.semantics.forms import (
+    TraceLike,
+    check_finite,
+    check_lengths,
+    columns_of,
+    numeric,
+)
+
+__all__ = ["TraceLike", "as_trace", "load_csv"]
 
 TIME_COLUMNS = ("time", "t", "timestamp")
 
 
-def as_trace(trace: Mapping[str, Any], batched: bool = False) -> dict[str, NDArray[np.float64]]:
-    """Validate a trace: float arrays of one shape, finite, at least one sample."""
-    if not isinstance(trace, Mapping):
+def as_trace(
+    trace: TraceLike,
+    batched: bool = False,
+    *,
+    signals: Sequence[str] | None = None,
+    needed: Iterable[str] | None = None,
+    what: str = "trace",
+    finite: bool = True,
+    allow_empty: bool = False,
+) -> dict[str, NDArray[np.float64]]:
+    """Validate a trace in any of its forms: float arrays of one shape, finite, >= 1 sample.
+
+    `signals` names the columns of a 2-D array. With `needed` (the signals a formula reads)
+    only those are converted, checked and returned (the first column when none is needed: it
+    gives the length), though every column's length is checked. `what` names the input in
+    errors; `finite=False` and `allow_empty=True` leave those checks to the caller (the online
+    monitor checks values itself, sample by sample).
+    """
+    columns = columns_of(trace, signals, batched, what)
+    if not columns:
         raise TraceError(
-            f"a trace is a mapping from signal name to samples, got {type(trace).__name__}"
+            f"the {what} has no signals: it needs at least one column (it gives the number "
+            "of samples)"
         )
+    check_lengths(columns, batched)
+    wanted = list(columns) if needed is None else list(needed)
+    for name in wanted:
+        if name not in columns:
+            raise TraceError(
+                f"the {what} has no signal '{name}' (it has: {', '.join(columns)})",
+                hint=did_you_mean(name, columns),
+            )
     out: dict[str, NDArray[np.float64]] = {}
     shape: tuple[int, ...] | None = None
-    first = ""
-    for name, values in trace.items():
-        try:
-            arr = np.asarray(values, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TraceError(f"signal '{name}' is not numeric") from None
+    for name in wanted or list(columns)[:1]:
+        arr = numeric(name, columns[name])
         if arr.ndim != 1 and not (batched and arr.ndim >= 1):
             raise TraceError(f"signal '{name}' must be a 1-D array, got shape {arr.shape}")
-        if arr.shape[-1] == 0:
+        if arr.shape[-1] == 0 and not allow_empty:
             raise TraceError(f"signal '{name}' has no samples")
-        if shape is None:
-            shape, first = arr.shape, str(name)
-        elif arr.shape != shape:
-            raise TraceError(
-                f"signals have unequal lengths: '{first}' has {shape[-1]} samples, "
-                f"'{name}' has {arr.shape[-1]}"
-            )
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            index = np.unravel_index(int(np.argmax(bad)), arr.shape)
-            raise TraceError(
-                f"signal '{name}' has a non-finite value {arr[index]} at sample {index[-1]}"
-            )
-        out[str(name)] = arr
-    if not out:
-        raise TraceError("the trace has no signals")
+        if shape is not None and arr.shape != shape:
+            raise TraceError(f"signals have unequal shapes: {shape} and '{name}' {arr.shape}")
+        shape = arr.shape
+        if finite:
+            check_finite(name, arr)
+        out[name] = arr
     return out
 
 
@@ -182,6 +205,7 @@ def load_csv(path: str | Path, signals: Iterable[str] = ()) -> dict[str, NDArray
     dropped, unless one of `signals` (the names the formulas read) has that name."""
     if not isinstance(path, str | Path):
         raise TraceError(f"a trace path must be a str or Path, got {type(path).__name__}")
+    names = _names(signals)
     p = Path(path)
     try:
         with p.open(newline="", encoding="utf-8") as fh:
@@ -191,7 +215,7 @@ def load_csv(path: str | Path, signals: Iterable[str] = ()) -> dict[str, NDArray
                 raise TraceError(
                     f"{p}: the trace file is empty (expected a header row of signal names)"
                 )
-            header = Header.parse(first[1], str(p), first[0], signals)
+            header = Header.parse(first[1], str(p), first[0], names)
             blocks, block = [], []
             for line, cells in rows:  # parsed into float blocks, never a list of all rows
                 block.append(header.values(cells, str(p), line))
@@ -209,3 +233,21 @@ def load_csv(path: str | Path, signals: Iterable[str] = ()) -> dict[str, NDArray
 
 
 _BLOCK_ROWS = 1 << 16
+
+
+def _names(signals: object) -> tuple[str, ...]:
+    """`signals` as a tuple, if it is a collection of signal names (a lone str is not)."""
+    if isinstance(signals, str | bytes) or not isinstance(signals, Iterable):
+        raise ArgumentError(
+            f"signals must be a collection of signal names (str), got {type(signals).__name__} "
+            f"{signals!r:.60}",
+            hint="e.g. signals=['x', 'y']" if isinstance(signals, str) else "",
+        )
+    names = tuple(signals)
+    for name in names:
+        if not isinstance(name, str):
+            raise ArgumentError(
+                f"signals must be a collection of signal names (str), but it holds "
+                f"{type(name).__name__} {name!r:.60}"
+            )
+    return names

@@ -309,15 +309,28 @@ def postorder(node: Formula) -> list[Formula]:
     return order
 
 
-def size_and_depth(node: Formula) -> tuple[int, int]:
-    """Number of nodes of the formula as a tree, and its nesting depth, where a chain of one
-    operator along the left spine (`a & b & c`) is one level: computed over the shared
-    structure, linear in the distinct nodes even when a formula built by inlining predicates
-    shares sub-formulas exponentially often."""
+def size_and_depth(node: Formula | Expr, arithmetic: bool = False) -> tuple[int, int]:
+    """Number of nodes of the formula as a tree (its arithmetic too with `arithmetic`), and its
+    nesting depth by the parser's rule (stlc.syntax.parser): an operator adds one level to its
+    deepest operand, arithmetic included, except along a chain of one operator on the left spine
+    (`a & b & c` is one level). Computed over the shared structure: linear in the distinct nodes
+    even when a formula (built by inlining predicates, or by hand) shares sub-formulas
+    exponentially often."""
     memo: dict[int, tuple[int, int]] = {}
-    for current in postorder(node):
-        size, depth = 1, 1
-        for i, c in enumerate(children(current)):
+    order: list[Node] = []
+    seen: set[int] = set()
+    stack: list[tuple[Node, bool]] = [(node, False)]
+    while stack:  # the distinct nodes, formulas and expressions, each after its operands
+        current, ready = stack.pop()
+        if ready:
+            order.append(current)
+        elif id(current) not in seen:
+            seen.add(id(current))
+            stack.append((current, True))
+            stack.extend((c, False) for c in _operands(current) if id(c) not in seen)
+    for current in order:
+        size, depth = int(arithmetic or isinstance(current, FORMULA_TYPES)), 1
+        for i, c in enumerate(_operands(current)):
             s, d = memo[id(c)]
             size += s
             chained = i == 0 and isinstance(current, And | Or) and type(c) is type(current)
@@ -326,35 +339,45 @@ def size_and_depth(node: Formula) -> tuple[int, int]:
     return memo[id(node)]
 
 
+def _operands(node: Node) -> tuple[Node, ...]:
+    """The direct operands of any node: sub-formulas, the terms of a comparison, the operands of
+    arithmetic."""
+    if isinstance(node, Compare):
+        return node.terms
+    if isinstance(node, Num | Var | Neg | BinOp):
+        return expr_children(node)
+    if isinstance(node, FORMULA_TYPES):
+        return children(node)
+    return ()
+
+
 def walk(node: Formula) -> list[Formula]:
-    """All sub-formulas, parents before children, without recursion."""
-    out: list[Formula] = []
-    stack = [node]
-    while stack:
-        current = stack.pop()
-        out.append(current)
-        stack.extend(reversed(children(current)))
-    return out
+    """The distinct sub-formulas (by identity), parents before children, without recursion:
+    linear in the distinct nodes however much they are shared."""
+    return _preorder(node, children)
 
 
 def walk_expr(node: Expr) -> list[Expr]:
-    out: list[Expr] = []
+    """The distinct sub-expressions (by identity), parents before children, without recursion."""
+    return _preorder(node, expr_children)
+
+
+def _preorder(node: Any, operands: Any) -> list[Any]:
+    out: list[Any] = []
+    seen: set[int] = set()
     stack = [node]
     while stack:
         current = stack.pop()
-        out.append(current)
-        stack.extend(reversed(expr_children(current)))
+        if id(current) not in seen:
+            seen.add(id(current))
+            out.append(current)
+            stack.extend(reversed(operands(current)))
     return out
 
 
 def names(node: Formula) -> tuple[set[str], set[str]]:
-    """The names a formula uses: (bare atoms, signals inside comparisons)."""
-    atoms: set[str] = set()
-    variables: set[str] = set()
-    for sub in walk(node):
-        if isinstance(sub, Atom):
-            atoms.add(sub.name)
-        elif isinstance(sub, Compare):
-            for term in sub.terms:
-                variables.update(e.name for e in walk_expr(term) if isinstance(e, Var))
-    return atoms, variables
+    """The names a formula uses: (bare atoms, signals inside comparisons); linear in the
+    distinct nodes."""
+    everything = _preorder(node, _operands)
+    atoms = {n.name for n in everything if isinstance(n, Atom)}
+    return atoms, {n.name for n in everything if isinstance(n, Var)}

@@ -30,7 +30,7 @@ import lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from lark.visitors import Transformer_NonRecursive, VisitError, v_args
 
-from stlc.errors import Location, SpecSyntaxError
+from stlc.errors import Location, SpecSyntaxError, require
 from stlc.syntax import ast as A
 from stlc.syntax.grammar import grammar_text
 
@@ -81,6 +81,7 @@ def _lark() -> lark.Lark:
 
 def parse_module(text: str, filename: str = "<string>") -> Module:
     """Parse a whole spec file (declarations, named formulas or one bare formula)."""
+    require(text, str, "text"), require(filename, str, "filename")
     try:
         tree = _lark().parse(text)
     except UnexpectedInput as exc:

@@ -5,14 +5,27 @@ The law `parse(to_text(phi)) == phi` holds for every AST the parser can produce.
 
 from __future__ import annotations
 
+from stlc.errors import ArgumentError, SpecError
+from stlc.limits import MAX_NODES
 from stlc.syntax import ast as A
+from stlc.syntax.parser import MAX_DEPTH
 
 # precedence levels, loosest first (see grammars/stl.lark)
 _IFF, _IMPLIES, _OR, _AND, _UNTIL, _UNARY, _CMP, _SUM, _PRODUCT, _NEG, _ATOM = range(1, 12)
 
 
 def to_text(node: A.Formula | A.Expr) -> str:
-    """The canonical text of a formula or an arithmetic expression."""
+    """The canonical text of a formula or an arithmetic expression, of at most MAX_NODES nodes
+    as a tree and MAX_DEPTH levels (the text of a formula that shares sub-formulas is as long
+    as the tree)."""
+    if not isinstance(node, A.FORMULA_TYPES + A.EXPR_TYPES):
+        raise ArgumentError(f"to_text: node must be a formula or an expression, got {node!r:.80}")
+    size, depth = A.size_and_depth(node, arithmetic=True)
+    if size > MAX_NODES or depth > MAX_DEPTH:
+        raise SpecError(
+            f"to_text: the formula has {size} nodes as a tree and {depth} levels, more than "
+            f"the {MAX_NODES} nodes or {MAX_DEPTH} levels it prints"
+        )
     if isinstance(node, A.EXPR_TYPES):
         return _expr(node, 0)
     return _formula(node, 0)

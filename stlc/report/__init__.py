@@ -1,45 +1,53 @@
 """Every text and JSON report of the CLI, rendered from computed results (nothing is computed
-here; the CLI's emitter encodes the JSON, infinities included)."""
+here; the CLI's emitter encodes the JSON, infinities included). The tables of `stlc reproduce`
+are in stlc.report.tables."""
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stlc.semantics.api import Measures
+from stlc.errors import SpecWarning
+from stlc.limits import size_text
+from stlc.report.tables import ablation_report as ablation_report  # re-exported
+from stlc.report.tables import reproduce_report as reproduce_report  # re-exported
+from stlc.semantics.measures import Measures, MeasureSignals
 from stlc.semantics.verdicts import Verdicts
 from stlc.spec import Spec, SpecFormula
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:  # types only: `stlc check` must not import the learning stack
+    from stlc.compiler.degeneracy import StlcWarning
     from stlc.compiler.reward import Reward
     from stlc.experiments.config import ExperimentConfig
-    from stlc.experiments.run import RunResult
+    from stlc.experiments.run import RunResult, TrainPlan
     from stlc.learn.evaluate import Evaluation
     from stlc.learn.optimum import Optimum, Plan
 
 
 def check_report(
-    spec: Spec, delta: int | None, ranges: Mapping[str, Mapping[str, Any]]
+    spec: Spec,
+    delta: int | None,
+    ranges: Mapping[str, Mapping[str, Any]],
+    degenerate: Sequence[StlcWarning] = (),
 ) -> tuple[dict[str, Any], str]:
-    """The `stlc check` JSON payload and its text; `ranges` holds the reward ranges of each
-    fragment formula (with --delta), as stlc.compiler.bounds.reward_ranges computes them."""
+    """The `stlc check` JSON payload and its text; `ranges`: each fragment formula's reward
+    ranges (stlc.compiler.bounds.reward_ranges), `degenerate`: its degeneracy warnings."""
     entries = [_entry(f, delta, ranges.get(f.name)) for f in spec]
+    warned: list[SpecWarning | StlcWarning] = [*spec.warnings, *degenerate]
     payload = {
         "file": spec.filename,
         "specs": entries,
-        "warnings": [w.format("warning").splitlines()[0] for w in spec.warnings],
+        "warnings": [w.format("warning").splitlines()[0] for w in warned],
     }
     n = len(entries)
-    lines = [
-        f"{spec.filename}: {n} formula{'s' if n != 1 else ''}, {len(spec.warnings)} warning(s)"
-    ]
+    lines = [f"{spec.filename}: {n} formula{'s' if n != 1 else ''}, {len(warned)} warning(s)"]
     for f, entry in zip(spec, entries, strict=True):
         lines.append("")
         lines.extend(_text(f, entry, delta))
@@ -140,6 +148,31 @@ def verdict_lines(name: str, verdicts: Verdicts, json_lines: bool) -> list[str]:
                 text += f" rho_delta={v.delayed_robustness}"
             out.append(text)
     return out
+
+
+#: The columns of `stlc monitor --all`, CSV and JSON lines alike (the last one with --delta).
+SAMPLE_COLUMNS = ("name", "t", "satisfied", "robustness", "theta_left", "theta_right")
+DELAYED_COLUMN = "delayed_robustness"
+
+
+def sample_lines(results: Sequence[MeasureSignals], json_lines: bool) -> Iterator[str]:
+    """`stlc monitor --all`: one line per formula and sample, formula after formula: CSV with a
+    header (inf, -inf and nan as such) or JSON lines (those as strings, as json_text writes)."""
+    delayed = any(m.delayed_robustness is not None for m in results)
+    names = (*SAMPLE_COLUMNS, DELAYED_COLUMN) if delayed else SAMPLE_COLUMNS
+    if not json_lines:
+        yield ",".join(names)
+    for m in results:
+        sat = m.satisfied.tolist()
+        columns = [m.t.tolist(), sat if json_lines else ["true" if s else "false" for s in sat]]
+        columns += [x.tolist() for x in (m.robustness, m.theta_left, m.theta_right)]
+        if m.delayed_robustness is not None:
+            columns.append(m.delayed_robustness.tolist())
+        for row in zip(*columns, strict=True):
+            if json_lines:
+                yield json_text(dict(zip(names, (m.name, *row), strict=True)))
+            else:
+                yield ",".join((m.name, *map(str, row)))
 
 
 def json_text(payload: Any) -> str:
@@ -269,94 +302,38 @@ def optimum_report(config: ExperimentConfig, best: Optimum) -> tuple[dict[str, A
     return best.to_json(), text
 
 
+def train_plan_text(p: TrainPlan) -> str:
+    """`stlc train`'s plan: what it builds and runs, before it starts."""
+    head = (
+        f"{p.label}: state '{p.state}', protocol '{p.protocol}', {p.episodes} episodes of "
+        f"{p.steps} steps, {p.phi_windows} windows of phi"
+    )
+    if p.reachable_states is not None:  # the learner sees about the states the optimum reaches
+        rows = p.reachable_states
+        table = f"about {rows} states ({p.classes} classes of windows)"
+    else:
+        rows = p.max_table_states
+        table = f"the states seen, at most {rows} (one per step)"
+    size = size_text(2 * rows * p.bytes_per_state)  # capacity doubles as it grows
+    return (
+        f"{head}; Q table: {table}, {p.bytes_per_state} B each, up to {size}; "
+        f"learning curve {size_text(p.curve_bytes)}"
+    )
+
+
+def plan_text(p: Plan) -> str:
+    """One line: a dynamic program's sizes and memory."""
+    return (
+        f"{p.name}: {p.world_nodes} world nodes, {p.phi_windows} windows of phi "
+        f"with {p.phi_values} distinct values, {p.horizon} steps, {p.delays} "
+        f"delays: {p.states} product states (widest layer {max(p.layer_states)}), "
+        f"about {size_text(p.peak_bytes)}"
+    )
+
+
 def plans_report(plans: list[Plan]) -> tuple[dict[str, Any], str]:
     """`stlc optimum --dry-run`: the sizes of the three dynamic programs."""
     payload = {
         "programs": [{**asdict(p), "states": p.states, "peak_bytes": p.peak_bytes} for p in plans]
     }
-    return payload, "\n".join(p.text() for p in plans)
-
-
-# ---------------------------------------------------------------- stlc reproduce
-
-_COLUMNS = (
-    ("#Q entries", "q_entries", 0),
-    ("Pr(sat)", "pr_sat", 3),
-    ("Pr(θ≥δ)", "pr_robust", 3),
-    ("mean ρ", "mean_rho", 3),
-    ("mean θ (Table I)", "mean_theta_first_change", 2),
-)
-
-
-def _cell(row: dict[str, Any], key: str, digits: int) -> str:
-    text = f"{row[key]:.{digits}f}±{row['spread'][key]:.{digits}f}"
-    beside = row["paper_beside"].get(key)
-    if beside is None:
-        return text
-    z = beside["z"]
-    shown = "" if z is None else f" {z:+.1f}"
-    return f"{text} ({beside['paper']:g}{shown})"
-
-
-def reproduce_report(result: dict[str, Any]) -> str:
-    """The rows as a text table: ours mean±sd (paper, z) | exact value, optimum and ratio."""
-    rows = result["rows"]
-    cells = [[_cell(r, key, digits) for _, key, digits in _COLUMNS] for r in rows]
-    widths = [
-        max([len(title), *(len(c[i]) for c in cells)]) for i, (title, _, _) in enumerate(_COLUMNS)
-    ]
-    head = f"{'prob':4} {'task':6} δ {'state':7} {'protocol':10} " + " ".join(
-        f"{title:>{w}}" for (title, _, _), w in zip(_COLUMNS, widths, strict=True)
-    )
-    head += f" {'exact':>7} {'optimum':>7} {'ratio':>6}"
-    lines = [head, "-" * len(head)]
-    for r, c in zip(rows, cells, strict=True):
-        target = r["optimum_pr_robust"] if r["problem"] == "1A" else r["optimum_rho_delta"]
-        ratio = "-" if r["value_over_optimum"] is None else f"{r['value_over_optimum']:.3f}"
-        lines.append(
-            f"{r['problem']:4} {r['task']:6} {r['delta']} {r['state']:7} {r['protocol']:10} "
-            + " ".join(f"{x:>{w}}" for x, w in zip(c, widths, strict=True))
-            + f" {r['exact_value']:7.3f} {target:7.3f} {ratio:>6}"
-        )
-    caps = ", ".join(sorted({f"{r['task']} {r['theta_cap']}" for r in rows}))
-    lines += [
-        "",
-        f"ours: mean±sd over {result['seeds']} seeds of 1000 rollouts each; (paper's Table I and "
-        "z = (paper - ours) / (sd·√(1+1/n)),",
-        "  the standard errors of one run that separate them). Pr(θ≥δ) uses Definition 2; mean θ "
-        f"is Table I's first-change variant (capped at T+hrz(φ): {caps}).",
-        "exact: the learned policy's exact value of its problem's objective (Pr[θ≥δ] for 1A, "
-        "E[ρ_δ] for 2A); optimum: dynamic programming;",
-        "  ratio = exact / optimum. states: tau = the paper's tau-MDP; product = (step, class "
-        "of the last hrz(φ)-1 nodes, running max/min per delay).",
-        "protocols: authors = the authors' scripts step for step; long = stlc's optimistic "
-        "schedule for the product state with the exact objective.",
-    ]
-    return "\n".join(lines)
-
-
-def ablation_report(result: dict[str, Any]) -> str:
-    """The authors' protocol with one choice changed at a time: the exact value of the
-    learned policies per row, mean±sd over the seeds, beside the protocol itself."""
-    base = {(r["problem"], r["task"]): r for r in result["rows"] if r["protocol"] == "authors"}
-    variants: dict[str, dict[tuple[str, str], dict[str, Any]]] = {}
-    for r in result["ablations"]:
-        variants.setdefault(r["protocol"].split(", ", 1)[1], {})[(r["problem"], r["task"])] = r
-    names = ["authors", *variants]
-    width = max(14, *(len(n) for n in names))
-    lines = [
-        "the authors' protocol with one choice changed at a time: exact value of the learned "
-        f"policies (mean±sd over {result['seeds']} seeds)",
-        f"{'prob':4} {'task':6} " + " ".join(f"{n:>{width}}" for n in names) + f" {'optimum':>8}",
-    ]
-    for key, row in base.items():
-        cells = [row, *(variants[n].get(key) for n in variants)]
-        shown = [
-            "-" if c is None else f"{c['exact_value']:.3f}±{c['spread']['exact_value']:.3f}"
-            for c in cells
-        ]
-        target = row["optimum_pr_robust"] if row["problem"] == "1A" else row["optimum_rho_delta"]
-        lines.append(
-            f"{key[0]:4} {key[1]:6} " + " ".join(f"{x:>{width}}" for x in shown) + f" {target:8.3f}"
-        )
-    return "\n".join(lines)
+    return payload, "\n".join(plan_text(p) for p in plans)

@@ -1,0 +1,1 @@
+"""The subcommands of `stlc`, one module per stage of the pipeline; stlc.cli assembles them."""

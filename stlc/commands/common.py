@@ -1,0 +1,51 @@
+"""What the subcommands share: usage errors, the output emitter, number types for argparse."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+
+class UsageError(Exception):
+    """A usage error found after parsing: exit code 2, like argparse's own."""
+
+
+def emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
+    """Print the payload as one line of JSON with --json, else the text."""
+    from stlc.report import json_text
+
+    print(json_text(payload) if args.json else text)
+
+
+def number(kind: type, low: float, strict: bool) -> Callable[[str], Any]:
+    """An argparse type: a finite number of `kind` (int or float) >= low (> low if strict)."""
+    noun = "an integer" if kind is int else "a finite number"
+    words = f"{noun} {'>' if strict else '>='} {low:g}"
+
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {words}, got {text!r}") from None
+        if not math.isfinite(value) or value < low or (strict and value == low):
+            raise argparse.ArgumentTypeError(f"expected {words}, got {text}")
+        return value
+
+    return convert
+
+
+nonneg_int = number(int, 0, False)
+positive_int = number(int, 1, False)
+positive_float = number(float, 0, True)
+
+
+def same_file(a: str, b: str) -> bool:
+    """Whether two paths name one file (through links too)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()

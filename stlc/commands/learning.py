@@ -1,0 +1,222 @@
+"""`stlc train`, `eval`, `optimum` and `reproduce`: experiments run, scored and tabulated."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from stlc.commands.common import (
+    UsageError,
+    emit,
+    nonneg_int,
+    positive_int,
+)
+from stlc.errors import StlcError
+from stlc.learn.config import STATE_OPTIONS
+from stlc.learn.protocols import PROTOCOLS
+
+# ---------------------------------------------------------------- learning commands
+
+
+def _add_run_options(p: Any) -> None:
+    p.add_argument("config", help="experiment config (.toml), e.g. specs/patrol-1A.toml")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from stlc.experiments.config import load_config
+    from stlc.experiments.run import (
+        learning_curve,
+        prepare,
+        run_experiment,
+        train_plan,
+        write_curve,
+    )
+    from stlc.fileio import run_directory, write_atomic
+    from stlc.limits import check_rollouts
+    from stlc.report import json_text, run_report, train_plan_text
+
+    config = load_config(args.config)
+    state = args.state or config.state
+    seed = config.seed if args.seed is None else args.seed
+    out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
+    experiment = prepare(config, state, args.protocol, args.episodes)
+    mdp = experiment.mdp  # the rollouts after training are refused now, not after it
+    check_rollouts(config.rollouts, mdp.steps(experiment.learning), len(mdp.world.signals))
+    plan = train_plan(experiment)
+    if args.dry_run:
+        emit(args, asdict(plan), train_plan_text(plan))
+        return 0
+    with run_directory(out, resume=args.resume, force=args.force):
+        print(train_plan_text(plan), file=sys.stderr)
+        result = run_experiment(
+            experiment, seed, checkpoint=out / "checkpoint.npz", resume=args.resume
+        )
+        write_curve(out / "curve.csv", learning_curve(result.training))
+        payload, text = run_report(result, out)
+        write_atomic(out / "eval.json", json_text(payload) + "\n")
+    emit(args, payload, text)
+    return 0
+
+
+def add_train(sub: Any) -> None:
+    p = sub.add_parser("train", help="train a Q-learning policy for an experiment config")
+    _add_run_options(p)
+    p.add_argument("--seed", type=nonneg_int, help="random seed (default: the config's)")
+    p.add_argument("--state", choices=STATE_OPTIONS, help="state option")
+    p.add_argument("--protocol", choices=list(PROTOCOLS), help="learning protocol")
+    p.add_argument("--episodes", type=positive_int, help="override the number of episodes")
+    p.add_argument("--out", help="output directory (default runs/CONFIG-STATE-seedS)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.npz")
+    p.add_argument("--force", action="store_true", help="replace a run already in OUT")
+    p.add_argument(
+        "--dry-run", action="store_true", help="print what would be built and run, and stop"
+    )
+    p.set_defaults(run=_cmd_train)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from stlc.experiments.config import load_config
+    from stlc.experiments.run import evaluation_seed, prepare
+    from stlc.learn.checkpoint import load_checkpoint, read_meta
+    from stlc.learn.evaluate import evaluate
+    from stlc.learn.qlearning import QTable
+    from stlc.report import eval_report
+
+    config = load_config(args.config)
+    meta = read_meta(args.checkpoint)
+    learning = learning_of_checkpoint(meta, args.checkpoint)
+    experiment = prepare(config, meta["state"], learning=learning)
+    mdp = experiment.mdp
+    state = load_checkpoint(args.checkpoint, mdp.world.n_actions, mdp.fingerprint())
+    table = QTable.from_rows(state.keys, state.q, state.acted, state.visits)
+    if args.seed is not None:
+        config = replace(config, eval_seed=args.seed)
+    seed = evaluation_seed(config, meta["seed"])
+    ev = evaluate(mdp, table, learning, n=args.rollouts or config.rollouts, seed=seed)
+    payload, text = eval_report(config, meta["state"], meta, ev)
+    emit(args, payload, text)
+    return 0
+
+
+def learning_of_checkpoint(meta: dict[str, Any], path: str) -> Any:
+    from stlc.learn.config import QLearningConfig
+
+    try:
+        return QLearningConfig(**meta["config"])
+    except (TypeError, StlcError) as exc:
+        raise StlcError(f"checkpoint {path}: its learning config is malformed ({exc})") from None
+
+
+def add_eval(sub: Any) -> None:
+    p = sub.add_parser("eval", help="evaluate a trained checkpoint: metrics and exact value")
+    _add_run_options(p)
+    p.add_argument("checkpoint", help="checkpoint.npz written by stlc train")
+    p.add_argument("--rollouts", type=positive_int, help="rollouts (default: the config's)")
+    p.add_argument(
+        "--seed", type=nonneg_int, help="rollout seed (default: the config's [evaluation] seed)"
+    )
+    p.set_defaults(run=_cmd_eval)
+
+
+def _cmd_optimum(args: argparse.Namespace) -> int:
+    from stlc.experiments.config import build_world, load_config, load_formula
+    from stlc.learn.optimum import Plan, optimum, plan, programs, tqdm_progress
+    from stlc.report import optimum_report, plan_text, plans_report
+
+    config = load_config(args.config)
+    world, f = build_world(config), load_formula(config)
+    progress = tqdm_progress if sys.stderr.isatty() else None
+    if args.dry_run:
+        plans = [plan(world, f, p, d, progress) for p, d in programs(config.delta)]
+        emit(args, *plans_report(plans))
+        return 0
+
+    def report(p: Plan) -> None:
+        if not args.json:
+            print(plan_text(p), file=sys.stderr)
+
+    best = optimum(world, f, config.delta, progress, report)
+    emit(args, *optimum_report(config, best))
+    return 0
+
+
+def add_optimum(sub: Any) -> None:
+    p = sub.add_parser("optimum", help="the exact optimum of Problems 1 and 2 and of Pr[sat]")
+    _add_run_options(p)
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="only build the reachable product states and print their sizes and memory",
+    )
+    p.set_defaults(run=_cmd_optimum)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from stlc.bundled import table_i_configs
+    from stlc.experiments.reproduce import reproduce
+    from stlc.fileio import output_directory
+    from stlc.report import ablation_report, reproduce_report
+
+    states = tuple(s.strip() for s in args.states.split(","))
+    for s in states:
+        if s not in STATE_OPTIONS:
+            raise UsageError(f"stlc reproduce: error: unknown state option {s!r}")
+    configs = [Path(c) for c in args.configs] if args.configs else table_i_configs()
+    if args.plots is not None:  # a directory that cannot be written is refused before any run
+        output_directory(Path(args.plots))
+    result = reproduce(
+        seeds=args.seeds,
+        states=states,
+        configs=configs,
+        jobs=args.jobs,
+        protocol=args.protocol,
+        keep_plots=args.plots is not None,
+        ablations=args.ablations,
+    )
+    notes = []
+    if args.plots is not None:
+        from stlc.experiments.plots import write_plots
+
+        written = write_plots(result, Path(args.plots))
+        notes.append(f"plots: {', '.join(str(p) for p in written)}")
+    for row in result["rows"]:
+        row.pop("_curve", None)
+        row.pop("_paths", None)
+    text = [reproduce_report(result)]
+    if args.ablations:
+        text += ["", ablation_report(result)]
+    emit(args, result, "\n".join([*text, *notes]))
+    return 0
+
+
+def add_reproduce(sub: Any) -> None:
+    p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
+    p.add_argument("--seeds", type=positive_int, default=20, help="seeds per row (default 20)")
+    p.add_argument(
+        "--states",
+        default="tau,product",
+        help="state options, comma-separated (tau, tau+time, product)",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=list(PROTOCOLS),
+        help="one learning protocol for every row (default: authors for tau, long else)",
+    )
+    p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
+    )
+    p.add_argument("--configs", nargs="+", help="other experiment configs instead of Table I")
+    p.add_argument(
+        "--ablations",
+        action="store_true",
+        help="also the authors' protocol with one choice changed at a time (tau state)",
+    )
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_cmd_reproduce)

@@ -1,0 +1,119 @@
+"""`stlc monitor`: a trace scored offline at one instant or every sample, or a stream followed."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from stlc.commands.common import (
+    UsageError,
+    nonneg_int,
+    same_file,
+)
+from stlc.errors import StlcError
+
+# ---------------------------------------------------------------- stlc monitor
+
+
+def _cmd_monitor(args: argparse.Namespace) -> int:
+    from stlc.fileio import write_atomic
+    from stlc.report import json_text, monitor_report, sample_lines
+    from stlc.semantics.measures import measure_signals, measures
+    from stlc.semantics.trace import load_csv
+    from stlc.spec import load_spec
+
+    _check_monitor_options(args)
+    spec = load_spec(args.file)
+    if args.follow:
+        return _follow(args, spec)
+    formulas = [spec.select(args.spec)] if args.spec is not None else list(spec)
+    trace = load_csv(args.trace, {s for f in formulas for s in f.signals})
+    if args.all or args.plot:
+        every = [measure_signals(f, trace, args.delta) for f in formulas]
+        if args.plot:
+            from stlc.experiments.plots import monitor_plot
+
+            monitor_plot(args.plot, trace, every)
+    if args.all:
+        lines = sample_lines(every, args.json)
+    else:
+        results = [measures(f, trace, args.at or 0, args.delta) for f in formulas]
+        payload, text = monitor_report(results, args.delta)
+        lines = iter([json_text(payload) if args.json else text])
+    if args.output:
+        write_atomic(args.output, lambda fh: fh.writelines(f"{x}\n".encode() for x in lines))
+    for line in [] if args.output else lines:
+        print(line)
+    return 0
+
+
+def _check_monitor_options(args: argparse.Namespace) -> None:
+    """Refuse, before any work, the options of `stlc monitor` that do not go together."""
+    given = [o for o, g in (("--all", args.all), ("-o", args.output), ("--plot", args.plot)) if g]
+    if args.follow and given:
+        raise UsageError(f"stlc monitor: error: {given[0]} does not apply with --follow")
+    if not args.follow and args.trace == "-":
+        raise UsageError("stlc monitor: error: TRACE '-' (standard input) needs --follow")
+    if args.at is not None and (args.follow or args.all):
+        where = "--follow" if args.follow else "--all"
+        raise UsageError(f"stlc monitor: error: --at does not apply with {where}")
+    if args.output and args.plot and same_file(args.output, args.plot):
+        raise UsageError("stlc monitor: error: -o and --plot name the same file")
+    for target in filter(None, (args.output, args.plot)):
+        for source, what in ((args.trace, "trace"), (args.file, "spec")):
+            if same_file(target, source):
+                raise StlcError(f"cannot write {target}: it is the {what} file")
+
+
+def _follow(args: argparse.Namespace, spec: Any) -> int:
+    """`stlc monitor SPEC TRACE --follow`: online, each verdict printed as soon as it is final."""
+    from stlc.report import verdict_lines
+    from stlc.semantics.stream import follow
+
+    formulas = {args.spec: spec.select(args.spec)} if args.spec else dict(spec.formulas)
+
+    def write(name: str, verdicts: Any) -> None:
+        for line in verdict_lines(name, verdicts, args.json):
+            print(line, flush=True)
+
+    try:
+        if args.trace == "-":
+            follow(formulas, args.delta, sys.stdin, write)
+        else:
+            with open(args.trace, newline="", encoding="utf-8") as fh:
+                follow(formulas, args.delta, fh, write, source=args.trace)
+    except BrokenPipeError:  # main() handles it
+        raise
+    except OSError as exc:
+        raise StlcError(f"cannot read trace {args.trace}: {exc.strerror or exc}") from None
+    return 0
+
+
+def add_monitor(sub: Any) -> None:
+    p = sub.add_parser("monitor", help="score a recorded trace: sat, rho, theta-/theta+, rho_delta")
+    p.add_argument("file", help="spec file (.stl)")
+    p.add_argument("trace", help="CSV with a header row of signal names (a time column is ignored)")
+    p.add_argument("--spec", help="only the formula with this name")
+    p.add_argument("--delta", type=nonneg_int, help="also report rho_delta for delays 0..delta")
+    p.add_argument("--at", type=nonneg_int, help="time index to evaluate at (default 0)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument(
+        "--follow",
+        action="store_true",
+        help="online: read CSV rows from TRACE ('-' = stdin) as they arrive and print each "
+        "verdict the moment it is final, one line per sample (JSON lines with --json)",
+    )
+    p.add_argument(
+        "--all",
+        action="store_true",
+        help="every sample: name, t, satisfied, robustness, theta_left, theta_right (and "
+        "delayed_robustness with --delta) as CSV, or JSON lines with --json",
+    )
+    p.add_argument("-o", "--output", metavar="FILE", help="write the output to FILE (atomically)")
+    p.add_argument(
+        "--plot",
+        metavar="PNG",
+        help="draw the signals with the samples where each formula holds shaded, rho and theta-",
+    )
+    p.set_defaults(run=_cmd_monitor)

@@ -1,0 +1,311 @@
+"""The compiled evaluation of a learned policy: sampled rollouts of the greedy policy, and its
+exact expected objective under the known transition model (the drivers around them are in
+stlc.learn.evaluate).
+
+The learner state, its hash table and the choice of action are stlc.learn.kernels'; the
+parameters' slots are stlc.learn.kernel_layout's.
+"""
+
+import numpy as np
+from numba import njit
+
+from stlc.learn.kernel_cache import drop_stale_caches
+from stlc.learn.kernel_layout import (
+    BITS,
+    KIND,
+    LAST,
+    MAXIMUM,
+    OPTIMISTIC,
+    PRODUCT,
+    RADIX,
+    START,
+    STEPS,
+    TIES_RANDOM,
+)
+from stlc.learn.kernels import _choose, _initial, _key, _masks, _slot, find
+from stlc.worlds.world import sample_successor
+
+
+@njit(cache=True, inline="always")
+def _mid(hcodes, hid, code):
+    """phi's value on the window `code` of h nodes, as a mid (id + 1). With no codes given,
+    `hid` is a dense table indexed by the code itself."""
+    if hcodes.shape[0] == 0:
+        return hid[code] + 1
+    return hid[np.searchsorted(hcodes, code)] + 1
+
+
+@njit(cache=True, inline="always")
+def _advance(ip, lookup, act, w, k, node, m, recent, with_m, with_recent):
+    """The state after the world moves to `node` at sample k (>= 1): returns the new code;
+    M (`with_m`) and the recent window ids (`with_recent`) are updated in place. `lookup` is
+    (hcodes, hid, trans, tmids, position): phi's ids by window code, and the window quotient
+    (stlc.learn.quotient) that the product state moves through instead of windows.
+
+    Under G the objective is min_d M_d, the minimum over every window that counts for some
+    delay, so that running minimum is a sufficient statistic: every M_d that has started holds
+    it (the canonical form merges states with the same future)."""
+    hcodes, hid, trans, tmids, position = lookup
+    bits = ip[BITS]
+    if ip[KIND] == PRODUCT:
+        ci, j = w >> bits, position[w & ((1 << bits) - 1), node]
+        mid, w2 = tmids[ci, j], trans[ci, j]
+    else:
+        keep_w, keep_h, _ = _masks(ip)
+        mid = _mid(hcodes, hid, ((w & keep_h) << bits) | node)
+        w2 = ((w & keep_w) << bits) | node
+    if with_recent:
+        for d in range(recent.shape[0] - 1, 0, -1):
+            recent[d] = recent[d - 1]
+        recent[0] = mid
+    if with_m:
+        if ip[MAXIMUM] == 1:
+            for d in range(m.shape[0]):
+                if act[k, d] and mid > m[d]:
+                    m[d] = mid
+        else:
+            identity = ip[RADIX] - 1
+            low = identity
+            for d in range(m.shape[0]):
+                if act[k, d] and mid < m[d]:
+                    m[d] = mid
+                if m[d] < low:
+                    low = m[d]
+            for d in range(m.shape[0]):
+                if m[d] != identity:
+                    m[d] = low
+    return w2
+
+
+@njit(cache=True, inline="always")
+def _rowmax(q, r):
+    best = q[r, 0]
+    for a in range(1, q.shape[1]):
+        if q[r, a] > best:
+            best = q[r, a]
+    return best
+
+
+@njit(cache=True, inline="always")
+def _min(values):
+    out = values[0]
+    for i in range(1, values.shape[0]):
+        if values[i] < out:
+            out = values[i]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _acting_row(ip, q, visits, r, row):
+    """row[0] = the Q values at row r that the evaluation policy is greedy on. After optimistic
+    training (ip[OPTIMISTIC]) an action never tried at a state has only its prior, the upper
+    bound, so the policy chooses among the tried actions where there are any (-inf for the
+    others); otherwise the table's row itself. One row at a time: no copy of the table."""
+    tried = False
+    for a in range(q.shape[1]):
+        row[0, a] = q[r, a]
+        tried = tried or visits[r, a] > 0
+    if ip[OPTIMISTIC] == 1 and tried:
+        for a in range(q.shape[1]):
+            if not visits[r, a] > 0:
+                row[0, a] = -np.inf
+
+
+@njit(cache=True, inline="always")
+def _policy_row(ip, slots, keys, q, visits, k, w, m, row, out):
+    """The evaluation policy's action distribution at a state: greedy, with ties uniform
+    (ip[TIES_RANDOM]) or broken towards the first action; an unseen state has all-zero Q."""
+    a_, b_ = _key(ip, k, w, m)
+    r = find(slots, keys, a_, b_)
+    n_actions = out.shape[0]
+    out[:] = 0.0
+    if r < 0:
+        if ip[TIES_RANDOM] == 1:
+            out[:] = 1.0 / n_actions
+        else:
+            out[0] = 1.0
+        return
+    _acting_row(ip, q, visits, r, row)
+    best = _rowmax(row, 0)
+    count = 0
+    for a in range(n_actions):
+        if row[0, a] == best:
+            count += 1
+            if ip[TIES_RANDOM] == 0:
+                out[a] = 1.0
+                return
+    for a in range(n_actions):
+        if row[0, a] == best:
+            out[a] = 1.0 / count
+
+
+@njit(cache=True)
+def rollouts(
+    ip, succ, cum, hcodes, hid, trans, tmids, position, act, slots, keys, q, visits, paths, rng
+):
+    """paths[i] = world nodes of rollout i of the greedy evaluation policy (ties per ip)."""
+    steps, last = ip[STEPS], ip[LAST]
+    node_mask = (1 << ip[BITS]) - 1
+    lookup = (hcodes, hid, trans, tmids, position)
+    m = np.empty(act.shape[1], dtype=np.int64)
+    recent = np.empty(act.shape[1], dtype=np.int64)
+    product = ip[KIND] == PRODUCT
+    row = np.empty((1, q.shape[1]))
+    for i in range(paths.shape[0]):
+        w = _initial(ip, act, m, recent)
+        paths[i, 0] = ip[START]
+        k = 0
+        for step in range(steps):
+            a_, b_ = _key(ip, k, w, m)
+            r = find(slots, keys, a_, b_)
+            if r >= 0:
+                _acting_row(ip, q, visits, r, row)
+            a = _choose(row, 0 if r >= 0 else -1, False, ip[TIES_RANDOM], 0, rng)
+            node = sample_successor(succ, cum, w & node_mask, a, rng.random())
+            k = min(k + 1, last)
+            w = _advance(ip, lookup, act, w, k, node, m, recent, product, False)
+            paths[i, step + 1] = node
+
+
+@njit(cache=True)
+def exact_value(
+    ip,
+    succ,
+    prob,
+    hcodes,
+    hid,
+    trans,
+    tmids,
+    position,
+    act,
+    objective_by_mid,
+    settle,
+    slots,
+    keys,
+    q,
+    visits,
+    max_states,
+):
+    """The exact expected objective of the evaluation policy: the distribution over
+    (window, M) is propagated layer by layer with the known transition model, no sampling.
+
+    M_d only grow (F) or shrink (G), so once min_d M_d is at or beyond `settle` the objective
+    can no longer change: such a state's probability is booked and the state dropped. Returns
+    (value, True), or (0, False) when a layer would hold more than `max_states` candidates
+    (the memory budget)."""
+    n, last = succ.shape[0], ip[LAST]
+    keep_w, keep_h, node_mask = _masks(ip)
+    radix = ip[RADIX]
+    n_delays = act.shape[1]
+    n_actions, n_succ = succ.shape[1], succ.shape[2]
+    degree = np.zeros(n, dtype=np.int64)  # distinct successors of each node, any action
+    mark = np.full(n, -1, dtype=np.int64)
+    for node in range(n):
+        for a in range(n_actions):
+            for j in range(n_succ):
+                nb = succ[node, a, j]
+                if nb >= 0 and mark[nb] != node:
+                    mark[nb] = node
+                    degree[node] += 1
+    m = np.empty(n_delays, dtype=np.int64)
+    recent = np.empty(n_delays, dtype=np.int64)
+    cur_w = np.empty(1, dtype=np.int64)
+    cur_m = np.empty((1, n_delays), dtype=np.int64)
+    cur_p = np.ones(1)
+    cur_w[0] = _initial(ip, act, m, recent)
+    cur_m[0] = m
+    pi = np.empty(n_actions)
+    row = np.empty((1, n_actions))
+    p_next = np.zeros(n)
+    touched = np.empty(n, dtype=np.int64)
+    maximum = ip[MAXIMUM] == 1
+    identity = radix - 1  # +inf, the identity of G's minimum (and above every mid)
+    bits = ip[BITS]
+    dense = hcodes.shape[0] == 0
+    product = ip[KIND] == PRODUCT
+    total = 0.0
+    for k in range(last):
+        candidates = 0
+        for i in range(cur_w.shape[0]):
+            candidates += degree[cur_w[i] & node_mask]
+        if candidates > max_states:
+            return 0.0, False
+        cap = 16
+        while cap < 2 * candidates:
+            cap *= 2
+        slots_next = np.full(cap, -1, dtype=np.int64)
+        mask = cap - 1
+        keys_next = np.empty((candidates, 2), dtype=np.int64)
+        count = 0
+        nxt_m = np.empty((candidates, n_delays), dtype=np.int64)
+        nxt_p = np.zeros(candidates)
+        for i in range(cur_w.shape[0]):
+            _policy_row(ip, slots, keys, q, visits, k, cur_w[i], cur_m[i], row, pi)
+            node = cur_w[i] & node_mask
+            n_touched = 0
+            for a in range(n_actions):
+                if pi[a] == 0.0:
+                    continue
+                for j in range(n_succ):
+                    nb = succ[node, a, j]
+                    if nb >= 0:
+                        if p_next[nb] == 0.0:
+                            touched[n_touched] = nb
+                            n_touched += 1
+                        p_next[nb] += pi[a] * prob[node, a, j]
+            w_i = cur_w[i]
+            for t in range(n_touched):
+                nb = touched[t]
+                weight = cur_p[i] * p_next[nb]
+                p_next[nb] = 0.0
+                # the successor state, written out (see train_episodes on why)
+                if product:
+                    ci, jj = w_i >> bits, position[node, nb]
+                    mid, w = tmids[ci, jj], trans[ci, jj]
+                else:
+                    hcode = ((w_i & keep_h) << bits) | nb
+                    mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
+                    w = ((w_i & keep_w) << bits) | nb
+                low = identity
+                for d in range(n_delays):
+                    v = cur_m[i, d]
+                    if act[k + 1, d] and ((mid > v) if maximum else (mid < v)):
+                        v = mid
+                    m[d] = v
+                    if v < low:
+                        low = v
+                if not maximum:
+                    for d in range(n_delays):
+                        if m[d] != identity:
+                            m[d] = low
+                if (low >= settle) if maximum else (low <= settle):
+                    total += weight * objective_by_mid[low]
+                    continue
+                code = 0
+                for d in range(n_delays):
+                    code = code * radix + m[d]
+                h = _slot(w, code, mask)
+                while True:
+                    r = slots_next[h]
+                    if r < 0:
+                        r = count
+                        keys_next[r, 0], keys_next[r, 1] = w, code
+                        slots_next[h] = r
+                        count += 1
+                        for d in range(n_delays):
+                            nxt_m[r, d] = m[d]
+                        break
+                    if keys_next[r, 0] == w and keys_next[r, 1] == code:
+                        break
+                    h = (h + 1) & mask
+                nxt_p[r] += weight
+        size = count
+        cur_w = keys_next[:size, 0].copy()
+        cur_m = nxt_m[:size].copy()
+        cur_p = nxt_p[:size].copy()
+    for i in range(cur_w.shape[0]):
+        total += cur_p[i] * objective_by_mid[_min(cur_m[i])]
+    return total, True
+
+
+drop_stale_caches(__name__)

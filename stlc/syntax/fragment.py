@@ -1,0 +1,88 @@
+"""The F[0,H) phi / G[0,H) phi fragment the reward compiler reads, and declared signals.
+
+A formula of the fragment Phi = F[0,H) phi or G[0,H) phi carries a `Fragment`; tau = hrz(phi) +
+delta (stlc.syntax.horizon). The delay bound delta is a time bound, as interval bounds are: an
+integer in [0, stlc.limits.MAX_DELTA].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from stlc.errors import ArgumentError, StlcError
+from stlc.limits import MAX_DELTA
+from stlc.syntax import ast as A
+
+
+def check_delta(delta: object) -> int:
+    """`delta` if it is a delay bound: an integer in [0, MAX_DELTA]."""
+    if isinstance(delta, bool) or not isinstance(delta, int):
+        raise ArgumentError(f"delta must be an integer >= 0, got {delta!r}")
+    if not 0 <= delta <= MAX_DELTA:
+        raise StlcError(
+            f"delta must be an integer in [0, {MAX_DELTA}], got {delta}",
+            hint="delta counts samples of delay, as interval bounds do (stlc.limits.MAX_DELTA)",
+        )
+    return delta
+
+
+@dataclass(frozen=True, slots=True)
+class SignalInfo:
+    """A declared signal and its optional range [low, high]."""
+
+    name: str
+    low: float | None = None
+    high: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Fragment:
+    """Phi = F[0,H) phi or G[0,H) phi: what the reward compiler and the learners read."""
+
+    outer: str  # "F" or "G"
+    H: int
+    inner: A.Formula  # phi as written
+    inner_expanded: A.Formula  # phi with its predicates inlined
+    hrz_inner: int  # hrz(phi)
+
+    @property
+    def last(self) -> int:
+        """T = hrz(Phi) - 1: the index of the last sample Phi reads."""
+        return self.H + self.hrz_inner - 2
+
+    def tau(self, delta: int) -> int:
+        """tau = hrz(phi) + delta, the window of the tau-MDP."""
+        return self.hrz_inner + check_delta(delta)
+
+
+class FragmentView:
+    """The fragment's parts on an object compiled from it (a reward, a plug-in, an exact
+    objective): it holds `fragment` and `delta`."""
+
+    fragment: Fragment
+    delta: int
+
+    @property
+    def outer(self) -> str:
+        return self.fragment.outer
+
+    @property
+    def H(self) -> int:
+        return self.fragment.H
+
+    @property
+    def hrz_inner(self) -> int:
+        return self.fragment.hrz_inner
+
+    @property
+    def inner(self) -> A.Formula:
+        """phi, with its predicates inlined."""
+        return self.fragment.inner_expanded
+
+    @property
+    def tau(self) -> int:
+        return self.fragment.tau(self.delta)
+
+    @property
+    def last(self) -> int:
+        return self.fragment.last

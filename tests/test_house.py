@@ -1,0 +1,172 @@
+"""The house rules of the source tree: no import cycle, no module over 400 lines, and compiled
+kernels whose cache follows every file compiled into them.
+
+Run as a script (`python -m tests.test_house`) to print the import cycles and the long modules.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "stlc"
+MAX_LINES = 400
+
+
+def modules() -> dict[str, Path]:
+    """Every module of stlc by its dotted name (a package by its own name)."""
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = path
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """module -> the stlc modules it imports anywhere in its body, function-level imports and
+    `TYPE_CHECKING` blocks included; `from p import x` counts as importing p.x if that is a
+    module, else p."""
+    known = modules()
+    graph: dict[str, set[str]] = {name: set() for name in known}
+    for name, path in known.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join([*anchor, base] if base else anchor)
+                for alias in node.names:
+                    sub = f"{base}.{alias.name}"
+                    targets.append(sub if sub in known else base)
+            graph[name].update(t for t in targets if t in known and t != name)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def long_modules() -> dict[str, int]:
+    """The modules of MAX_LINES lines or more, with their line counts."""
+    counts = {
+        name: len(path.read_text(encoding="utf-8").splitlines()) for name, path in modules().items()
+    }
+    return {name: n for name, n in sorted(counts.items()) if n >= MAX_LINES}
+
+
+def test_the_graph_sees_imports_at_every_level() -> None:
+    graph = import_graph()
+    assert "stlc.learn.kernel_layout" in graph["stlc.learn.mdp"]
+    assert "stlc.learn.kernels" in graph["stlc.learn.train_kernel"]
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_import_cycle() -> None:
+    assert cycles(import_graph()) == []
+
+
+def test_every_module_is_under_the_line_limit() -> None:
+    assert long_modules() == {}, f"modules of {MAX_LINES} lines or more"
+
+
+def test_a_kernel_cache_follows_the_files_compiled_into_it(tmp_path: Path) -> None:
+    """numba checks a cached function against its own file only: editing a function it calls,
+    or a constant it reads, in another file must still reach it (stlc.learn.kernel_cache)."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    callee = pkg / "callee.py"
+    callee.write_text(
+        "from numba import njit\nK = 1\n\n\n"
+        '@njit(cache=True, inline="always")\ndef g(x):\n    return x + 1\n'
+    )
+    (pkg / "caller.py").write_text(
+        textwrap.dedent(
+            """\
+            from numba import njit
+
+            from pkg.callee import K, g
+            from stlc.learn.kernel_cache import drop_stale_caches
+
+
+            @njit(cache=True)
+            def f(x):
+                return g(x) * 10 + K
+
+
+            drop_stale_caches(__name__)
+            """
+        )
+    )
+
+    cache = tmp_path / "cache"
+    env = {
+        **os.environ,
+        "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}",
+        "NUMBA_CACHE_DIR": str(cache),
+    }
+
+    def run() -> list[str]:
+        code = "from pkg.caller import f; print(f(1), sum(f.stats.cache_hits.values()))"
+        out = subprocess.run(
+            [sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env
+        )
+        return out.stdout.split()
+
+    assert run() == ["21", "0"]  # compiled
+    assert run() == ["21", "1"]  # loaded from the cache
+    callee.write_text(callee.read_text().replace("x + 1", "x + 2").replace("K = 1", "K = 5"))
+    before = time.time() - 10  # the cache is older than the edit, whatever the clock's grain
+    for index in cache.rglob("*.nbi"):
+        os.utime(index, (before, before))
+    assert run() == ["35", "0"]  # the stale cache was dropped: compiled afresh
+    assert run() == ["35", "1"]
+
+
+if __name__ == "__main__":
+    for component in cycles(import_graph()):
+        print("import cycle:", " <-> ".join(component))
+    for name, n in long_modules().items():
+        print(f"{n:5d} lines: {name}")
