@@ -18,6 +18,7 @@ from stlc.commands.learning import add_eval, add_optimum, add_reproduce, add_tra
 from stlc.commands.monitor import add_monitor
 from stlc.commands.spec import add_check, add_compile
 from stlc.errors import StlcError
+from stlc.semantics.trace import parses_as_number
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,17 +29,9 @@ class _Parser(argparse.ArgumentParser):
         """A token that is a negative number (-1e3, -inf, -.5) is a value, never an option:
         argparse's own test knows only -1 and -1.5, and no option of stlc looks like a number
         (`--rho-bounds -inf 5`)."""
-        if arg_string[:1] == "-" and _is_number(arg_string):
+        if arg_string[:1] == "-" and parses_as_number(arg_string):
             return None
         return super()._parse_optional(arg_string)
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 _COMMANDS: list[Callable[[Any], None]] = [

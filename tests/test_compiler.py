@@ -43,7 +43,10 @@ def literal_reward(phi, outer, problem, subs, beta, offset=0.0):
     else:
         x = min(ref.rho(phi, ref.hold(s), 0) for s in subs)
     sign = 1.0 if outer == "F" else -1.0
-    return sign * math.exp(sign * beta * (x - offset))
+    try:
+        return sign * math.exp(sign * beta * (x - offset))
+    except OverflowError:  # in float64 the exponential overflows to inf, as numpy's does
+        return sign * math.inf
 
 
 @st.composite

@@ -4,6 +4,8 @@ import contextlib
 import time
 from pathlib import Path
 
+import pytest
+
 from stlc.experiments.plots import write_plots
 from stlc.experiments.reproduce import reproduce
 
@@ -11,13 +13,15 @@ ROOT = Path(__file__).resolve().parents[1]
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def test_write_plots_of_one_reproduced_row(tmp_path):
+@pytest.mark.parametrize("config", ["specs/corridor.toml", "specs/patrol-1A.toml"])
+def test_write_plots_of_one_reproduced_row(tmp_path, config):
+    """A graph world, and a grid world (regions shaded on the grid, as in the paper)."""
     start = time.perf_counter()
     with contextlib.chdir(ROOT):  # the configs name their specs relative to themselves
         result = reproduce(
             seeds=1,
             states=("tau",),
-            configs=[Path("specs/corridor.toml")],
+            configs=[Path(config)],
             jobs=1,
             keep_plots=True,
             progress=False,

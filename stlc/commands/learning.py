@@ -72,8 +72,9 @@ def add_train(sub: Any) -> None:
     p.add_argument("--protocol", choices=list(PROTOCOLS), help="learning protocol")
     p.add_argument("--episodes", type=positive_int, help="override the number of episodes")
     p.add_argument("--out", help="output directory (default runs/CONFIG-STATE-seedS)")
-    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.npz")
-    p.add_argument("--force", action="store_true", help="replace a run already in OUT")
+    again = p.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.npz")
+    again.add_argument("--force", action="store_true", help="replace a run already in OUT")
     p.add_argument(
         "--dry-run", action="store_true", help="print what would be built and run, and stop"
     )
@@ -179,19 +180,18 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         keep_plots=args.plots is not None,
         ablations=args.ablations,
     )
-    notes = []
-    if args.plots is not None:
-        from stlc.experiments.plots import write_plots
-
-        written = write_plots(result, Path(args.plots))
-        notes.append(f"plots: {', '.join(str(p) for p in written)}")
-    for row in result["rows"]:
-        row.pop("_curve", None)
-        row.pop("_paths", None)
+    curves = [(row.pop("_curve", None), row.pop("_paths", None)) for row in result["rows"]]
     text = [reproduce_report(result)]
     if args.ablations:
         text += ["", ablation_report(result)]
-    emit(args, result, "\n".join([*text, *notes]))
+    emit(args, result, "\n".join(text))  # the results first: a figure that fails loses nothing
+    if args.plots is not None:
+        from stlc.experiments.plots import write_plots
+
+        for row, (curve, paths) in zip(result["rows"], curves, strict=True):
+            row["_curve"], row["_paths"] = curve, paths
+        written = write_plots(result, Path(args.plots))
+        print(f"plots: {', '.join(str(p) for p in written)}", file=sys.stderr)
     return 0
 
 

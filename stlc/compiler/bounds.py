@@ -123,6 +123,12 @@ def normalization_for(
     return requested
 
 
+def shift_offset(outer: str, normalization: str, lo: float, hi: float) -> float:
+    """The offset of the step reward: under 'shift' the bound of rho the reward is taken
+    from (hi under F, lo under G), so that the rewards stay in float64's range; else 0."""
+    return (hi if outer == "F" else lo) if normalization == "shift" else 0.0
+
+
 def check_bounds(
     bounds: Mapping[str, Any], what: str, names: tuple[str, ...] | None = None
 ) -> dict[str, Bounds]:
@@ -182,7 +188,7 @@ def reward_ranges(
         lo, hi = argument_bounds(f, problem, ranges)
         finite = math.isfinite(lo) and math.isfinite(hi)
         norm = normalization_for(lo, hi, "auto") if finite else "none"
-        offset = (hi if fragment.outer == "F" else lo) if norm == "shift" else 0.0
+        offset = shift_offset(fragment.outer, norm, lo, hi)
         shape = degeneracy.RewardShape(f.name, problem, fragment.outer, beta, lo, hi, offset, norm)
         degeneracy.warn(degeneracy.findings(shape, unranged, "auto", f.location))
         r_lo, r_hi = reward_range(problem, fragment.outer, beta, lo, hi, offset)

@@ -26,25 +26,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.compiler.reward import SpecLike, compiled_from
+from stlc._arrays import Array
+from stlc.compiler.reward import Compiled, SpecLike, compiled_from
 from stlc.errors import StlcError
 from stlc.semantics.online import Monitor
 from stlc.semantics.robustness import rho_signal, sat_signal
-from stlc.spec import Fragment, FragmentView
 
-Array = NDArray[np.float64]
 EXACT_PROBLEMS = ("1", "2")
 
 
 @dataclass(frozen=True)
-class ExactObjective(FragmentView):
+class ExactObjective(Compiled):
     """Problem 1 or 2 of the paper, exactly, as a terminal reward over the product state."""
 
-    problem: str
-    name: str
-    formula: str
-    fragment: Fragment
-    delta: int
     signals: tuple[str, ...]
 
     @property

@@ -34,14 +34,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.compiler import degeneracy, runtime
-from stlc.compiler.bounds import Bounds, argument_bounds, check_bounds, normalization_for
+from stlc.compiler.bounds import (
+    Bounds,
+    argument_bounds,
+    check_bounds,
+    normalization_for,
+    shift_offset,
+)
 from stlc.errors import ArgumentError, StlcError
 from stlc.semantics.robustness import evaluate
 from stlc.spec import Fragment, FragmentView, Spec, SpecFormula, load_spec, loads_spec
 from stlc.syntax.printer import to_text
 
-Array = NDArray[np.float64]
 PROBLEMS = ("1A", "2A")
 
 
@@ -98,14 +104,22 @@ def _short(value: Any, width: int = 60) -> str:
 
 
 @dataclass(frozen=True)
-class RewardHeader(FragmentView):
-    """What defines a compiled step reward: the header of a plug-in, the fields of a Reward."""
+class Compiled(FragmentView):
+    """What every object compiled from a formula for a problem holds first (a step reward, a
+    plug-in, an exact objective): the problem, the formula's name and text, its fragment and
+    delta (see `compiled_from`)."""
 
     problem: str
     name: str
     formula: str
     fragment: Fragment
     delta: int
+
+
+@dataclass(frozen=True)
+class RewardHeader(Compiled):
+    """What defines a compiled step reward: the header of a plug-in, the fields of a Reward."""
+
     beta: float
     signals: tuple[str, ...]
     rho_low: float
@@ -281,7 +295,6 @@ def compile_reward(
         lo, hi = argument_bounds(f, problem, ranges)
         unranged = tuple(s for s in f.signals if s not in ranges)
     norm = normalization_for(lo, hi, normalize, f.name, unranged)
-    offset = (hi if fragment.outer == "F" else lo) if norm == "shift" else 0.0
     reward = Reward(
         problem=problem,
         **common,
@@ -289,7 +302,7 @@ def compile_reward(
         rho_low=lo,
         rho_high=hi,
         normalization=norm,
-        offset=offset,
+        offset=shift_offset(fragment.outer, norm, lo, hi),
     )
     degeneracy.warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
     return reward

@@ -157,7 +157,7 @@ def _predicates(f: Any) -> list[Any]:
 
     atoms = [
         n
-        for n in A.walk(f.inner_expanded)
+        for n in A.walk(f.require_fragment().inner_expanded)
         if isinstance(n, A.Compare | A.And)
         and not any(isinstance(m, A.TEMPORAL_TYPES) for m in A.walk(n))
     ]

@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
@@ -20,8 +20,6 @@ from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import TrainResult, check_curve, row_bytes, train
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -96,10 +94,13 @@ class TrainPlan:
     steps: int
     phi_windows: int
     """Reachable windows of hrz(phi) nodes, with phi's value on each (the reward tables)."""
+    histories: int | None
+    """The product state: the reachable windows of hrz(phi) - 1 nodes it carries."""
     classes: int | None
-    """The product state: the classes of the minimal window machine."""
+    """The product state: the classes those histories merge into (the minimal window machine)."""
     reachable_states: int | None
-    """The product state: states the exact optimum's forward pass reaches unsettled."""
+    """The product state: the states the exact optimum's forward pass reaches undecided (the
+    learner sees these and the decided ones it passes through)."""
     max_table_states: int
     """At most one new state per step: episodes x steps + 1."""
     bytes_per_state: int
@@ -119,6 +120,7 @@ def train_plan(experiment: Experiment) -> TrainPlan:
         episodes=learning.episodes,
         steps=steps,
         phi_windows=mdp.windows.count,
+        histories=mdp.quotient.n_windows if mdp.quotient is not None else None,
         classes=mdp.quotient.n_classes if mdp.quotient is not None else None,
         reachable_states=reachable_states(mdp) if product else None,
         max_table_states=learning.episodes * steps + 1,

@@ -20,11 +20,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import ConfigError, TraceError, did_you_mean
 
-Array = NDArray[np.float64]
 LabelFn = Callable[[Any, dict[str, Any]], Any]
 LabelsArg = LabelFn | Mapping[str, int] | None
 

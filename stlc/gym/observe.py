@@ -20,10 +20,10 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import ConfigError
 
 OBSERVE = ("tau", "tau+time", "product")
-Array = NDArray[np.float64]
 
 
 def flat_space(space: spaces.Space[Any]) -> spaces.Box:

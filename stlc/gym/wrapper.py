@@ -35,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.compiler.bounds import Bounds
 from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, ProductTracker, compile_exact
@@ -48,7 +49,6 @@ from stlc.spec import Spec, SpecFormula, check_delta
 PROBLEMS = ("1A", "2A", "rho", "rho-dense")
 OBJECTIVES = ("auto", "step", "exact")
 ENDS = ("terminated", "truncated")
-Array = NDArray[np.float64]
 Obs = NDArray[np.float32]
 
 

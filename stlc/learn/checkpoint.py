@@ -135,12 +135,12 @@ def _read(
     read and checked, and the memory of them all estimated, before any of them is inflated."""
     try:
         with zipfile.ZipFile(p) as archive:
-            members = {info.filename: info for info in archive.infolist()}
-            text = _member(p, archive, members, "meta", (np.str_, 0), MAX_META_BYTES)
+            files = _Archive.of(p, archive)
+            text = files.array("meta", (np.str_, 0), MAX_META_BYTES)
             meta = _check_meta(p, json.loads(str(text[()])))
             if matches is not None:
                 matches(meta)
-            shapes = {name: _header(p, archive, members, name, DTYPES[name]) for name in names}
+            shapes = {name: files.header(name, DTYPES[name]) for name in names}
             _check_shapes(p, shapes, meta["episodes_done"], n_actions)
             nbytes = sum(math.prod(shapes[n]) * np.dtype(DTYPES[n][0]).itemsize for n in names)
             try:
@@ -148,7 +148,7 @@ def _read(
             except StlcError as exc:
                 raise ConfigError(exc.message, hint=exc.hint) from None
             budget = memory_limit()
-            arrays = {n: _member(p, archive, members, n, DTYPES[n], budget) for n in names}
+            arrays = {n: files.array(n, DTYPES[n], budget) for n in names}
     except FileNotFoundError:
         raise ConfigError(f"checkpoint {p} does not exist") from None
     except ConfigError:
@@ -158,36 +158,59 @@ def _read(
     return meta, arrays
 
 
-def _header(
-    p: Path,
-    archive: zipfile.ZipFile,
-    members: dict[str, zipfile.ZipInfo],
-    name: str,
-    kind: tuple[type, int],
-) -> tuple[int, ...]:
-    """The shape of array `name` by its header, checked against the bytes the member holds."""
-    info = members.get(f"{name}.npy")
-    if info is None:
-        raise ConfigError(f"checkpoint {p} is corrupt or not an stlc checkpoint (no '{name}')")
-    with archive.open(info) as fh:
-        version = np.lib.format.read_magic(fh)
-        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else None
-        read = read or np.lib.format.read_array_header_2_0
-        shape, _, dtype = read(fh)
-        start = fh.tell()
-    dtype_ok = dtype == np.dtype(kind[0]) and len(shape) == kind[1]
-    if not dtype_ok or not all(isinstance(n, int) and n >= 0 for n in shape):
-        raise ConfigError(
-            f"checkpoint {p}: '{name}' must be {np.dtype(kind[0]).name} of {kind[1]} axes, "
-            f"got {dtype} {shape}"
-        )
-    nbytes = math.prod(shape) * dtype.itemsize
-    if info.file_size != start + nbytes:
-        raise ConfigError(
-            f"checkpoint {p}: '{name}' holds {info.file_size - start} bytes of data, its header "
-            f"says {nbytes}: the file is corrupt"
-        )
-    return tuple(shape)
+@dataclass(frozen=True)
+class _Archive:
+    """An open checkpoint: its path (for the messages), the zip file and its members by name."""
+
+    path: Path
+    archive: zipfile.ZipFile
+    members: dict[str, zipfile.ZipInfo]
+
+    @classmethod
+    def of(cls, p: Path, archive: zipfile.ZipFile) -> _Archive:
+        return cls(p, archive, {info.filename: info for info in archive.infolist()})
+
+    def info(self, name: str) -> zipfile.ZipInfo | None:
+        """The member that holds array `name`, if there is one."""
+        return self.members.get(f"{name}.npy")
+
+    def header(self, name: str, kind: tuple[type, int]) -> tuple[int, ...]:
+        """The shape of array `name` by its header, checked against the bytes the member
+        holds."""
+        p, info = self.path, self.info(name)
+        if info is None:
+            raise ConfigError(f"checkpoint {p} is corrupt or not an stlc checkpoint (no '{name}')")
+        with self.archive.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            read = np.lib.format.read_array_header_1_0 if version == (1, 0) else None
+            read = read or np.lib.format.read_array_header_2_0
+            shape, _, dtype = read(fh)
+            start = fh.tell()
+        dtype_ok = dtype == np.dtype(kind[0]) and len(shape) == kind[1]
+        if not dtype_ok or not all(isinstance(n, int) and n >= 0 for n in shape):
+            raise ConfigError(
+                f"checkpoint {p}: '{name}' must be {np.dtype(kind[0]).name} of {kind[1]} axes, "
+                f"got {dtype} {shape}"
+            )
+        nbytes = math.prod(shape) * dtype.itemsize
+        if info.file_size != start + nbytes:
+            raise ConfigError(
+                f"checkpoint {p}: '{name}' holds {info.file_size - start} bytes of data, its "
+                f"header says {nbytes}: the file is corrupt"
+            )
+        return tuple(shape)
+
+    def array(self, name: str, kind: tuple[type, int], limit: int) -> NDArray[Any]:
+        """Array `name`, of at most `limit` bytes in the file, with the dtype and axes `kind`."""
+        p, info = self.path, self.info(name)
+        if info is None or info.file_size > limit:
+            what = "missing" if info is None else f"{info.file_size} bytes (the limit is {limit})"
+            raise ConfigError(f"checkpoint {p}: its '{name}' is {what}")
+        with self.archive.open(info) as fh:
+            arr: NDArray[Any] = np.lib.format.read_array(fh, allow_pickle=False)
+        if arr.dtype.type is not kind[0] or arr.ndim != kind[1]:
+            raise ConfigError(f"checkpoint {p}: '{name}' is a {arr.dtype} array of {arr.ndim} axes")
+        return arr
 
 
 def _check_shapes(p: Path, shapes: dict[str, tuple[int, ...]], done: int, n_actions: int) -> None:
@@ -208,25 +231,6 @@ def _check_shapes(p: Path, shapes: dict[str, tuple[int, ...]], done: int, n_acti
                 f"checkpoint {p}: '{name}' must be {np.dtype(DTYPES[name][0]).name} of shape "
                 f"{expected[name]}, got {shape}"
             )
-
-
-def _member(
-    p: Path,
-    archive: zipfile.ZipFile,
-    members: dict[str, zipfile.ZipInfo],
-    name: str,
-    kind: tuple[type, int],
-    limit: int,
-) -> NDArray[Any]:
-    info = members.get(f"{name}.npy")
-    if info is None or info.file_size > limit:
-        what = "missing" if info is None else f"{info.file_size} bytes (the limit is {limit})"
-        raise ConfigError(f"checkpoint {p}: its '{name}' is {what}")
-    with archive.open(info) as fh:
-        arr: NDArray[Any] = np.lib.format.read_array(fh, allow_pickle=False)
-    if arr.dtype.type is not kind[0] or arr.ndim != kind[1]:
-        raise ConfigError(f"checkpoint {p}: '{name}' is a {arr.dtype} array of {arr.ndim} axes")
-    return arr
 
 
 def _check_meta(p: Path, meta: Any) -> dict[str, Any]:

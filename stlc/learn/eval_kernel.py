@@ -9,19 +9,8 @@ parameters' slots are stlc.learn.kernel_layout's.
 import numpy as np
 from numba import njit
 
+from stlc.learn import kernel_layout as L
 from stlc.learn.kernel_cache import drop_stale_caches
-from stlc.learn.kernel_layout import (
-    BITS,
-    KIND,
-    LAST,
-    MAXIMUM,
-    OPTIMISTIC,
-    PRODUCT,
-    RADIX,
-    START,
-    STEPS,
-    TIES_RANDOM,
-)
 from stlc.learn.kernels import _choose, _initial, _key, _masks, _slot, find
 from stlc.worlds.world import sample_successor
 
@@ -46,8 +35,8 @@ def _advance(ip, lookup, act, w, k, node, m, recent, with_m, with_recent):
     delay, so that running minimum is a sufficient statistic: every M_d that has started holds
     it (the canonical form merges states with the same future)."""
     hcodes, hid, trans, tmids, position = lookup
-    bits = ip[BITS]
-    if ip[KIND] == PRODUCT:
+    bits = ip[L.BITS]
+    if ip[L.KIND] == L.PRODUCT:
         ci, j = w >> bits, position[w & ((1 << bits) - 1), node]
         mid, w2 = tmids[ci, j], trans[ci, j]
     else:
@@ -59,12 +48,12 @@ def _advance(ip, lookup, act, w, k, node, m, recent, with_m, with_recent):
             recent[d] = recent[d - 1]
         recent[0] = mid
     if with_m:
-        if ip[MAXIMUM] == 1:
+        if ip[L.MAXIMUM] == 1:
             for d in range(m.shape[0]):
                 if act[k, d] and mid > m[d]:
                     m[d] = mid
         else:
-            identity = ip[RADIX] - 1
+            identity = ip[L.RADIX] - 1
             low = identity
             for d in range(m.shape[0]):
                 if act[k, d] and mid < m[d]:
@@ -105,7 +94,7 @@ def _acting_row(ip, q, visits, r, row):
     for a in range(q.shape[1]):
         row[0, a] = q[r, a]
         tried = tried or visits[r, a] > 0
-    if ip[OPTIMISTIC] == 1 and tried:
+    if ip[L.OPTIMISTIC] == 1 and tried:
         for a in range(q.shape[1]):
             if not visits[r, a] > 0:
                 row[0, a] = -np.inf
@@ -120,7 +109,7 @@ def _policy_row(ip, slots, keys, q, visits, k, w, m, row, out):
     n_actions = out.shape[0]
     out[:] = 0.0
     if r < 0:
-        if ip[TIES_RANDOM] == 1:
+        if ip[L.TIES_RANDOM] == 1:
             out[:] = 1.0 / n_actions
         else:
             out[0] = 1.0
@@ -131,7 +120,7 @@ def _policy_row(ip, slots, keys, q, visits, k, w, m, row, out):
     for a in range(n_actions):
         if row[0, a] == best:
             count += 1
-            if ip[TIES_RANDOM] == 0:
+            if ip[L.TIES_RANDOM] == 0:
                 out[a] = 1.0
                 return
     for a in range(n_actions):
@@ -140,27 +129,25 @@ def _policy_row(ip, slots, keys, q, visits, k, w, m, row, out):
 
 
 @njit(cache=True)
-def rollouts(
-    ip, succ, cum, hcodes, hid, trans, tmids, position, act, slots, keys, q, visits, paths, rng
-):
-    """paths[i] = world nodes of rollout i of the greedy evaluation policy (ties per ip)."""
-    steps, last = ip[STEPS], ip[LAST]
-    node_mask = (1 << ip[BITS]) - 1
-    lookup = (hcodes, hid, trans, tmids, position)
+def rollouts(ip, succ, cum, lookup, act, slots, keys, q, visits, paths, rng):
+    """paths[i] = world nodes of rollout i of the greedy evaluation policy (ties per ip);
+    `lookup` as `_advance` takes it."""
+    steps, last = ip[L.STEPS], ip[L.LAST]
+    node_mask = (1 << ip[L.BITS]) - 1
     m = np.empty(act.shape[1], dtype=np.int64)
     recent = np.empty(act.shape[1], dtype=np.int64)
-    product = ip[KIND] == PRODUCT
+    product = ip[L.KIND] == L.PRODUCT
     row = np.empty((1, q.shape[1]))
     for i in range(paths.shape[0]):
         w = _initial(ip, act, m, recent)
-        paths[i, 0] = ip[START]
+        paths[i, 0] = ip[L.START]
         k = 0
         for step in range(steps):
             a_, b_ = _key(ip, k, w, m)
             r = find(slots, keys, a_, b_)
             if r >= 0:
                 _acting_row(ip, q, visits, r, row)
-            a = _choose(row, 0 if r >= 0 else -1, False, ip[TIES_RANDOM], 0, rng)
+            a = _choose(row, 0 if r >= 0 else -1, False, ip[L.TIES_RANDOM], 0, rng)
             node = sample_successor(succ, cum, w & node_mask, a, rng.random())
             k = min(k + 1, last)
             w = _advance(ip, lookup, act, w, k, node, m, recent, product, False)
@@ -169,22 +156,7 @@ def rollouts(
 
 @njit(cache=True)
 def exact_value(
-    ip,
-    succ,
-    prob,
-    hcodes,
-    hid,
-    trans,
-    tmids,
-    position,
-    act,
-    objective_by_mid,
-    settle,
-    slots,
-    keys,
-    q,
-    visits,
-    max_states,
+    ip, succ, prob, lookup, act, objective_by_mid, settle, slots, keys, q, visits, max_states
 ):
     """The exact expected objective of the evaluation policy: the distribution over
     (window, M) is propagated layer by layer with the known transition model, no sampling.
@@ -192,10 +164,11 @@ def exact_value(
     M_d only grow (F) or shrink (G), so once min_d M_d is at or beyond `settle` the objective
     can no longer change: such a state's probability is booked and the state dropped. Returns
     (value, True), or (0, False) when a layer would hold more than `max_states` candidates
-    (the memory budget)."""
-    n, last = succ.shape[0], ip[LAST]
+    (the memory budget). `lookup` as `_advance` takes it."""
+    hcodes, hid, trans, tmids, position = lookup
+    n, last = succ.shape[0], ip[L.LAST]
     keep_w, keep_h, node_mask = _masks(ip)
-    radix = ip[RADIX]
+    radix = ip[L.RADIX]
     n_delays = act.shape[1]
     n_actions, n_succ = succ.shape[1], succ.shape[2]
     degree = np.zeros(n, dtype=np.int64)  # distinct successors of each node, any action
@@ -218,11 +191,11 @@ def exact_value(
     row = np.empty((1, n_actions))
     p_next = np.zeros(n)
     touched = np.empty(n, dtype=np.int64)
-    maximum = ip[MAXIMUM] == 1
+    maximum = ip[L.MAXIMUM] == 1
     identity = radix - 1  # +inf, the identity of G's minimum (and above every mid)
-    bits = ip[BITS]
+    bits = ip[L.BITS]
     dense = hcodes.shape[0] == 0
-    product = ip[KIND] == PRODUCT
+    product = ip[L.KIND] == L.PRODUCT
     total = 0.0
     for k in range(last):
         candidates = 0

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array, IntArray
 from stlc.errors import StlcError
 from stlc.learn import eval_kernel as K
 from stlc.learn.config import QLearningConfig
@@ -38,9 +39,6 @@ from stlc.semantics.api import (
 )
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
-
-IntArray = NDArray[np.int64]
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -91,11 +89,23 @@ def rollouts(
         raise StlcError(f"the number of rollouts must be an integer >= 1, got {n!r}")
     check_rollouts(n, steps, len(mdp.world.signals))  # the paths and the metrics' traces
     paths = np.zeros((n, steps + 1), dtype=np.int64)
-    succ, cum, hcodes, hid, trans, tmids, position, _, act = mdp.model()[:9]
-    policy = (table.slots, table.keys, table.q, table.visits)
-    lookup = (hcodes, hid, trans, tmids, position)
-    K.rollouts(ip, succ, cum, *lookup, act, *policy, paths, np.random.default_rng(seed))
+    succ, cum, lookup, act = _model(mdp)
+    K.rollouts(ip, succ, cum, lookup, act, *_policy(table), paths, np.random.default_rng(seed))
     return paths
+
+
+def _model(mdp: LearningMDP) -> tuple[IntArray, Array, tuple[IntArray, ...], NDArray[np.bool_]]:
+    """The world's successors and cumulative probabilities, the lookup the evaluation kernels
+    take (phi's window codes and ids, the quotient's trans, tmids and position) and the
+    active delays."""
+    trans, tmids, position, _ = mdp.moves()
+    lookup = (*mdp.lookup, trans, tmids, position)
+    return mdp.world.successors, mdp.world.cumulative, lookup, mdp.active
+
+
+def _policy(table: QTable) -> tuple[Any, ...]:
+    """The learned table as the evaluation kernels read it: slots, keys, Q and visits."""
+    return table.slots, table.keys, table.q, table.visits
 
 
 #: The share of STLC_MAX_MEMORY the exact value of a policy may use; beyond it the value is
@@ -108,12 +118,9 @@ def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> flo
     """The evaluation policy's exact value of the row's objective (no sampling), or None when
     its distribution would outgrow 1/EXACT_SHARE of the memory limit."""
     ip, _ = mdp.parameters(config)
-    succ, _, hcodes, hid, trans, tmids, position, _, act = mdp.model()[:9]
-    lookup = (hcodes, hid, trans, tmids, position)
-    model = (succ, mdp.world.probabilities, *lookup, act, mdp.objective_by_mid, mdp.settle)
-    limit = exact_states_limit(mdp)
-    policy = (table.slots, table.keys, table.q, table.visits)
-    value, fits = K.exact_value(ip, *model, *policy, limit)
+    succ, _, lookup, act = _model(mdp)
+    model = (succ, mdp.world.probabilities, lookup, act, mdp.objective_by_mid, mdp.settle)
+    value, fits = K.exact_value(ip, *model, *_policy(table), exact_states_limit(mdp))
     return float(value) if fits else None
 
 

@@ -22,20 +22,8 @@ and V + 1 for +inf).
 import numpy as np
 from numba import njit
 
+from stlc.learn import kernel_layout as L
 from stlc.learn.kernel_cache import drop_stale_caches
-from stlc.learn.kernel_layout import (
-    BITS,
-    HRZ,
-    KIND,
-    MAXIMUM,
-    RADIX,
-    SHIFT_K,
-    START_MID,
-    START_STATE,
-    TAU,
-    TAU_TIME,
-    WINDOW,
-)
 
 # ---------------------------------------------------------------- hash table of learner states
 
@@ -99,36 +87,36 @@ def rehash(slots, keys, n):
 @njit(cache=True, inline="always")
 def _masks(ip):
     """Masks of the last W - 1 and h - 1 nodes of a window, and the node mask."""
-    bits = ip[BITS]
-    keep_w = (1 << (bits * (ip[WINDOW] - 1))) - 1
-    keep_h = (1 << (bits * (ip[HRZ] - 1))) - 1
+    bits = ip[L.BITS]
+    keep_w = (1 << (bits * (ip[L.WINDOW] - 1))) - 1
+    keep_h = (1 << (bits * (ip[L.HRZ] - 1))) - 1
     return keep_w, keep_h, (1 << bits) - 1
 
 
 @njit(cache=True, inline="always")
 def _initial(ip, act, m, recent):
     """Fill M and the recent window ids for the padded start s0 s0 ... s0; returns its code."""
-    i0 = ip[START_MID]
-    identity = 0 if ip[MAXIMUM] == 1 else ip[RADIX] - 1
+    i0 = ip[L.START_MID]
+    identity = 0 if ip[L.MAXIMUM] == 1 else ip[L.RADIX] - 1
     for d in range(m.shape[0]):
         m[d] = identity
         recent[d] = i0
         if act[0, d]:
             m[d] = i0
-    return ip[START_STATE]
+    return ip[L.START_STATE]
 
 
 @njit(cache=True, inline="always")
 def _key(ip, k, w, m):
-    kind = ip[KIND]
-    if kind == TAU:
+    kind = ip[L.KIND]
+    if kind == L.TAU:
         return w, 0
-    a = (k << ip[SHIFT_K]) | w
-    if kind == TAU_TIME:
+    a = (k << ip[L.SHIFT_K]) | w
+    if kind == L.TAU_TIME:
         return a, 0
     b = 0
     for d in range(m.shape[0]):
-        b = b * ip[RADIX] + m[d]
+        b = b * ip[L.RADIX] + m[d]
     return a, b
 
 

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
@@ -36,9 +37,6 @@ from stlc.learn.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_w
 from stlc.limits import check_steps
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
-
-Array = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 EXACT_OF = {"1A": "1", "2A": "2"}
 _KINDS = {"tau": K.TAU, "tau+time": K.TAU_TIME, "product": K.PRODUCT}

@@ -15,21 +15,21 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from stlc._arrays import IntArray
 from stlc.errors import StlcError
 from stlc.learn import dynamic as D
+from stlc.learn import kernel_layout as L
 from stlc.learn.config import QLearningConfig
 from stlc.learn.mdp import LearningMDP, build_mdp
 from stlc.limits import memory_limit
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
-
-IntArray = NDArray[np.int64]
 
 #: Bytes per state while a layer is built: its codes, the growing hash and its index.
 BUILD_BYTES = 16 + 16 + 16
@@ -113,21 +113,25 @@ def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
     return build_mdp(world, f, "1A" if problem == "1" else "2A", delta, "product")
 
 
-def _arrays(mdp: LearningMDP) -> tuple[IntArray, tuple[Any, ...]]:
+def _arrays(
+    mdp: LearningMDP,
+) -> tuple[IntArray, IntArray, tuple[IntArray, IntArray, IntArray], NDArray[np.bool_]]:
+    """The kernels' parameters, the world's successors, the window quotient's moves (trans,
+    tmids, position) and the active delays."""
     ip, _ = mdp.parameters(QLearningConfig())
-    return ip, (mdp.world.successors, *mdp.moves()[:3], mdp.active)
+    return ip, mdp.world.successors, mdp.moves()[:3], mdp.active
 
 
 def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[IntArray]:
     """Every layer's unsettled reachable states, within the memory budget."""
-    ip, (succ, trans, tmids, position, act) = _arrays(mdp)
+    ip, succ, moves, act = _arrays(mdp)
     layers = [D.initial_state(ip, act)]
     kept = KEEP_BYTES
     with _bar(progress, f"{label}: layers", mdp.last) as bar:
         for k in range(mdp.last):
             room = (memory_limit() - kept) // BUILD_BYTES
             nxt, fits = D.forward_layer(
-                ip, succ, trans, tmids, position, act, mdp.settle, layers[-1], k, max(room, 0)
+                ip, succ, moves, act, mdp.settle, layers[-1], k, max(room, 0)
             )
             if not fits:
                 raise StlcError(
@@ -145,18 +149,16 @@ def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[In
 def _backward(
     mdp: LearningMDP, layers: list[IntArray], label: str, progress: Progress | None
 ) -> float:
-    ip, (succ, trans, tmids, position, act) = _arrays(mdp)
+    ip, succ, moves, act = _arrays(mdp)
     n_delays = act.shape[1]
-    values = D.terminal_values(layers[-1], mdp.objective_by_mid, int(ip[D.RADIX]), n_delays)
+    values = D.terminal_values(layers[-1], mdp.objective_by_mid, int(ip[L.RADIX]), n_delays)
     with _bar(progress, f"{label}: values", mdp.last) as bar:
         for k in range(mdp.last - 1, -1, -1):
             values = D.backward_layer(
                 ip,
                 succ,
                 mdp.world.probabilities,
-                trans,
-                tmids,
-                position,
+                moves,
                 act,
                 mdp.objective_by_mid,
                 mdp.settle,

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from stlc._arrays import Array, IntArray
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
 from stlc.learn.kernels import rehash
@@ -27,8 +28,6 @@ from stlc.learn.train_kernel import train_episodes
 from stlc.limits import check_memory
 from stlc.semantics.api import satisfied_batch
 
-Array = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 Visits = NDArray[np.float32]
 Slots = NDArray[np.int32]
 

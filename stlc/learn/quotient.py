@@ -22,11 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import IntArray
 from stlc.learn.windows import PhiWindows, neighbours, node_bits
 from stlc.limits import check_memory
 from stlc.worlds.world import World
-
-IntArray = NDArray[np.int64]
 
 
 @dataclass(frozen=True, eq=False)

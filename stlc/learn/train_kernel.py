@@ -8,40 +8,15 @@ parameters' slots are stlc.learn.kernel_layout's.
 import numpy as np
 from numba import njit
 
+from stlc.learn import kernel_layout as L
 from stlc.learn.kernel_cache import drop_stale_caches
-from stlc.learn.kernel_layout import (
-    ALPHA_DECAY,
-    ALPHA_MIN,
-    ALPHA_POWER,
-    BACKWARD,
-    BITS,
-    BOOTSTRAP_LAST,
-    DECAY_BEFORE,
-    EPS_DECAY,
-    EPS_MIN,
-    EXPLORE_UNTRIED,
-    GAMMA,
-    KIND,
-    LAST,
-    MAXIMUM,
-    OPTIMISTIC,
-    PRODUCT,
-    RADIX,
-    SHIFT_K,
-    START,
-    STEPS,
-    TAU,
-    TAU_TIME,
-    TIES_RANDOM,
-    UPPER,
-)
 from stlc.learn.kernels import _choose, _initial, _key, _masks, insert
 from stlc.worlds.world import sample_successor
 
 
 @njit(cache=True, inline="always")
 def _potential(ip, potential, m, k):
-    if ip[KIND] != PRODUCT or k == ip[LAST]:
+    if ip[L.KIND] != L.PRODUCT or k == ip[L.LAST]:
         return 0.0
     total = 0.0
     for d in range(m.shape[0]):
@@ -106,16 +81,16 @@ def train_episodes(
     them), which would cost more than the step itself (measured; `sample_successor`, `insert` and
     `_choose` cost little and are called).
     """
-    steps, last, bits = ip[STEPS], ip[LAST], ip[BITS]
+    steps, last, bits = ip[L.STEPS], ip[L.LAST], ip[L.BITS]
     keep_w, keep_h, node_mask = _masks(ip)
-    shift_k = ip[SHIFT_K]
-    gamma, power = fp[GAMMA], fp[ALPHA_POWER]
-    kind, maximum, radix = ip[KIND], ip[MAXIMUM] == 1, ip[RADIX]
+    shift_k = ip[L.SHIFT_K]
+    gamma, power = fp[L.GAMMA], fp[L.ALPHA_POWER]
+    kind, maximum, radix = ip[L.KIND], ip[L.MAXIMUM] == 1, ip[L.RADIX]
     identity = radix - 1
-    product = kind == PRODUCT
-    ties_random, untried_first = ip[TIES_RANDOM], ip[EXPLORE_UNTRIED]
-    backward, bootstrap_last = ip[BACKWARD] == 1, ip[BOOTSTRAP_LAST] == 1
-    optimistic, upper = ip[OPTIMISTIC] == 1, fp[UPPER]
+    product = kind == L.PRODUCT
+    ties_random, untried_first = ip[L.TIES_RANDOM], ip[L.EXPLORE_UNTRIED]
+    backward, bootstrap_last = ip[L.BACKWARD] == 1, ip[L.BOOTSTRAP_LAST] == 1
+    optimistic, upper = ip[L.OPTIMISTIC] == 1, fp[L.UPPER]
     n_actions, n_delays = q.shape[1], act.shape[1]
     dense = hcodes.shape[0] == 0
     m = np.empty(n_delays, dtype=np.int64)
@@ -127,9 +102,9 @@ def train_episodes(
     for e in range(start, stop):
         if count[0] + steps + 2 > keys.shape[0]:
             return e
-        if ip[DECAY_BEFORE] == 1:
-            schedule[0] = max(schedule[0] * fp[ALPHA_DECAY], fp[ALPHA_MIN])
-            schedule[1] = max(schedule[1] * fp[EPS_DECAY], fp[EPS_MIN])
+        if ip[L.DECAY_BEFORE] == 1:
+            schedule[0] = max(schedule[0] * fp[L.ALPHA_DECAY], fp[L.ALPHA_MIN])
+            schedule[1] = max(schedule[1] * fp[L.EPS_DECAY], fp[L.EPS_MIN])
         alpha, eps = schedule[0], schedule[1]
         w = _initial(ip, act, m, recent)
         a0, b0 = _key(ip, 0, w, m)
@@ -142,7 +117,7 @@ def train_episodes(
             else:
                 q[s, :] = upper * steps
         total = 0.0
-        paths[e - first, 0] = ip[START]
+        paths[e - first, 0] = ip[L.START]
         k = 0
         for step in range(steps):
             action = _choose(q, s, rng.random() <= eps, ties_random, untried_first, rng)
@@ -174,7 +149,7 @@ def train_episodes(
                     recent[d] = recent[d - 1]
                 recent[0] = mid
             # -- the state's row: found, or added as the authors' quiryQ adds a key
-            key_a = w if kind == TAU else (k << shift_k) | w
+            key_a = w if kind == L.TAU else (k << shift_k) | w
             key_b = 0
             if product:
                 for d in range(n_delays):
@@ -200,7 +175,7 @@ def train_episodes(
                 if product:
                     prior = _prior(ahead, k, w >> bits, m, maximum, identity, terminal_by_mid)
                     q[s2, :] = prior - phi_s2
-                elif kind == TAU_TIME:
+                elif kind == L.TAU_TIME:
                     q[s2, :] = upper * (steps - step - 1)
                 else:
                     q[s2, :] = upper * steps
@@ -208,7 +183,7 @@ def train_episodes(
             shaped = reward + gamma * phi_s2 - phi_s
             # an episode ends at the horizon (time-indexed states) or after its last action,
             # where the untimed tau state bootstraps only when asked to (the scripts do)
-            ends = (step == steps - 1 and not bootstrap_last) if kind == TAU else k == last
+            ends = (step == steps - 1 and not bootstrap_last) if kind == L.TAU else k == last
             trail[step, 0], trail[step, 1], trail[step, 2] = s, action, s2
             trail_r[step], trail_end[step] = shaped, ends
             # -- the update of this step now, or (backward) of every step after the last one,
@@ -234,9 +209,9 @@ def train_episodes(
             paths[e - first, step + 1] = nxt
             s, phi_s = s2, phi_s2
         returns[e - first] = total
-        if ip[DECAY_BEFORE] == 0:
-            schedule[0] = max(schedule[0] * fp[ALPHA_DECAY], fp[ALPHA_MIN])
-            schedule[1] = max(schedule[1] * fp[EPS_DECAY], fp[EPS_MIN])
+        if ip[L.DECAY_BEFORE] == 0:
+            schedule[0] = max(schedule[0] * fp[L.ALPHA_DECAY], fp[L.ALPHA_MIN])
+            schedule[1] = max(schedule[1] * fp[L.EPS_DECAY], fp[L.EPS_MIN])
     return stop
 
 

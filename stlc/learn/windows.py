@@ -15,16 +15,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from stlc._arrays import Array, IntArray
 from stlc.errors import ConfigError
 from stlc.limits import check_memory
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
-
-IntArray = NDArray[np.int64]
-Array = NDArray[np.float64]
 
 #: Window codes are int64: a code may use at most this many bits.
 MAX_BITS = 62

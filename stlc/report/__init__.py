@@ -115,13 +115,14 @@ def monitor_report(results: list[Measures], delta: int | None) -> tuple[dict[str
         verdict = "satisfied" if m.satisfied else "violated"
         lines += [
             f"{m.name}: {verdict} at t={m.t}",
-            f"  rho       {m.robustness}",
-            f"  theta-    {m.theta_left}  (left shifts / delays, Definition 2)",
-            f"  theta+    {m.theta_right}  (right shifts / advances)",
+            f"  rho       {_shown(m.robustness)}",
+            f"  theta-    {_shown(m.theta_left)}  (left shifts / delays, Definition 2)",
+            f"  theta+    {_shown(m.theta_right)}  (right shifts / advances)",
         ]
         if delta is not None:
             row["delayed_robustness"] = m.delayed_robustness
-            lines.append(f"  rho_delta {m.delayed_robustness}  (worst rho over delays 0..{delta})")
+            worst = _shown(float("nan") if m.delayed_robustness is None else m.delayed_robustness)
+            lines.append(f"  rho_delta {worst}  (worst rho over delays 0..{delta})")
         rows.append(row)
     return {"specs": rows}, "\n".join(lines)
 
@@ -197,6 +198,12 @@ def _plain(value: Any) -> Any:
 
 def _num(value: float) -> str:
     return f"{value:.6g}"
+
+
+def _shown(value: float) -> str:
+    """A measure for reading: 12 significant digits, so that float noise (-0.10060000000000001)
+    does not show; JSON keeps every digit."""
+    return repr(float(f"{value:.12g}"))
 
 
 def compile_report(reward: Reward, output: str) -> tuple[dict[str, Any], str]:
@@ -308,17 +315,20 @@ def train_plan_text(p: TrainPlan) -> str:
         f"{p.label}: state '{p.state}', protocol '{p.protocol}', {p.episodes} episodes of "
         f"{p.steps} steps, {p.phi_windows} windows of phi"
     )
-    if p.reachable_states is not None:  # the learner sees about the states the optimum reaches
-        rows = p.reachable_states
-        table = f"about {rows} states ({p.classes} classes of windows)"
+    if p.reachable_states is not None:
+        head += f", {p.histories} histories in {p.classes} classes"
+        table = (
+            f"the states seen, {p.bytes_per_state} B each (the optimum reaches "
+            f"{p.reachable_states} undecided ones: "
+            f"{size_text(p.reachable_states * p.bytes_per_state)})"
+        )
     else:
-        rows = p.max_table_states
-        table = f"the states seen, at most {rows} (one per step)"
-    size = size_text(2 * rows * p.bytes_per_state)  # capacity doubles as it grows
-    return (
-        f"{head}; Q table: {table}, {p.bytes_per_state} B each, up to {size}; "
-        f"learning curve {size_text(p.curve_bytes)}"
-    )
+        most = p.max_table_states
+        table = (
+            f"the states seen, {p.bytes_per_state} B each (at most {most}, one per step: "
+            f"{size_text(most * p.bytes_per_state)})"
+        )
+    return f"{head}; Q table: {table}; learning curve {size_text(p.curve_bytes)}"
 
 
 def plan_text(p: Plan) -> str:
@@ -326,7 +336,8 @@ def plan_text(p: Plan) -> str:
     return (
         f"{p.name}: {p.world_nodes} world nodes, {p.phi_windows} windows of phi "
         f"with {p.phi_values} distinct values, {p.horizon} steps, {p.delays} "
-        f"delays: {p.states} product states (widest layer {max(p.layer_states)}), "
+        f"delay{'s' if p.delays != 1 else ''}: {p.states} product states "
+        f"(widest layer {max(p.layer_states)}), "
         f"about {size_text(p.peak_bytes)}"
     )
 

@@ -15,6 +15,7 @@ from typing import Any, TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError
 from stlc.semantics import kernels as K
 from stlc.semantics.robustness import rho_signal, sat_signal
@@ -26,7 +27,6 @@ from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import short_text
 from stlc.syntax.transform import rebuild
 
-Array = NDArray[np.float64]
 FormulaLike: TypeAlias = "str | A.Formula | SpecFormula"
 Names: TypeAlias = "Sequence[str] | None"
 SIDES = ("left", "right")

@@ -18,9 +18,8 @@ from typing import Any, Protocol, TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import TraceError
-
-Array = NDArray[np.float64]
 
 
 class FrameLike(Protocol):

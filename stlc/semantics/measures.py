@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.semantics.api import (
     Names,
     delayed_robustness,
@@ -22,8 +23,6 @@ from stlc.semantics.api import (
 from stlc.semantics.trace import TraceLike, as_trace
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -38,8 +38,8 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
 from stlc.limits import check_memory
 from stlc.semantics.api import FormulaLike, as_formula
@@ -54,8 +54,6 @@ if TYPE_CHECKING:
     from stlc.semantics.program import Program
 
 __all__ = ["Monitor", "Verdict", "Verdicts"]
-
-Array = NDArray[np.float64]
 
 
 def _check_delta(formula: A.Formula, delta: int | None) -> int | None:

@@ -27,7 +27,20 @@ from stlc.syntax.printer import to_text
 
 CMP_KINDS = {">": 0, ">=": 1, "<": 2, "<=": 3}
 _BINOPS = {"+": E.ADD, "-": E.SUB, "*": E.MUL, "/": E.DIV}
-_BOOLEAN = {A.Not: E.NOT, A.And: E.AND, A.Or: E.OR, A.Implies: E.IMPLIES, A.Iff: E.IFF}
+#: The engine's operator of each kind of formula node.
+_KINDS: dict[type, int] = {
+    A.Const: E.CONST,
+    A.Atom: E.ATOM,
+    A.Compare: E.COMPARE,
+    A.Not: E.NOT,
+    A.And: E.AND,
+    A.Or: E.OR,
+    A.Implies: E.IMPLIES,
+    A.Iff: E.IFF,
+    A.Eventually: E.EVENTUALLY,
+    A.Always: E.ALWAYS,
+    A.Until: E.UNTIL,
+}
 
 
 @dataclass(frozen=True)
@@ -119,23 +132,6 @@ class _Builder:
         raise TypeError(f"not an expression: {e!r}")
 
 
-def _kind(node: A.Formula) -> int:
-    match node:
-        case A.Const():
-            return E.CONST
-        case A.Atom():
-            return E.ATOM
-        case A.Compare():
-            return E.COMPARE
-        case A.Eventually():
-            return E.EVENTUALLY
-        case A.Always():
-            return E.ALWAYS
-        case A.Until():
-            return E.UNTIL
-    return _BOOLEAN[type(node)]
-
-
 def _lags(kind: int, node: A.Formula, kid_lags: list[int]) -> tuple[int, int]:
     """(first step the node runs = the lag of its inputs, its own lag = hrz - 1)."""
     if kind in (E.CONST, E.ATOM, E.COMPARE):
@@ -171,7 +167,7 @@ def compile_program(phi: A.Formula, delta: int | None) -> Program:
     for node in nodes:
         row = [0] * E.NF
         children = [index[c] for c in A.children(node)]
-        row[E.F_OP] = _kind(node)
+        row[E.F_OP] = _KINDS[type(node)]
         row[E.F_LEFT], row[E.F_RIGHT] = [*children, 0, 0][:2]
         if isinstance(node, A.Eventually | A.Always | A.Until):
             row[E.F_A], row[E.F_B] = node.interval.start, node.interval.end

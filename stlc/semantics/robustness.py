@@ -16,13 +16,12 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import TraceError
 from stlc.semantics import kernels as K
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import short_text
-
-Array = NDArray[np.float64]
 
 
 def rho_signal(

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from stlc._arrays import Array
 
 
 def chi(sat: NDArray[np.bool_]) -> Array:

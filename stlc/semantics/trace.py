@@ -157,7 +157,7 @@ class Header:
         for h in names:
             if not h:
                 raise TraceError(f"{source}:{line}: the header has an empty column name")
-            if _is_number(h):
+            if parses_as_number(h):
                 raise TraceError(
                     f"{source}:{line}: expected a header row of signal names, found the number "
                     f"{h!r}"
@@ -192,7 +192,9 @@ def _clean(text: str) -> str:
     return text.strip()
 
 
-def _is_number(text: str) -> bool:
+def parses_as_number(text: str) -> bool:
+    """Whether `float` reads `text` as a number (inf and nan included): a CSV header cell that
+    is data, a command-line token that is a negative value."""
     try:
         float(text)
     except ValueError:

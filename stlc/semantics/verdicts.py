@@ -15,9 +15,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc._arrays import Array
 from stlc.errors import StlcError
 
-Array = NDArray[np.float64]
 #: the columns of a block: rho, satisfied (1.0 or 0.0), theta-, rho_delta (NaN without delta)
 COLUMNS = 4
 

@@ -36,7 +36,11 @@ class Node:
     _hash: int = field(default=0, init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        self._check()
         _seal(self)
+
+    def _check(self) -> None:
+        """Raise ValueError if the fields break the node's invariant (none by default)."""
 
     def __hash__(self) -> int:
         return self._hash
@@ -99,10 +103,9 @@ def equal(a: Node, b: Node) -> bool:
 class Num(Node):
     value: float
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         if not (math.isfinite(self.value) and self.value >= 0):
             raise ValueError(f"Num needs a finite value >= 0, got {self.value!r}")
-        _seal(self)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -123,10 +126,9 @@ class BinOp(Node):
     left: Expr
     right: Expr
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         if self.op not in ("+", "-", "*", "/"):
             raise ValueError(f"unknown arithmetic operator {self.op!r}")
-        _seal(self)
 
 
 Expr: TypeAlias = Num | Var | Neg | BinOp
@@ -142,10 +144,9 @@ class Interval(Node):
     start: int
     end: int
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         if not (0 <= self.start < self.end):
             raise ValueError(f"interval needs 0 <= a < b, got [{self.start},{self.end})")
-        _seal(self)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -169,13 +170,12 @@ class Compare(Node):
     terms: tuple[Expr, ...]
     ops: tuple[str, ...]
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         if len(self.terms) != len(self.ops) + 1 or not self.ops:
             raise ValueError("Compare needs n+1 terms for n >= 1 operators")
         for op in self.ops:
             if op not in ("<", "<=", ">", ">="):
                 raise ValueError(f"unknown comparison {op!r}")
-        _seal(self)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
