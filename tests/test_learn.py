@@ -239,10 +239,16 @@ def test_corrupt_and_mismatched_checkpoints(tmp_path):
     ckpt = tmp_path / "ck.npz"
     train(mdp, config, seed=0, checkpoint=ckpt, progress=False)
     other = build_mdp(world, f, "2A", 1, "tau")
-    with pytest.raises(ConfigError, match="other tables"):
+    with pytest.raises(ConfigError, match="other tables: another world, spec, problem or delta"):
         load_checkpoint(ckpt, 9, other.fingerprint())
-    with pytest.raises(ConfigError, match="another learning config or seed"):
+    product = build_mdp(world, f, "1A", 1, "product")
+    with pytest.raises(ConfigError, match="state 'tau', these are state 'product'"):
+        load_checkpoint(ckpt, 9, product.fingerprint())
+    with pytest.raises(ConfigError, match="another learning config or seed: seed 0 -> 9"):
         train(mdp, config, seed=9, checkpoint=ckpt, resume=True, progress=False)
+    longer = replace(config, episodes=60)
+    with pytest.raises(ConfigError, match="episodes 50 -> 60"):
+        train(mdp, longer, seed=0, checkpoint=ckpt, resume=True, progress=False)
     bad = tmp_path / "bad.npz"
     bad.write_bytes(ckpt.read_bytes()[:100])
     with pytest.raises(ConfigError, match="corrupt"):

@@ -118,7 +118,7 @@ def normalization_for(
     if requested == "shift" and not finite:
         raise StlcError(
             f"normalize='shift' needs finite bounds of rho, got [{lo}, {hi}]",
-            hint="declare signal ranges (signal x in [0, 6]) or pass rho_bounds=(low, high)",
+            hint="declare signal ranges (signal NAME in [LOW, HIGH]) or pass rho_bounds=(lo, hi)",
         )
     return requested
 
@@ -139,6 +139,7 @@ def check_bounds(
         raise StlcError(f"{what} must map names to (low, high), got {type(bounds).__name__}")
     out: dict[str, Bounds] = {}
     for name, pair in bounds.items():
+        label = what if name == what else f"{what}: {name!r}"
         if names is not None:
             _check_name(name, what, names)
         try:
@@ -146,12 +147,14 @@ def check_bounds(
             if isinstance(pair, str) or any(isinstance(v, bool | str) for v in pair):
                 raise TypeError
         except (TypeError, ValueError):
-            raise StlcError(f"{what}: {name!r} needs (low, high) numbers, got {pair!r}") from None
-        if not lo <= hi:  # also refuses NaN
-            raise StlcError(f"{what}: {name!r} needs low <= high, got [{lo}, {hi}]")
+            raise StlcError(f"{label} needs (low, high) numbers, got {pair!r}") from None
+        if math.isnan(lo) or math.isnan(hi):
+            raise StlcError(f"{label} needs numbers, got NaN in [{lo}, {hi}]")
+        if not lo <= hi:
+            raise StlcError(f"{label} needs low <= high, got [{lo}, {hi}]")
         if names is not None and not (math.isfinite(lo) and math.isfinite(hi)):
             raise StlcError(
-                f"{what}: {name!r} needs a finite range, got [{lo}, {hi}]",
+                f"{label} needs a finite range, got [{lo}, {hi}]",
                 hint="leave an unbounded signal out; a signal without a range is unbounded",
             )
         out[str(name)] = (lo, hi)

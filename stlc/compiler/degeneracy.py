@@ -38,14 +38,14 @@ GRID = 4097
 #: Beyond this |beta (x - c)|, every float64 reward is 0 or infinite: the grid stops there.
 SATURATED = 800.0
 
-BOUNDS_HINT = "declare signal ranges (signal x in [0, 6]) or pass --rho-bounds LOW HIGH"
+BOUNDS_HINT = "declare signal ranges (signal NAME in [LOW, HIGH]) or pass --rho-bounds LOW HIGH"
 
 
 def bounds_hint(unranged: tuple[str, ...] = ()) -> str:
     """What to do about unbounded rho, naming a signal without a range when there is one."""
     if not unranged:
         return BOUNDS_HINT
-    return BOUNDS_HINT.replace("signal x in [0, 6]", f"signal {unranged[0]} in [LOW, HIGH]")
+    return BOUNDS_HINT.replace("signal NAME in", f"signal {unranged[0]} in")
 
 
 class StlcWarning(UserWarning):
@@ -121,13 +121,16 @@ def findings(
 
 def refusal(name: str, low: float, high: float, unranged: tuple[str, ...]) -> StlcError:
     """The error for normalize='auto' on a 2A reward whose rho has no finite bounds."""
-    which = f"no range declared for {', '.join(unranged)}" if unranged else "unbounded ranges"
+    if unranged:
+        which, fix = f"no range declared for {', '.join(unranged)}", bounds_hint(unranged)
+    else:  # every signal has a range: the bounds given are what is infinite
+        which, fix = "the rho bounds given are not finite", "pass finite --rho-bounds LOW HIGH"
     return StlcError(
         f"cannot normalise the Problem 2A reward of '{name}': rho of phi is unbounded "
         f"([{low:g}, {high:g}]; {which}), so exp(beta * rho) can be infinite and a plug-in "
         "would return +-inf",
-        hint=f"{bounds_hint(unranged)} (rho_bounds=(low, high) in Python), or ask for the "
-        "raw, possibly infinite rewards with --normalize none (normalize='none')",
+        hint=f"{fix} (rho_bounds=(low, high) in Python), or ask for the raw, possibly "
+        "infinite rewards with --normalize none (normalize='none')",
     )
 
 

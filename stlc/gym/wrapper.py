@@ -227,7 +227,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             raise StlcError(
                 f"{what} needs finite bounds of rho(phi) for '{self.formula.name}', "
                 f"got [{lo}, {hi}]",
-                hint="declare signal ranges in the spec (signal x in [0, 6]) or pass "
+                hint="declare signal ranges in the spec (signal NAME in [LOW, HIGH]) or pass "
                 "rho_bounds=(low, high)",
             )
         return (lo, hi)

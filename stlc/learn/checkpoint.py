@@ -96,12 +96,16 @@ def load_checkpoint(
     def matches(meta: dict[str, Any]) -> None:  # before any array is looked at
         if meta["fingerprint"] != fingerprint:
             raise ConfigError(
-                f"checkpoint {p} was written for other tables ({meta['fingerprint']}); these "
-                f"are {fingerprint}",
+                f"checkpoint {p} was written for other tables: "
+                f"{_tables_differ(str(meta['fingerprint']), fingerprint)}",
                 hint="use the config and state option it was trained with",
             )
         if config is not None and (meta["config"] != asdict(config) or meta["seed"] != seed):
-            raise ConfigError(f"checkpoint {p} was written with another learning config or seed")
+            raise ConfigError(
+                f"checkpoint {p} was written with another learning config or seed: "
+                f"{_config_differs(meta, asdict(config), seed)}",
+                hint="resume with the config, --episodes and --seed it was trained with",
+            )
 
     meta, arrays = _read(p, needed, n_actions, matches)
     state = _validate(p, meta, arrays, n_actions)
@@ -110,6 +114,27 @@ def load_checkpoint(
     if config is not None and state.episodes_done > config.episodes:
         raise ConfigError(f"checkpoint {p} has more episodes than the config asks for")
     return state
+
+
+def _tables_differ(theirs: str, ours: str) -> str:
+    """What differs between two MDP fingerprints (state:window:digest): the state option, the
+    window, or else the world, spec, problem or delta behind the digest."""
+    a, b = theirs.split(":"), ours.split(":")
+    if len(a) == 3 and a[0] != b[0]:
+        return f"state '{a[0]}', these are state '{b[0]}'"
+    if len(a) == 3 and a[1] != b[1]:
+        return f"windows of {a[1]} nodes, these have {b[1]}"
+    return f"another world, spec, problem or delta ({theirs}; these are {ours})"
+
+
+def _config_differs(meta: dict[str, Any], ours: dict[str, Any], seed: int | None) -> str:
+    """The learning-config fields and the seed that differ, as `name theirs -> ours`."""
+    theirs = meta["config"] if isinstance(meta["config"], dict) else {}
+    names = sorted(k for k in ours if theirs.get(k) != ours[k])
+    diffs = [f"{k} {theirs.get(k)!r} -> {ours[k]!r}" for k in names]
+    if meta["seed"] != seed:
+        diffs.append(f"seed {meta['seed']!r} -> {seed!r}")
+    return ", ".join(diffs) or "the same fields, other types"
 
 
 #: Each array's dtype and number of axes.
