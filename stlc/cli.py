@@ -23,7 +23,8 @@ from stlc.semantics.trace import parses_as_number
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> Any:  # argparse would sys.exit(2) itself
-        raise UsageError(f"{self.prog}: error: {message}")
+        # the usage of the (sub)command that failed, then the error
+        raise UsageError(f"{self.format_usage().rstrip()}\n{self.prog}: error: {message}")
 
     def _parse_optional(self, arg_string: str) -> Any:
         """A token that is a negative number (-1e3, -inf, -.5) is a value, never an option:
@@ -60,7 +61,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
     except UsageError as exc:
-        print(parser.format_usage().rstrip(), file=sys.stderr)
         print(exc, file=sys.stderr)
         return 2
     except SystemExit as exc:  # --help
