@@ -40,11 +40,17 @@ VALUE_BYTES = 8 + 16
 
 @dataclass(frozen=True)
 class Optimum:
+    """The three optima of a row over all history-dependent policies, under the known model."""
+
     pr_robust: float
+    """max Pr[theta-(Phi) >= delta], Problem 1."""
     rho_delta: float
+    """max E[rho_delta(Phi)], Problem 2."""
     pr_sat: float
+    """max Pr[s |= Phi] (Problem 1 with delta = 0)."""
 
     def to_json(self) -> dict[str, float]:
+        """The JSON fields of `stlc optimum --json`."""
         return asdict(self)
 
 
