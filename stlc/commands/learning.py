@@ -180,16 +180,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         keep_plots=args.plots is not None,
         ablations=args.ablations,
     )
-    curves = [(row.pop("_curve", None), row.pop("_paths", None)) for row in result["rows"]]
-    text = [reproduce_report(result)]
+    rows = [{k: v for k, v in row.items() if not k.startswith("_")} for row in result["rows"]]
+    shown = {**result, "rows": rows}  # without the arrays kept for the figures
+    text = [reproduce_report(shown)]
     if args.ablations:
-        text += ["", ablation_report(result)]
-    emit(args, result, "\n".join(text))  # the results first: a figure that fails loses nothing
+        text += ["", ablation_report(shown)]
+    emit(args, shown, "\n".join(text))  # the results first: a figure that fails loses nothing
     if args.plots is not None:
         from stlc.experiments.plots import write_plots
 
-        for row, (curve, paths) in zip(result["rows"], curves, strict=True):
-            row["_curve"], row["_paths"] = curve, paths
         written = write_plots(result, Path(args.plots))
         print(f"plots: {', '.join(str(p) for p in written)}", file=sys.stderr)
     return 0

@@ -35,6 +35,9 @@ class Experiment:
     world: World
     formula: SpecFormula
     mdp: LearningMDP
+    reachable: int | None = None
+    """The product state: the states the optimum's forward pass reaches, when prepare counted
+    them (to scale the episodes); None when it did not need to."""
 
 
 def choose_learning(
@@ -68,19 +71,22 @@ def prepare(
     world, f = build_world(config), load_formula(config)
     rewards = (learning or chosen).rewards
     mdp = build_mdp(world, f, config.problem, config.delta, state, config.beta, rewards)
+    reachable = None
     if learning is None:
-        learning = scaled(chosen, mdp)
+        learning, reachable = scaled(chosen, mdp)
     mdp.steps(learning)  # refuse an episode length the state option cannot run, before training
-    return Experiment(config, state, name, learning, world, f, mdp)
+    return Experiment(config, state, name, learning, world, f, mdp, reachable)
 
 
-def scaled(learning: QLearningConfig, mdp: LearningMDP) -> QLearningConfig:
+def scaled(learning: QLearningConfig, mdp: LearningMDP) -> tuple[QLearningConfig, int | None]:
     """`learning` with its episodes raised to `episodes_per_state` per reachable product state
-    (stlc.learn.config), for the product state; otherwise `learning` itself."""
+    (stlc.learn.config), and that count; for other states `learning` itself and None."""
     if learning.episodes_per_state <= 0 or mdp.state != "product":
-        return learning
-    need = math.ceil(learning.episodes_per_state * reachable_states(mdp))
-    return replace(learning, episodes=max(learning.episodes, min(need, MAX_AUTO_EPISODES)))
+        return learning, None
+    reachable = reachable_states(mdp)
+    need = math.ceil(learning.episodes_per_state * reachable)
+    episodes = max(learning.episodes, min(need, MAX_AUTO_EPISODES))
+    return replace(learning, episodes=episodes), reachable
 
 
 @dataclass(frozen=True)
@@ -122,7 +128,11 @@ def train_plan(experiment: Experiment) -> TrainPlan:
         phi_windows=mdp.windows.count,
         histories=mdp.quotient.n_windows if mdp.quotient is not None else None,
         classes=mdp.quotient.n_classes if mdp.quotient is not None else None,
-        reachable_states=reachable_states(mdp) if product else None,
+        reachable_states=(
+            experiment.reachable
+            if experiment.reachable is not None or not product
+            else reachable_states(mdp)
+        ),
         max_table_states=learning.episodes * steps + 1,
         bytes_per_state=row_bytes(mdp.world.n_actions),
         curve_bytes=9 * learning.episodes,
