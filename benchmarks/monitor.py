@@ -40,8 +40,8 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 import stlc
+from stlc.monitor.online import Monitor, Verdicts
 from stlc.semantics.api import satisfied_signal
-from stlc.semantics.online import Monitor, Verdicts
 
 FORMULA = "G[0,100) (F[0,10) (x > 0.5) & y < 0.8)"
 HRZ = 109

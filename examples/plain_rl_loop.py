@@ -19,7 +19,7 @@ import numpy as np
 import stlc
 from stlc.compiler.plugin import write_plugin
 from stlc.compiler.reward import compile_reward
-from stlc.worlds.env import WorldEnv
+from stlc.gym.world_env import WorldEnv
 from stlc.worlds.grid import grid_world
 
 HERE = Path(__file__).resolve().parent

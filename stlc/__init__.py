@@ -6,6 +6,8 @@ from stlc.compiler.exact import compile_exact
 from stlc.compiler.plugin import load_plugin
 from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
+from stlc.monitor.csvfile import load_csv
+from stlc.monitor.online import Monitor, Verdicts
 from stlc.semantics.api import (
     delayed_robustness,
     delayed_robustness_signal,
@@ -16,8 +18,6 @@ from stlc.semantics.api import (
     temporal_robustness_signal,
 )
 from stlc.semantics.api import formula_hrz as hrz
-from stlc.semantics.online import Monitor, Verdicts
-from stlc.semantics.trace import load_csv
 from stlc.spec import Spec, SpecFormula, load_spec, loads_spec
 from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text

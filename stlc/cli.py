@@ -18,7 +18,7 @@ from stlc.commands.learning import add_eval, add_optimum, add_reproduce, add_tra
 from stlc.commands.monitor import add_monitor
 from stlc.commands.spec import add_check, add_compile
 from stlc.errors import StlcError
-from stlc.semantics.trace import parses_as_number
+from stlc.monitor.csvfile import parses_as_number
 
 
 class _Parser(argparse.ArgumentParser):

@@ -113,7 +113,7 @@ def test_every_module_is_under_the_line_limit() -> None:
 
 def test_a_kernel_cache_follows_the_files_compiled_into_it(tmp_path: Path) -> None:
     """numba checks a cached function against its own file only: editing a function it calls,
-    or a constant it reads, in another file must still reach it (stlc.learn.kernel_cache)."""
+    or a constant it reads, in another file must still reach it (stlc.kernel_cache)."""
     pkg = tmp_path / "pkg"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
@@ -128,7 +128,7 @@ def test_a_kernel_cache_follows_the_files_compiled_into_it(tmp_path: Path) -> No
             from numba import njit
 
             from pkg.callee import K, g
-            from stlc.learn.kernel_cache import drop_stale_caches
+            from stlc.kernel_cache import drop_stale_caches
 
 
             @njit(cache=True)

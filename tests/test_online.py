@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 import stlc
 from stlc import strategies as sst
 from stlc.errors import StlcError, TraceError
+from stlc.monitor.follow import follow
+from stlc.monitor.online import Monitor, Verdict, Verdicts
 from stlc.report import verdict_lines
 from stlc.semantics.api import (
     delayed_robustness_batch,
@@ -20,8 +22,6 @@ from stlc.semantics.api import (
     satisfied_signal,
     temporal_robustness_signal,
 )
-from stlc.semantics.online import Monitor, Verdict, Verdicts
-from stlc.semantics.stream import follow
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
 

@@ -74,7 +74,7 @@ def test_readme_rl_loop_runs_verbatim(tmp_path, monkeypatch):
     import sys
 
     from stlc.compiler.plugin import write_plugin
-    from stlc.worlds.env import WorldEnv
+    from stlc.gym.world_env import WorldEnv
     from stlc.worlds.grid import grid_world
 
     block = next(

@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import stlc
 from stlc.compiler.reward import compile_reward
 from stlc.errors import ConfigError
-from stlc.worlds.env import TauHistory, WorldEnv
+from stlc.gym.world_env import TauHistory, WorldEnv
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import COMPASS, PAPER_SLIP_PROBABILITY, no_slip, paper_slip, uniform_slip
 from stlc.worlds.world import world_from_graph

@@ -18,9 +18,9 @@ from stlc.errors import StlcError
 
 def _cmd_monitor(args: argparse.Namespace) -> int:
     from stlc.fileio import write_atomic
+    from stlc.monitor.csvfile import load_csv
     from stlc.report import json_text, monitor_report, sample_lines
     from stlc.semantics.measures import measure_signals, measures
-    from stlc.semantics.trace import load_csv
     from stlc.spec import load_spec
 
     _check_monitor_options(args)
@@ -32,7 +32,7 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     if args.all or args.plot:
         every = [measure_signals(f, trace, args.delta) for f in formulas]
         if args.plot:
-            from stlc.experiments.plots import monitor_plot
+            from stlc.monitor.plot import monitor_plot
 
             monitor_plot(args.plot, trace, every)
     if args.all:
@@ -68,8 +68,8 @@ def _check_monitor_options(args: argparse.Namespace) -> None:
 
 def _follow(args: argparse.Namespace, spec: Any) -> int:
     """`stlc monitor SPEC TRACE --follow`: online, each verdict printed as soon as it is final."""
+    from stlc.monitor.follow import follow
     from stlc.report import verdict_lines
-    from stlc.semantics.stream import follow
 
     formulas = {args.spec: spec.select(args.spec)} if args.spec else dict(spec.formulas)
 

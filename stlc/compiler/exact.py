@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.compiler.reward import Compiled, SpecLike, compiled_from
 from stlc.errors import StlcError
-from stlc.semantics.online import Monitor
+from stlc.monitor.online import Monitor
 from stlc.semantics.robustness import rho_signal, sat_signal
 
 EXACT_PROBLEMS = ("1", "2")

@@ -6,7 +6,7 @@
     stlc/PointPatrol-v0  PointEnv in [0, 4]^2 from (2.5, 2.5), the same spec and delta
 
 Each episode has T = hrz(Phi) - 1 actions (12 for reach, 13 for patrol), the length of the
-trace the formula reads. The grids are `stlc.worlds.env.WorldEnv` (observation: the node
+trace the formula reads. The grids are `stlc.gym.world_env.WorldEnv` (observation: the node
 index, a `Discrete`); every env puts its signals x and y in `info["labels"]`.
 `CASE_STUDIES[env_id]` gives the spec path, delta and the exact range of rho(phi) over the
 square that go with an env id; pass the range as `rho_bounds=` to `TemporalRobustReward`: the
@@ -24,8 +24,8 @@ import gymnasium as gym
 from stlc.bundled import specs_dir
 from stlc.errors import ArgumentError, ConfigError
 from stlc.gym.point import PointEnv
+from stlc.gym.world_env import WorldEnv
 from stlc.spec import SpecFormula, load_spec
-from stlc.worlds.env import WorldEnv
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import SlipModel
 

@@ -13,8 +13,8 @@ codes of all layers plus two layers of values; no (state, action, successor) tab
 import numpy as np
 from numba import njit
 
+from stlc.kernel_cache import drop_stale_caches
 from stlc.learn import kernel_layout as L
-from stlc.learn.kernel_cache import drop_stale_caches
 from stlc.learn.kernels import find, insert, rehash
 
 

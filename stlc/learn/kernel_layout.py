@@ -3,7 +3,7 @@ integer array `ip` and the float array `fp` that carry a row's parameters into e
 
 stlc.learn.mdp fills the arrays (`LearningMDP.parameters`); the kernels read them by these
 names. numba compiles the names in as constants, so a change here must reach the kernels'
-cache (stlc.learn.kernel_cache).
+cache (stlc.kernel_cache).
 """
 
 # learner state kinds

@@ -22,8 +22,8 @@ and V + 1 for +inf).
 import numpy as np
 from numba import njit
 
+from stlc.kernel_cache import drop_stale_caches
 from stlc.learn import kernel_layout as L
-from stlc.learn.kernel_cache import drop_stale_caches
 
 # ---------------------------------------------------------------- hash table of learner states
 

@@ -8,8 +8,8 @@ parameters' slots are stlc.learn.kernel_layout's.
 import numpy as np
 from numba import njit
 
+from stlc.kernel_cache import drop_stale_caches
 from stlc.learn import kernel_layout as L
-from stlc.learn.kernel_cache import drop_stale_caches
 from stlc.learn.kernels import _choose, _initial, _key, _masks, insert
 from stlc.worlds.world import sample_successor
 

@@ -15,10 +15,10 @@ import numpy as np
 
 from stlc.errors import SpecWarning
 from stlc.limits import size_text
+from stlc.monitor.verdicts import Verdicts
 from stlc.report.tables import ablation_report as ablation_report  # re-exported
 from stlc.report.tables import reproduce_report as reproduce_report  # re-exported
 from stlc.semantics.measures import Measures, MeasureSignals
-from stlc.semantics.verdicts import Verdicts
 from stlc.spec import Spec, SpecFormula
 from stlc.syntax.printer import to_text
 

@@ -1,4 +1,4 @@
-"""Traces: every form a user holds one in, validated into one mapping of columns; CSV loading.
+"""Traces: every form a user holds one in, validated into one mapping of columns.
 
 `as_trace` is the one place a trace is read: a mapping of signal name to samples (lists, arrays,
 pandas Series), a data frame, a structured numpy array, or a 2-D array with `signals=[names]`
@@ -9,18 +9,13 @@ rollouts in one vectorised call.
 
 from __future__ import annotations
 
-import csv
-import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, TextIO
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import ArgumentError, TraceError, did_you_mean
-from stlc.limits import MAX_TRACE_BYTES
 from stlc.semantics.forms import (
     TraceLike,
     check_finite,
@@ -29,7 +24,7 @@ from stlc.semantics.forms import (
     numeric,
 )
 
-__all__ = ["TraceLike", "as_trace", "load_csv"]
+__all__ = ["TraceLike", "as_trace", "signal_names"]
 
 TIME_COLUMNS = ("time", "t", "timestamp")
 
@@ -97,147 +92,9 @@ def require_signals(trace: Mapping[str, Any], names: tuple[str, ...] | list[str]
             )
 
 
-#: The longest line of a CSV trace.
-MAX_LINE = 1 << 20
 
 
-def bounded_lines(fh: TextIO, source: str) -> Iterator[str]:
-    """The lines of a text stream, refusing a line longer than MAX_LINE (a device such as
-    /dev/zero has no line end) and input beyond MAX_TRACE_BYTES."""
-    total = 0
-    number = 0
-    while True:
-        line = fh.readline(MAX_LINE + 1)
-        if not line:
-            return
-        number += 1
-        if len(line) > MAX_LINE:
-            raise TraceError(f"{source}:{number}: the line is longer than {MAX_LINE} characters")
-        total += len(line)
-        if total > MAX_TRACE_BYTES:
-            raise TraceError(
-                f"{source}: more than {MAX_TRACE_BYTES} characters of CSV; stlc reads traces up "
-                "to that size",
-                hint="split the trace, or follow it with `stlc monitor SPEC - --follow`",
-            )
-        yield line
-
-
-def csv_rows(lines: Iterable[str], source: str) -> Iterator[tuple[int, list[str]]]:
-    """The non-blank rows of CSV text as (line number, cells); CSV syntax errors are
-    TraceErrors naming the line."""
-    if hasattr(lines, "readline"):
-        lines = bounded_lines(lines, source)  # type: ignore[arg-type]
-    reader = csv.reader(lines, strict=True)
-    while True:
-        try:
-            cells = next(reader)
-        except StopIteration:
-            return
-        except csv.Error as exc:
-            raise TraceError(f"{source}:{reader.line_num}: malformed CSV: {exc}") from None
-        if any(cell.strip() for cell in cells):
-            yield reader.line_num, cells
-
-
-@dataclass(frozen=True)
-class Header:
-    """The columns of a CSV trace: their names, and which are kept as signals."""
-
-    names: tuple[str, ...]
-    keep: tuple[int, ...]  # indices of the signal columns (a time column is dropped)
-
-    @classmethod
-    def parse(cls, cells: list[str], source: str, line: int, signals: Iterable[str]) -> Header:
-        """Validate a header row. A column named time, t or timestamp is a time column, and
-        dropped, unless one of `signals` (the names the formulas read) has that name."""
-        names = tuple(_clean(h) for h in cells)
-        if len(set(names)) != len(names):
-            raise TraceError(f"{source}:{line}: duplicate column names in the header {names}")
-        for h in names:
-            if not h:
-                raise TraceError(f"{source}:{line}: the header has an empty column name")
-            if parses_as_number(h):
-                raise TraceError(
-                    f"{source}:{line}: expected a header row of signal names, found the number "
-                    f"{h!r}"
-                )
-        used = set(signals)
-        keep = tuple(j for j, h in enumerate(names) if h in used or h.lower() not in TIME_COLUMNS)
-        return cls(names, keep)
-
-    def values(self, cells: list[str], source: str, line: int) -> list[float]:
-        """The signal columns of a data row as floats, every one checked."""
-        if len(cells) != len(self.names):
-            n = len(self.names)
-            raise TraceError(f"{source}:{line}: expected {n} values, got {len(cells)}")
-        out = []
-        for j in self.keep:
-            cell = cells[j]
-            try:
-                value = float(cell)
-            except ValueError:
-                raise TraceError(
-                    f"{source}:{line}: column '{self.names[j]}' is not a number: {_clean(cell)!r}"
-                ) from None
-            if not math.isfinite(value):
-                raise TraceError(
-                    f"{source}:{line}: column '{self.names[j]}' is {_clean(cell)} (NaN or infinite)"
-                )
-            out.append(value)
-        return out
-
-
-def _clean(text: str) -> str:
-    return text.strip()
-
-
-def parses_as_number(text: str) -> bool:
-    """Whether `float` reads `text` as a number (inf and nan included): a CSV header cell that
-    is data, a command-line token that is a negative value."""
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def load_csv(path: str | Path, signals: Iterable[str] = ()) -> dict[str, NDArray[np.float64]]:
-    """A trace from a CSV file with a header row. A column named time, t or timestamp is
-    dropped, unless one of `signals` (the names the formulas read) has that name."""
-    if not isinstance(path, str | Path):
-        raise TraceError(f"a trace path must be a str or Path, got {type(path).__name__}")
-    names = _names(signals)
-    p = Path(path)
-    try:
-        with p.open(newline="", encoding="utf-8") as fh:
-            rows = csv_rows(fh, str(p))
-            first = next(rows, None)
-            if first is None:
-                raise TraceError(
-                    f"{p}: the trace file is empty (expected a header row of signal names)"
-                )
-            header = Header.parse(first[1], str(p), first[0], names)
-            blocks, block = [], []
-            for line, cells in rows:  # parsed into float blocks, never a list of all rows
-                block.append(header.values(cells, str(p), line))
-                if len(block) == _BLOCK_ROWS:
-                    blocks.append(np.array(block, dtype=np.float64))
-                    block = []
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise TraceError(f"cannot read trace {p}: {reason}") from None
-    blocks.append(np.array(block, dtype=np.float64).reshape(len(block), len(header.keep)))
-    array = np.concatenate(blocks)
-    if array.shape[0] == 0:
-        raise TraceError(f"{p}: the trace has a header but no samples")
-    return {header.names[j]: array[:, i].copy() for i, j in enumerate(header.keep)}
-
-
-_BLOCK_ROWS = 1 << 16
-
-
-def _names(signals: object) -> tuple[str, ...]:
+def signal_names(signals: object) -> tuple[str, ...]:
     """`signals` as a tuple, if it is a collection of signal names (a lone str is not)."""
     if isinstance(signals, str | bytes) or not isinstance(signals, Iterable):
         raise ArgumentError(

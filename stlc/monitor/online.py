@@ -1,7 +1,7 @@
 """Online monitoring: verdicts as samples arrive, equal to the offline semantics, in O(hrz) memory.
 
 This module owns the monitor's interface (`Monitor`, `Verdicts`) and its input validation; the
-incremental algorithms are in `stlc.semantics.engine`, the compiled formula in `program`.
+incremental algorithms are in `stlc.monitor.engine`, the compiled formula in `program`.
 
     monitor = Monitor("G[0,100) (F[0,10) (x > 0.5) & y < 0.8)", delta=2)
     for sample in stream:
@@ -42,16 +42,16 @@ import numpy as np
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
 from stlc.limits import check_memory
+from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
-from stlc.semantics.verdicts import COLUMNS, Verdict, Verdicts
 from stlc.spec import check_delta
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:
-    from stlc.semantics.program import Program
+    from stlc.monitor.program import Program
 
 __all__ = ["Monitor", "Verdict", "Verdicts"]
 
@@ -81,7 +81,7 @@ class Monitor:
 
     def __init__(self, formula: FormulaLike, delta: int | None = None) -> None:
         try:  # numba: imported with the first monitor, not with stlc
-            from stlc.semantics import engine, program
+            from stlc.monitor import engine, program
         except ImportError as exc:
             raise StlcError(f"the online monitor needs numba ({exc}): pip install numba") from None
 
@@ -200,7 +200,7 @@ class Monitor:
     def _error(self, row: Array) -> TraceError:
         """The error the last run stopped at; `row` is the rejected sample, whose index is
         the number of samples accepted before it."""
-        from stlc.semantics.engine import NOT_FINITE
+        from stlc.monitor.engine import NOT_FINITE
 
         code, arg = int(self._ints[self._status[0]]), int(self._ints[self._status[2]])
         if code == NOT_FINITE:

@@ -2,7 +2,7 @@
 
 This module owns the streaming format behind `stlc monitor SPEC - --follow [--json]`. The input
 is CSV with a header row first, read row by row as it arrives. The columns follow the offline
-loader (`stlc.semantics.trace`): every column must hold finite numbers, except a column named
+loader (`stlc.monitor.csvfile`): every column must hold finite numbers, except a column named
 time, t or timestamp, which is ignored unless a formula reads a signal of that name. Each
 verdict is handed to a writer the moment it is final (sample t + hrz - 1 read), per formula and
 sample (stlc.report renders them as text or JSON lines). At the end of the input every
@@ -15,9 +15,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping
 
 from stlc.errors import StlcError, TraceError, did_you_mean
+from stlc.monitor.csvfile import Header, csv_rows
+from stlc.monitor.online import Monitor, Verdicts
 from stlc.semantics.api import FormulaLike
-from stlc.semantics.online import Monitor, Verdicts
-from stlc.semantics.trace import Header, csv_rows
 
 #: Receives each formula's newly final verdicts: write(name, verdicts).
 Writer = Callable[[str, Verdicts], None]

@@ -1,7 +1,7 @@
 """The online monitor's program: a formula compiled into the flat arrays the engine runs.
 
 This module owns the translation of an expanded formula into integers and floats, and the
-layout of the monitor's state in them; `stlc.semantics.engine` owns what one step does.
+layout of the monitor's state in them; `stlc.monitor.engine` owns what one step does.
 
 Time. The engine counts *steps* e = 0, 1, 2, ...: the monitor first feeds `pre` copies of the
 first sample (the hold padding before the start that theta- and rho_delta read), so step e is
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.semantics import engine as E
+from stlc.monitor import engine as E
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import to_text

@@ -1,0 +1,1 @@
+"""The online monitor: the compiled engine, the Monitor, CSV traces, --follow and the plot."""
