@@ -39,7 +39,7 @@ import stlc
 from stlc.compiler.reward import compile_reward
 from stlc.learn.evaluate import exact_value, trajectory_metrics
 from stlc.learn.evaluate import rollouts as rollouts_of
-from stlc.learn.mdp import build_mdp
+from stlc.mdp.tables import build_mdp
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import train
 from stlc.worlds.grid import STEPS, grid_world

@@ -14,7 +14,7 @@ import networkx as nx
 
 import stlc
 from stlc.learn.evaluate import evaluate
-from stlc.learn.mdp import build_mdp
+from stlc.mdp.tables import build_mdp
 from stlc.learn.optimum import optimum
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import train

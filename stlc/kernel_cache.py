@@ -2,7 +2,7 @@
 
 numba's `cache=True` checks a cached function against its own file only (its modification time
 and size). A kernel compiles in more than its own file: the njit functions it calls from other
-modules (inlined or linked) and the module-level constants it reads (stlc.learn.kernel_layout's
+modules (inlined or linked) and the module-level constants it reads (stlc.mdp.layout's
 slots). Edit one of those files and numba would go on loading the old machine code. So each
 kernel module ends with `drop_stale_caches(__name__)`: a cached function whose index file is
 older than any file compiled into it has its cache emptied, and numba compiles it afresh on its

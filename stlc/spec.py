@@ -59,6 +59,13 @@ class SpecFormula:
             raise self.fragment_issue or FragmentError(f"'{self.name}' is not F[0,H) or G[0,H)")
         return self.fragment
 
+    def exact_fragment(self) -> Fragment:
+        """The fragment the exact objectives read: its own, or G[0,1) Phi (= Phi) for any
+        other bounded Phi (the step rewards of Problems 1A and 2A need the real fragment)."""
+        if self.fragment is not None:
+            return self.fragment
+        return Fragment("G", 1, self.formula, self.expanded, self.hrz)
+
     def tau(self, delta: int) -> int:
         return self.require_fragment().tau(delta)
 
@@ -363,7 +370,10 @@ class _Checker:
             message = f"until cannot be the outer operator; {accepted}"
         else:
             message = f"found '{_operator(top)}' at the top; {accepted}"
-        return FragmentError(message, self.locate(top.span))
+        hint = (
+            'the exact product state takes any bounded formula: state = "product", `stlc optimum`'
+        )
+        return FragmentError(message, self.locate(top.span), hint=hint)
 
     def unused_warnings(self, formulas: Mapping[str, SpecFormula]) -> None:
         used_preds = {p for f in formulas.values() for p in f.predicates}

@@ -252,7 +252,7 @@ def test_long_horizons_are_refused_before_any_table_is_built(capsys, tmp_path, m
     def never(*args, **kwargs):
         raise AssertionError("built an MDP for a horizon that is refused")
 
-    monkeypatch.setattr("stlc.learn.mdp.build_mdp", never)
+    monkeypatch.setattr("stlc.mdp.tables.build_mdp", never)
     monkeypatch.setattr("stlc.experiments.run.build_mdp", never)
     for argv in (["optimum", long], ["train", long, "--out", tmp_path / "r"], ["optimum", delta]):
         code, _, err = run(capsys, *argv)
@@ -606,7 +606,7 @@ def test_a_monitor_s_delay_state_is_estimated_first(monkeypatch):
 
 def test_a_product_state_that_does_not_fit_is_refused(capsys, tmp_path):
     """M_0..M_delta as digits of an int64 code: an exact integer test, never a float overflow."""
-    from stlc.learn.mdp import _product_fits
+    from stlc.mdp.tables import _product_fits
 
     assert _product_fits(2, 61) and not _product_fits(2, 62)
     assert _product_fits(3, 39) and not _product_fits(3, 40)  # 3**39 < 2**62 < 3**40
@@ -621,9 +621,9 @@ def test_evaluation_rollouts_are_estimated_by_the_one_estimate(monkeypatch):
     from dataclasses import replace
 
     from stlc.learn.evaluate import rollouts
-    from stlc.learn.mdp import build_mdp
     from stlc.learn.protocols import PROTOCOLS
     from stlc.learn.qlearning import train
+    from stlc.mdp.tables import build_mdp
     from stlc.worlds.grid import grid_world
 
     mdp = build_mdp(

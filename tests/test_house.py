@@ -98,7 +98,7 @@ def long_modules() -> dict[str, int]:
 
 def test_the_graph_sees_imports_at_every_level() -> None:
     graph = import_graph()
-    assert "stlc.learn.kernel_layout" in graph["stlc.learn.mdp"]
+    assert "stlc.mdp.layout" in graph["stlc.mdp.tables"]
     assert "stlc.learn.kernels" in graph["stlc.learn.train_kernel"]
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 

@@ -19,11 +19,11 @@ from stlc.fileio import LOCK_NAME
 from stlc.learn.checkpoint import load_checkpoint, read_meta
 from stlc.learn.config import QLearningConfig
 from stlc.learn.evaluate import evaluate, exact_value, rollouts
-from stlc.learn.mdp import build_mdp
 from stlc.learn.optimum import optimum, optimum_value
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import train
-from stlc.learn.windows import digits, encode, phi_windows
+from stlc.mdp.tables import build_mdp
+from stlc.mdp.windows import digits, encode, phi_windows
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import no_slip, uniform_slip
 from tests.reference import delayed
@@ -98,7 +98,8 @@ def test_the_window_quotient_moves_like_the_windows(problem):
     mdp = build_mdp(world, f, problem, 2, "product")
     q = mdp.quotient
     assert q.n_classes < q.n_windows / 8  # it merges: 5173 windows of 4 nodes
-    h, w = mdp.hrz_inner, mdp.windows
+    h = mdp.hrz_inner
+    w = phi_windows(world, mdp.inner, mdp.objective.signals, h, problem == "1A")
     rng = np.random.default_rng(0)
     bits = q.code_bits - (q.n_classes - 1).bit_length()
     for _ in range(200):
@@ -121,7 +122,7 @@ def test_dp_over_classes_equals_dp_over_raw_windows(monkeypatch):
         "pred B := 3 < x < 4 & 0 < y < 1\nspec d := F[0,6) (A & F[0,3) B)\n"
     )["d"]
     merged = [optimum_value(world, f, p, 1) for p in ("1", "2")]
-    import stlc.learn.quotient as Q
+    import stlc.mdp.quotient as Q
 
     monkeypatch.setattr(Q, "_refine", lambda node, mids, nxt: np.arange(len(node)))
     raw = [optimum_value(world, f, p, 1) for p in ("1", "2")]

@@ -63,5 +63,8 @@ def test_the_plan_of_every_state_option_is_known_before_training():
     config = load_config(DELIVER)
     for state in ("tau", "tau+time", "product"):
         plan = train_plan(prepare(config, state=state))
-        assert plan.bytes_per_state == 133 and plan.phi_windows == 32353
+        # the tau states enumerate phi's windows; the product state builds phi's window
+        # machine instead: 7542 (machine state, node) pairs, never the 32353 windows
+        assert plan.bytes_per_state == 133
+        assert plan.phi_windows == (7542 if state == "product" else 32353)
         assert (plan.classes is None) == (state != "product")

@@ -85,7 +85,7 @@ def compile_exact(
     """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
     if problem not in EXACT_PROBLEMS:
         raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
-    return ExactObjective(problem=problem, **compiled_from(spec, delta, name)[1])
+    return ExactObjective(problem=problem, **compiled_from(spec, delta, name, exact=True)[1])
 
 
 class ProductTracker:

@@ -246,12 +246,13 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
 
 
 def compiled_from(
-    spec: SpecLike, delta: int, name: str | None
+    spec: SpecLike, delta: int, name: str | None, exact: bool = False
 ) -> tuple[SpecFormula, dict[str, Any]]:
     """The formula, and the fields every object compiled from it holds: its name, text,
-    fragment (refused with a located error outside F[0,H) / G[0,H)), delta and signals."""
+    fragment (refused with a located error outside F[0,H) / G[0,H), unless `exact`: the exact
+    objectives take any bounded formula as G[0,1) Phi), delta and signals."""
     f = spec_formula(spec, name)
-    fragment = f.require_fragment()
+    fragment = f.exact_fragment() if exact else f.require_fragment()
     fragment.tau(delta)  # validates delta
     common = {
         "name": f.name,

@@ -242,5 +242,5 @@ def load_formula(config: ExperimentConfig) -> SpecFormula:
     """The config's formula, in the fragment and with episodes stlc can run: the horizon is
     checked here, before any table is built for it."""
     f = load_spec(config.spec_path).select(config.spec_name)
-    check_steps(f"'{f.name}'", f.require_fragment().last)
+    check_steps(f"'{f.name}'", f.exact_fragment().last)
     return f

@@ -14,10 +14,10 @@ from stlc.experiments.config import ExperimentConfig, build_world, default_proto
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
 from stlc.learn.evaluate import Evaluation, evaluate
-from stlc.learn.mdp import LearningMDP, build_mdp
 from stlc.learn.optimum import reachable_states
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import TrainResult, check_curve, row_bytes, train
+from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
 
@@ -125,7 +125,7 @@ def train_plan(experiment: Experiment) -> TrainPlan:
         protocol=experiment.protocol,
         episodes=learning.episodes,
         steps=steps,
-        phi_windows=mdp.windows.count,
+        phi_windows=mdp.quotient.n_windows if mdp.quotient is not None else mdp.windows.count,
         histories=mdp.quotient.n_windows if mdp.quotient is not None else None,
         classes=mdp.quotient.n_classes if mdp.quotient is not None else None,
         reachable_states=(

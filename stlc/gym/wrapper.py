@@ -11,7 +11,7 @@ tau-window of the last samples (padded with s0 at reset, as the paper does) and 
     problem="rho-dense"   rho(phi) of the newest h samples, every step
     objective="exact"     (observe="product") Problem 1's [theta-(Phi) >= delta] (for 1A) or
                           Problem 2's rho_delta(Phi) (for 2A) on the last step, plus the
-                          potential-based shaping gamma * P(s') - P(s) of `stlc.learn.mdp`
+                          potential-based shaping gamma * P(s') - P(s) of `stlc.mdp.tables`
 
 Episodes end after T steps (`horizon=` overrides), reported as `terminated` by default: the
 task is over and its return is complete, so a learner must not bootstrap past it (SB3 does on

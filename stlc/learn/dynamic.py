@@ -2,7 +2,7 @@
 
 The product state after sample k is (the class of the last max(h - 1, 1) nodes in the minimal
 machine of phi's windows, M_0..M_delta), coded as the learner's kernels code it
-(stlc.learn.kernels, stlc.learn.quotient). Only what is reachable from the start is built:
+(stlc.learn.kernels, stlc.mdp.quotient). Only what is reachable from the start is built:
 a forward pass finds each layer's distinct states (a compact table of two int64 codes per
 state, nothing else), and a backward pass computes the optimal values from the last layer down,
 recomputing each successor and looking it up in the next layer's hash. A state whose objective
@@ -14,8 +14,8 @@ import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn import kernel_layout as L
 from stlc.learn.kernels import find, insert, rehash
+from stlc.mdp import layout as L
 
 
 @njit(cache=True)
@@ -29,7 +29,7 @@ def _decode(code, m, radix):
 def _successor(ip, moves, act, c, m, k, node, out):
     """The state after moving from class code c to `node` at sample k: returns (class code,
     M code, min_d M_d); M in `out`. `moves` is the window quotient's (trans, tmids, position)
-    (stlc.learn.quotient)."""
+    (stlc.mdp.quotient)."""
     trans, tmids, position = moves
     bits = ip[L.BITS]
     ci, j = c >> bits, position[c & ((1 << bits) - 1), node]

@@ -3,15 +3,15 @@ exact expected objective under the known transition model (the drivers around th
 stlc.learn.evaluate).
 
 The learner state, its hash table and the choice of action are stlc.learn.kernels'; the
-parameters' slots are stlc.learn.kernel_layout's.
+parameters' slots are stlc.mdp.layout's.
 """
 
 import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn import kernel_layout as L
 from stlc.learn.kernels import _choose, _initial, _key, _masks, _slot, find
+from stlc.mdp import layout as L
 from stlc.worlds.world import sample_successor
 
 
@@ -29,7 +29,7 @@ def _advance(ip, lookup, act, w, k, node, m, recent, with_m, with_recent):
     """The state after the world moves to `node` at sample k (>= 1): returns the new code;
     M (`with_m`) and the recent window ids (`with_recent`) are updated in place. `lookup` is
     (hcodes, hid, trans, tmids, position): phi's ids by window code, and the window quotient
-    (stlc.learn.quotient) that the product state moves through instead of windows.
+    (stlc.mdp.quotient) that the product state moves through instead of windows.
 
     Under G the objective is min_d M_d, the minimum over every window that counts for some
     delay, so that running minimum is a sufficient statistic: every M_d that has started holds

@@ -28,9 +28,9 @@ from stlc._arrays import Array, IntArray
 from stlc.errors import StlcError
 from stlc.learn import eval_kernel as K
 from stlc.learn.config import QLearningConfig
-from stlc.learn.mdp import LearningMDP
 from stlc.learn.qlearning import QTable
 from stlc.limits import check_rollouts, memory_limit
+from stlc.mdp.tables import LearningMDP
 from stlc.semantics.api import (
     delayed_robustness_batch,
     robustness_batch,
@@ -135,7 +135,7 @@ def exact_states_limit(mdp: LearningMDP) -> int:
 def trajectory_metrics(world: World, f: SpecFormula, delta: int, paths: IntArray) -> Metrics:
     """The paper's metrics of trajectories given as world nodes, shape (n, hrz(Phi))."""
     trace = world.trace(paths)
-    cap = f.hrz - 1 + f.require_fragment().hrz_inner
+    cap = f.hrz - 1 + f.exact_fragment().hrz_inner
     theta = temporal_robustness_batch(f, trace)
     theta_capped = np.sign(theta) * np.minimum(np.abs(theta), cap)
     first = temporal_robustness_batch(f, trace, variant="first_change", max_shift=cap)

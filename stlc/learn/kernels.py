@@ -14,7 +14,7 @@ its moves, and the choice of an action. Everything is compiled with numba
   numbered in insertion order: a state gets a row the first time it is queried, as the authors'
   `quiryQ` adds a key to their dictionary, so the table holds only the states that were seen.
 
-Integer parameters travel in one array `ip`, floats in `fp` (slots in stlc.learn.kernel_layout);
+Integer parameters travel in one array `ip`, floats in `fp` (slots in stlc.mdp.layout);
 the state's full description is (k, window w of W nodes, M as "mids" = id + 1 with 0 for -inf
 and V + 1 for +inf).
 """
@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn import kernel_layout as L
+from stlc.mdp import layout as L
 
 # ---------------------------------------------------------------- hash table of learner states
 

@@ -24,10 +24,10 @@ from tqdm import tqdm
 from stlc._arrays import IntArray
 from stlc.errors import StlcError
 from stlc.learn import dynamic as D
-from stlc.learn import kernel_layout as L
 from stlc.learn.config import QLearningConfig
-from stlc.learn.mdp import LearningMDP, build_mdp
 from stlc.limits import memory_limit
+from stlc.mdp import layout as L
+from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
 
@@ -188,7 +188,7 @@ def plan_of(mdp: LearningMDP, layers: list[IntArray], name: str) -> Plan:
     return Plan(
         name=name,
         world_nodes=mdp.world.n_nodes,
-        phi_windows=int(mdp.windows.codes.shape[0]),
+        phi_windows=mdp.quotient.n_windows if mdp.quotient is not None else mdp.windows.count,
         phi_values=int(mdp.windows.values.shape[0]),
         horizon=mdp.last,
         delays=mdp.delta + 1,

@@ -30,7 +30,7 @@ a floor of it; each episode's updates applied from its end back to its start, so
 reward reaches the first state at once; optimistic initial values, so that the greedy choices
 themselves try what has not been tried: a product state's Q starts at the terminal reward of its
 best case (the best value of phi's windows reachable in the graph from it,
-stlc.learn.quotient.best_case; no probability is read), which finds a sparse terminal reward
+stlc.mdp.quotient.best_case; no probability is read), which finds a sparse terminal reward
 that undirected exploration misses (on a 5 x 5 delivery task, 200 000 uniformly exploring
 episodes never once satisfied the spec); and a constant epsilon = 0.1, which corrects estimates
 that noise pushed below the others (with epsilon = 0 optimism alone locks such actions out:

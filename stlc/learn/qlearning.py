@@ -23,9 +23,9 @@ from stlc._arrays import Array, IntArray
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
 from stlc.learn.kernels import rehash
-from stlc.learn.mdp import LearningMDP
 from stlc.learn.train_kernel import train_episodes
 from stlc.limits import check_memory
+from stlc.mdp.tables import LearningMDP
 from stlc.semantics.api import satisfied_batch
 
 Visits = NDArray[np.float32]

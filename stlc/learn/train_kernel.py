@@ -2,15 +2,15 @@
 updating its Q table in place (the readable driver around them is stlc.learn.qlearning).
 
 The learner state, its hash table and the choice of action are stlc.learn.kernels'; the
-parameters' slots are stlc.learn.kernel_layout's.
+parameters' slots are stlc.mdp.layout's.
 """
 
 import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn import kernel_layout as L
 from stlc.learn.kernels import _choose, _initial, _key, _masks, insert
+from stlc.mdp import layout as L
 from stlc.worlds.world import sample_successor
 
 
@@ -28,7 +28,7 @@ def _potential(ip, potential, m, k):
 def _prior(ahead, k, ci, m, maximum, identity, terminal_by_mid):
     """The optimistic prior of a product state: the terminal reward at the best case of its
     objective, min_d max(M_d, best) under F, min(min_d M_d, best) under G (see
-    stlc.learn.quotient.best_case)."""
+    stlc.mdp.quotient.best_case)."""
     b = ahead[k, ci]
     bound = identity
     for d in range(m.shape[0]):

@@ -311,9 +311,11 @@ def optimum_report(config: ExperimentConfig, best: Optimum) -> tuple[dict[str, A
 
 def train_plan_text(p: TrainPlan) -> str:
     """`stlc train`'s plan: what it builds and runs, before it starts."""
+    # the tau states enumerate phi's windows; the product state builds phi's window machine
+    read = "(state, node) pairs of phi's machine" if p.classes is not None else "windows of phi"
     head = (
         f"{p.label}: state '{p.state}', protocol '{p.protocol}', {p.episodes} episodes of "
-        f"{p.steps} steps, {p.phi_windows} windows of phi"
+        f"{p.steps} steps, {p.phi_windows} {read}"
     )
     if p.reachable_states is not None:
         head += f", {p.histories} histories in {p.classes} classes"
@@ -334,7 +336,8 @@ def train_plan_text(p: TrainPlan) -> str:
 def plan_text(p: Plan) -> str:
     """One line: a dynamic program's sizes and memory."""
     return (
-        f"{p.name}: {p.world_nodes} world nodes, {p.phi_windows} windows of phi "
+        f"{p.name}: {p.world_nodes} world nodes, {p.phi_windows} (state, node) pairs of phi's "
+        "machine "
         f"with {p.phi_values} distinct values, {p.horizon} steps, {p.delays} "
         f"delay{'s' if p.delays != 1 else ''}: {p.states} product states "
         f"(widest layer {max(p.layer_states)}), "

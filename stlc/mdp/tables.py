@@ -2,14 +2,14 @@
 
 Nothing here enumerates the learner's states. The kernels (stlc.learn.kernels) move through
 integer window codes and look phi's value up in the table of the world's reachable windows of
-h = hrz(phi) nodes (stlc.learn.windows); a learner state gets a row when it is first seen.
+h = hrz(phi) nodes (stlc.mdp.windows); a learner state gets a row when it is first seen.
 
 - `tau`: the paper's tau-MDP, the last tau = h + delta nodes and no time index. Entering a state
   pays the step reward of Problem 1A or 2A on it: a function of the smallest of phi's values on
   its delta + 1 sub-windows, either the authors' constants or the normalised paper definitions.
 - `tau+time`: the step k with the same window; the last layer is terminal.
 - `product`: (k, the class of the last max(h - 1, 1) nodes, M_0..M_delta), the classes those of
-  the minimal machine of phi's windows (stlc.learn.quotient), with the exact objective of Problem 1
+  the minimal machine of phi's windows (stlc.mdp.quotient), with the exact objective of Problem 1
   (for 1A rows) or 2 (for 2A rows) as a sparse terminal reward, plus potential-based shaping
   gamma Phi(s') - Phi(s) (Ng, Harada & Russell 1999) with Phi the mean over d of M_d clipped to
   the range of phi's values and Phi = 0 in the last layer: along any episode the shaping terms
@@ -29,12 +29,13 @@ from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
-from stlc.learn import kernel_layout as K
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
-from stlc.learn.quotient import WindowQuotient, best_case, minimise
-from stlc.learn.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.limits import check_steps
+from stlc.mdp import layout as K
+from stlc.mdp.machine import formula_machine
+from stlc.mdp.quotient import WindowQuotient, best_case
+from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
 
@@ -108,11 +109,13 @@ class LearningMDP(FragmentView):
                 bits * self.window,
                 _repeat(self.world.start, self.window, bits),
             )
-        ip[K.START_MID] = 1 + int(
-            self.windows.ids[
-                np.searchsorted(self.windows.codes, _repeat(self.world.start, self.hrz_inner, bits))
-            ]
-        )
+        if self.quotient is not None:
+            ip[K.START_MID] = self.quotient.start_mid
+        else:
+            start_h = _repeat(self.world.start, self.hrz_inner, bits)
+            ip[K.START_MID] = 1 + int(
+                self.windows.ids[np.searchsorted(self.windows.codes, start_h)]
+            )
         alpha_decay, eps_decay = config.decays()
         fp = np.zeros(K.N_FP)
         fp[K.GAMMA] = config.gamma
@@ -188,11 +191,19 @@ def build_mdp(
             f"the world labels {list(world.signals)} but the formula reads {missing}",
             hint="label every node with the signals the spec uses",
         )
+    if state != "product":
+        f.require_fragment()  # the tau states' step rewards need F[0,H) phi / G[0,H) phi
     objective = compile_exact(f, EXACT_OF[problem], delta)
     h = objective.hrz_inner
     window = h + delta if state != "product" else max(h - 1, 1)
-    windows = phi_windows(world, objective.inner, objective.signals, h, problem == "1A")
-    quotient = minimise(world, windows) if state == "product" else None
+    quotient = None
+    if state == "product":  # phi's minimal window machine, built from phi: no window enumerated
+        machine = formula_machine(world, objective.inner, problem == "1A")
+        quotient = machine.quotient
+        empty = np.zeros(0, dtype=np.int64)
+        windows = PhiWindows(length=h, codes=empty, ids=empty, values=machine.values)
+    else:
+        windows = phi_windows(world, objective.inner, objective.signals, h, problem == "1A")
     _check_codes(world.n_nodes, window, objective.last, state, quotient)
     values = windows.values
     if not _product_fits(values.shape[0] + 2, delta + 1):
@@ -249,6 +260,8 @@ DENSE_LOOKUP = 1 << 22
 
 
 def _lookup(windows: PhiWindows) -> tuple[IntArray, IntArray]:
+    if windows.count == 0:  # the product state reads the window machine instead
+        return windows.codes, windows.ids
     space = int(windows.codes[-1]) + 1
     if space > DENSE_LOOKUP:
         return windows.codes, windows.ids
@@ -307,9 +320,10 @@ def _product_fits(base: int, digits: int) -> bool:
 def _check_codes(
     n_nodes: int, window: int, last: int, state: str, quotient: WindowQuotient | None
 ) -> None:
-    bits = code_bits(n_nodes, window, "learner windows")
     if quotient is not None:
         bits = quotient.code_bits
+    else:
+        bits = code_bits(n_nodes, window, "learner windows")
     if state != "tau" and bits + last.bit_length() > MAX_BITS:
         raise ConfigError(
             f"the time-indexed states of {window} nodes over {n_nodes} world nodes and "

@@ -1,7 +1,7 @@
 """The layout of the compiled kernels' parameters: the learner state kinds and the slots of the
 integer array `ip` and the float array `fp` that carry a row's parameters into every kernel.
 
-stlc.learn.mdp fills the arrays (`LearningMDP.parameters`); the kernels read them by these
+stlc.mdp.tables fills the arrays (`LearningMDP.parameters`); the kernels read them by these
 names. numba compiles the names in as constants, so a change here must reach the kernels'
 cache (stlc.kernel_cache).
 """

@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import IntArray
-from stlc.learn.windows import PhiWindows, neighbours, node_bits
 from stlc.limits import check_memory
+from stlc.mdp.windows import PhiWindows, neighbours, node_bits
 from stlc.worlds.world import World
 
 
@@ -50,7 +50,9 @@ class WindowQuotient:
 
 
 def minimise(world: World, windows: PhiWindows) -> WindowQuotient:
-    """The classes of the reachable windows of max(h - 1, 1) nodes, h = windows.length."""
+    """The classes of the reachable windows of max(h - 1, 1) nodes, h = windows.length: the
+    window construction, kept as the oracle the formula machine (stlc.mdp.machine) is tested
+    against."""
     h, n = windows.length, world.n_nodes
     bits = node_bits(n)
     node_mask = (1 << bits) - 1
@@ -58,21 +60,14 @@ def minimise(world: World, windows: PhiWindows) -> WindowQuotient:
     keep_h = (1 << (bits * (h - 1))) - 1  # the last h - 1 nodes of a state
     keep_s = (1 << (bits * (length - 1))) - 1  # the last length - 1 nodes of a state
     states = np.unique(windows.codes >> bits) if h > 1 else windows.codes
-    nbrs = neighbours(world)
-    degree = np.array([len(x) for x in nbrs], dtype=np.int64)
-    width = int(degree.max())
-    check_memory(
-        f"minimising {states.size} windows of {length} nodes",
-        states.size * (2 * width + 1) * 8 * 4,
-        "use a smaller world or a formula with a shorter hrz(phi)",
-    )
-    table = np.full((n, width), -1, dtype=np.int64)  # the successors of each node, padded
-    position = np.full((n, n), -1, dtype=np.int64)
-    for u, row in enumerate(nbrs):
-        table[u, : row.size] = row
-        position[u, row] = np.arange(row.size)
+    table, _ = successor_table(world)
     node = states & node_mask
     succ = table[node]  # (S, D)
+    check_memory(
+        f"minimising {states.size} windows of {length} nodes",
+        states.size * (2 * succ.shape[1] + 1) * 8 * 4,
+        "use a smaller world or a formula with a shorter hrz(phi)",
+    )
     valid = succ >= 0
     x = np.maximum(succ, 0)
     hcode = ((states[:, None] & keep_h) << bits) | x
@@ -80,27 +75,61 @@ def minimise(world: World, windows: PhiWindows) -> WindowQuotient:
     mids = np.where(valid, ids + 1, -1)
     nxt = np.searchsorted(states, ((states[:, None] & keep_s) << bits) | x)
     nxt = np.where(valid, np.minimum(nxt, states.size - 1), -1)
-    classes = _refine(node, mids, nxt)
-    count = int(classes.max()) + 1
-    first = np.full(count, -1, dtype=np.int64)  # a representative window of each class
-    first[classes[::-1]] = np.arange(states.size)[::-1]
-    code = (np.arange(count, dtype=np.int64) << bits) | node[first]
-    rep_next = nxt[first]
-    trans = np.where(rep_next >= 0, code[classes[np.maximum(rep_next, 0)]], -1)
     start_state = 0
     for _ in range(length):
         start_state = (start_state << bits) | world.start
     start_h = 0
     for _ in range(h):
         start_h = (start_h << bits) | world.start
-    s0 = int(np.searchsorted(states, start_state))
+    return quotient_of(
+        world,
+        node,
+        mids,
+        nxt,
+        start=int(np.searchsorted(states, start_state)),
+        start_mid=int(windows.ids[np.searchsorted(windows.codes, start_h)]) + 1,
+    )
+
+
+def successor_table(world: World) -> tuple[IntArray, IntArray]:
+    """The distinct successors of each node under any action, padded with -1: (N, D), and
+    `position` (N, N): j of node x among the successors of node u, -1 if none."""
+    nbrs = neighbours(world)
+    n = world.n_nodes
+    width = max(int(max(len(x) for x in nbrs)), 1)
+    check_memory(
+        f"the successor tables of a world of {n} nodes", n * (n + width) * 8, "use a smaller world"
+    )
+    table = np.full((n, width), -1, dtype=np.int64)
+    position = np.full((n, n), -1, dtype=np.int64)
+    for u, row in enumerate(nbrs):
+        table[u, : row.size] = row
+        position[u, row] = np.arange(row.size)
+    return table, position
+
+
+def quotient_of(
+    world: World, node: IntArray, mids: IntArray, nxt: IntArray, start: int, start_mid: int
+) -> WindowQuotient:
+    """The minimal machine of a machine given by its states' nodes (S,), the outputs (S, D) as
+    mids and the successor states (S, D) of the j-th successor of each state's node (-1 where
+    the node has fewer), `start` the start state and `start_mid` phi's value on s0 ... s0."""
+    bits = node_bits(world.n_nodes)
+    _, position = successor_table(world)
+    classes = _refine(node, mids, nxt)
+    count = int(classes.max()) + 1
+    first = np.full(count, -1, dtype=np.int64)  # a representative state of each class
+    first[classes[::-1]] = np.arange(node.size)[::-1]
+    code = (np.arange(count, dtype=np.int64) << bits) | node[first]
+    rep_next = nxt[first]
+    trans = np.where(rep_next >= 0, code[classes[np.maximum(rep_next, 0)]], -1)
     return WindowQuotient(
         trans=trans,
         mids=mids[first],
         position=position,
-        start=int(code[classes[s0]]),
-        start_mid=int(windows.ids[np.searchsorted(windows.codes, start_h)]) + 1,
-        n_windows=int(states.size),
+        start=int(code[classes[start]]),
+        start_mid=start_mid,
+        n_windows=int(node.size),
     )
 
 
@@ -117,9 +146,14 @@ def _refine(node: IntArray, mids: IntArray, nxt: IntArray) -> IntArray:
 
 
 def _relabel(rows: IntArray) -> IntArray:
-    _, inverse = np.unique(rows, axis=0, return_inverse=True)
-    out: IntArray = inverse.reshape(-1).astype(np.int64)
-    return out
+    """Class ids 0..C-1 of the distinct rows, folded in column by column as 1-D int64 keys
+    (a 1-D unique per column is much faster than a unique over rows)."""
+    key = np.zeros(rows.shape[0], dtype=np.int64)
+    for column in rows.T:
+        base = int(column.max()) + 2  # values are >= -1
+        _, key = np.unique(key * base + (column + 1), return_inverse=True)
+        key = key.reshape(-1).astype(np.int64)
+    return key
 
 
 def best_case(quotient: WindowQuotient, counted: NDArray[np.bool_], maximum: bool) -> IntArray:

@@ -1,0 +1,360 @@
+"""The minimal window machine of phi, built from phi itself: no window is ever enumerated.
+
+The product state needs the past only for what it still means for phi's verdicts on the windows
+to come. This module builds that memory by progression: phi is compiled into its sub-formulas,
+children first, and the machine reads the stream one node at a time. After a sample, every
+sub-formula psi has produced its value at one more instant (its lag behind the stream is
+hrz(psi) - 1), and the machine's state is the least each operator must remember to produce the
+next values:
+
+- `F[a,b) chi` / `G[a,b) chi`: the monotone staircase of chi's last b - a values (the entries
+  that can still be the max, or the min, of a window to come) with their ages: under Problem 1
+  (values +-1) "how long since chi last held"; under Problem 2 the running max/min that the
+  pending windows need;
+- a Boolean operator whose operands lag differently: the recent values of the faster operand;
+- `l U[a,b) r`: the last b aligned (l, r) pairs (exact, and small for the usual windows).
+
+The leaves (comparisons, atoms, constants) are evaluated once per world node by stlc's
+semantics; a node is then just the vector of its leaf values (its letter), so nodes with the
+same labels share transitions. Only the states reachable from the padded start (the stream
+holds s0 before it begins: Remark 1's padding) are built, breadth-first over the world graph as
+(machine state, node) pairs, and these are then minimised by Moore partition refinement
+(stlc.mdp.quotient): the result is the unique minimal machine, the same classes as minimising
+every window of hrz(phi) - 1 nodes would give, at the cost of the reachable pairs only.
+Every value is produced by min, max and negation of leaf values, so it is the same float the
+offline semantics computes on the same window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stlc._arrays import Array, IntArray
+from stlc.errors import StlcError
+from stlc.limits import memory_limit
+from stlc.mdp.quotient import WindowQuotient, quotient_of, successor_table
+from stlc.semantics.robustness import rho_signal, sat_signal
+from stlc.syntax import ast as A
+from stlc.worlds.world import World
+
+State = tuple[tuple[float, ...], ...]
+#: Bytes a reachable (machine state, node) pair costs while the machine is built and minimised
+#: (its successors, outputs and the refinement's arrays), for the memory budget; the Python
+#: state tuples are per machine state, fewer.
+PAIR_BYTES = 400
+
+
+@dataclass(frozen=True)
+class _Op:
+    """One sub-formula of phi, compiled: its kind, children (indices), lag and parameters."""
+
+    kind: str  # leaf, not, and, or, implies, iff, F, G, U
+    kids: tuple[int, ...]
+    lag: int
+    a: int = 0
+    b: int = 0
+    leaf: int = -1  # index into the letter's values (leaves)
+    slot: int = -1  # the first of this operator's state components
+    delays: tuple[int, ...] = ()  # per child: how many steps it is ahead of the operator's input
+
+
+def _compile(phi: A.Formula) -> tuple[list[_Op], list[A.Formula]]:
+    """phi's distinct sub-formulas as operators, children first, and its leaves."""
+    ops: list[_Op] = []
+    leaves: list[A.Formula] = []
+    index: dict[A.Formula, int] = {}
+    slots = 0
+    stack: list[tuple[A.Formula, bool]] = [(phi, False)]
+    while stack:
+        node, ready = stack.pop()
+        if node in index:
+            continue
+        kids = _kids(node)
+        if kids and not ready:
+            stack.append((node, True))
+            stack.extend((k, False) for k in reversed(kids) if k not in index)
+            continue
+        if not kids:
+            leaves.append(node)
+            op = _Op("leaf", (), 0, leaf=len(leaves) - 1)
+        else:
+            ks = tuple(index[k] for k in kids)
+            lags = [ops[k].lag for k in ks]
+            base = max(lags)
+            kind, a, b = _kind(node)
+            lag = base + (b - 1 if kind in ("F", "G", "U") else 0)
+            delays = tuple(base - x for x in lags) if kind != "F" and kind != "G" else (0,)
+            n_slots = sum(1 for d in delays if d > 0) + (1 if kind in ("F", "G", "U") else 0)
+            op = _Op(kind, ks, lag, a, b, slot=slots, delays=delays)
+            slots += n_slots
+        index[node] = len(ops)
+        ops.append(op)
+    return ops, leaves
+
+
+def _kids(node: A.Formula) -> tuple[A.Formula, ...]:
+    if isinstance(node, A.And | A.Or):
+        return tuple(A.operands(node))
+    if isinstance(node, A.Const | A.Atom | A.Compare):
+        return ()
+    return A.children(node)
+
+
+def _kind(node: A.Formula) -> tuple[str, int, int]:
+    match node:
+        case A.Not():
+            return "not", 0, 0
+        case A.And():
+            return "and", 0, 0
+        case A.Or():
+            return "or", 0, 0
+        case A.Implies():
+            return "implies", 0, 0
+        case A.Iff():
+            return "iff", 0, 0
+        case A.Eventually(interval=i):
+            return "F", i.start, i.end
+        case A.Always(interval=i):
+            return "G", i.start, i.end
+        case A.Until(interval=i):
+            return "U", i.start, i.end
+    raise TypeError(f"the window machine has no operator for {type(node).__name__}")
+
+
+def leaf_values(world: World, leaves: list[A.Formula], boolean: bool) -> Array:
+    """(n_nodes, n_leaves): every leaf's value at every world node, by stlc's semantics
+    (+-1 under the Boolean semantics, constants included)."""
+    cols = {s: world.labels[:, j].reshape(-1, 1) for j, s in enumerate(world.signals)}
+    out = np.empty((world.n_nodes, len(leaves)))
+    for j, leaf in enumerate(leaves):
+        if boolean:
+            out[:, j] = np.where(sat_signal(leaf, cols, (world.n_nodes, 1))[:, 0], 1.0, -1.0)
+        else:
+            out[:, j] = rho_signal(leaf, cols, (world.n_nodes, 1))[:, 0]
+    return out
+
+
+class _Stepper:
+    """One step of the machine: (state, letter's leaf values) -> (next state, phi's value)."""
+
+    def __init__(self, ops: list[_Op]) -> None:
+        self.ops = ops
+
+    def saturated(self, letter: tuple[float, ...]) -> State:
+        """The state after the stream has held one letter forever (the padding by s0)."""
+        vals = self._constant_values(letter)
+        parts: list[tuple[float, ...]] = []
+        for op in self.ops:
+            if op.kind == "leaf":
+                continue
+            for k, d in zip(op.kids, op.delays, strict=True):
+                if d > 0:
+                    parts.append((vals[k],) * d)
+            if op.kind in ("F", "G"):
+                parts.append((0.0, vals[op.kids[0]]))
+            elif op.kind == "U":
+                parts.append((vals[op.kids[0]], vals[op.kids[1]]) * op.b)
+        return tuple(parts)
+
+    def _constant_values(self, letter: tuple[float, ...]) -> list[float]:
+        vals: list[float] = []
+        for op in self.ops:
+            if op.kind == "leaf":
+                vals.append(letter[op.leaf])
+            elif op.kind in ("F", "G"):
+                vals.append(vals[op.kids[0]])
+            elif op.kind == "U":
+                left, right = vals[op.kids[0]], vals[op.kids[1]]
+                vals.append(_until_value((left, right) * op.b, op.a, op.b))
+            else:
+                vals.append(_combine(op.kind, [vals[k] for k in op.kids]))
+        return vals
+
+    def step(self, state: State, letter: tuple[float, ...]) -> tuple[State, float]:
+        vals: list[float] = []
+        new: list[tuple[float, ...]] = []
+        for op in self.ops:
+            if op.kind == "leaf":
+                vals.append(letter[op.leaf])
+                continue
+            slot = op.slot
+            inputs = []
+            for k, d in zip(op.kids, op.delays, strict=True):
+                if d > 0:  # the operand is d steps ahead: take its value from d steps ago
+                    queue = state[slot]
+                    inputs.append(queue[0])
+                    new.append((*queue[1:], vals[k]))
+                    slot += 1
+                else:
+                    inputs.append(vals[k])
+            if op.kind in ("F", "G"):
+                stair, value = _staircase(state[slot], inputs[0], op.b - op.a, op.kind == "F")
+                new.append(stair)
+                vals.append(value)
+            elif op.kind == "U":
+                pairs = (*state[slot][2:], inputs[0], inputs[1])
+                new.append(pairs)
+                vals.append(_until_value(pairs, op.a, op.b))
+            else:
+                vals.append(_combine(op.kind, inputs))
+        return tuple(new), vals[-1]
+
+
+def _combine(kind: str, x: list[float]) -> float:
+    """A Boolean operator over values at one instant, as the offline semantics computes it
+    (np.minimum / np.maximum, ties to the second operand)."""
+    if kind == "not":
+        return -x[0]
+    if kind == "and":
+        out = x[0]
+        for v in x[1:]:
+            out = v if v <= out else out
+        return out
+    if kind == "or":
+        out = x[0]
+        for v in x[1:]:
+            out = v if v >= out else out
+        return out
+    if kind == "implies":
+        left, right = -x[0], x[1]
+        return right if right >= left else left
+    left, right = x[0], x[1]  # iff: max(min(a, b), min(-a, -b))
+    both = right if right <= left else left
+    neither = -right if -right <= -left else -left
+    return neither if neither >= both else both
+
+
+def _staircase(
+    stair: tuple[float, ...], value: float, width: int, maximum: bool
+) -> tuple[tuple[float, ...], float]:
+    """Lemire's monotone deque as a value: (age, value) pairs, oldest first, of the entries of
+    the last `width` values that can still be a window's max (min); returns it after `value`
+    arrives, and the max (min) of the last `width` values."""
+    kept: list[float] = []
+    for i in range(0, len(stair), 2):
+        age = stair[i] + 1.0
+        if age < width:
+            kept += [age, stair[i + 1]]
+    while kept and ((kept[-1] <= value) if maximum else (kept[-1] >= value)):
+        del kept[-2:]
+    kept += [0.0, value]
+    return tuple(kept), kept[1]
+
+
+def _until_value(pairs: tuple[float, ...], a: int, b: int) -> float:
+    """l U[a,b) r at the oldest of b aligned (l, r) pairs: max over t' in [a, b) of
+    min(r(t'), min of l over [0, t')), as stlc.semantics.kernels.until computes it."""
+    best = -np.inf
+    low = np.inf
+    for i in range(b):
+        left, right = pairs[2 * i], pairs[2 * i + 1]
+        if i >= a:
+            cand = right if right <= low else low
+            best = cand if cand >= best else best
+        low = left if left <= low else low
+    return float(best)
+
+
+@dataclass(frozen=True, eq=False)
+class FormulaMachine:
+    """phi's minimal window machine over a world, and phi's distinct values."""
+
+    quotient: WindowQuotient
+    values: Array  # (V,) phi's distinct values on the windows the world can produce, ascending
+    pairs: int  # reachable (machine state, node) pairs before minimisation
+    states: int  # distinct machine states among them
+
+
+def formula_machine(
+    world: World, phi: A.Formula, boolean: bool, max_pairs: int | None = None
+) -> FormulaMachine:
+    """The minimal machine whose input is the next node and whose output is phi's value (rho,
+    or +-1 under `boolean`) on the window of hrz(phi) nodes that node completes.
+
+    The (machine state, node) pairs reachable from the start are found breadth-first in numpy;
+    Python steps the machine only for the distinct (state, letter) pairs met, memoised."""
+    ops, leaves = _compile(phi)
+    stepper = _Stepper(ops)
+    rows, letter_of = np.unique(leaf_values(world, leaves, boolean), axis=0, return_inverse=True)
+    letter_of = letter_of.reshape(-1).astype(np.int64)
+    letters = [tuple(float(v) for v in row) for row in rows]
+    n_letters = len(letters)
+    table, _ = successor_table(world)  # (N, D), -1 padded
+    valid = table >= 0
+    succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
+    ids: dict[State, int] = {}
+    states: list[State] = []
+    # the memo of steps, as growing arrays indexed by state * n_letters + letter
+    step_next = np.full(0, -1, dtype=np.int64)
+    step_out = np.full(0, np.nan)
+
+    def intern(state: State) -> int:
+        found = ids.get(state)
+        if found is None:
+            found = ids[state] = len(states)
+            states.append(state)
+        return found
+
+    def steps(keys: IntArray) -> None:
+        """Fill the memo for (state, letter) keys not yet stepped."""
+        nonlocal step_next, step_out
+        need = len(states) * n_letters
+        if step_next.size < need:
+            grow = max(need, 2 * step_next.size)
+            step_next = np.concatenate([step_next, np.full(grow - step_next.size, -1)])
+            step_out = np.concatenate([step_out, np.full(grow - step_out.size, np.nan)])
+        for key in keys[step_next[keys] < 0].tolist():
+            z, letter = divmod(key, n_letters)
+            state, value = stepper.step(states[z], letters[letter])
+            step_next[key], step_out[key] = intern(state), value
+
+    start_letter = letters[int(letter_of[world.start])]
+    z0_state, start_value = stepper.step(stepper.saturated(start_letter), start_letter)
+    z0 = intern(z0_state)
+    limit = max_pairs if max_pairs is not None else memory_limit() // PAIR_BYTES
+    n = world.n_nodes
+    pair_codes = np.array([z0 * n + world.start], dtype=np.int64)  # pair = z * N + node
+    frontier = pair_codes
+    while frontier.size:
+        z, node = frontier // n, frontier % n
+        keys = z[:, None] * n_letters + succ_letter[node]
+        steps(np.unique(keys[valid[node]]))
+        z2 = step_next[np.where(valid[node], keys, 0)]
+        codes = np.where(valid[node], z2 * n + table[node], -1)
+        found = np.unique(codes[codes >= 0])
+        frontier = found[~np.isin(found, pair_codes, assume_unique=True)]
+        pair_codes = np.union1d(pair_codes, frontier)
+        if pair_codes.size > limit:
+            raise StlcError(
+                f"phi's window machine on this world has more than {limit} reachable "
+                f"(state, node) pairs ({len(states)} machine states so far, "
+                f"{'+-1' if boolean else 'rho'} values over {n_letters} distinct labellings)",
+                hint="Problem 1 (Boolean values) keeps the machine small; for Problem 2 use a "
+                "world with fewer distinct labels, a shorter hrz(phi), or raise STLC_MAX_MEMORY",
+            )
+    # the pairs in order, the start first; their successors and outputs
+    start_code = z0 * n + world.start
+    order = np.concatenate([[start_code], pair_codes[pair_codes != start_code]])
+    z, node = order // n, order % n
+    keys = z[:, None] * n_letters + succ_letter[node]
+    ok = valid[node]
+    nxt_codes = np.where(ok, step_next[np.where(ok, keys, 0)] * n + table[node], -1)
+    sorter = np.argsort(order)
+    nxt = np.where(ok, sorter[np.searchsorted(order, nxt_codes, sorter=sorter)], -1)
+    outs = np.where(ok, step_out[np.where(ok, keys, 0)], np.nan)
+    values = np.unique(np.concatenate([outs[ok], [start_value]]))
+    mids = np.where(ok, np.searchsorted(values, np.where(ok, outs, 0.0)) + 1, -1)
+    quotient = quotient_of(
+        world,
+        node.astype(np.int64),
+        mids.astype(np.int64),
+        nxt.astype(np.int64),
+        start=0,
+        start_mid=int(np.searchsorted(values, start_value)) + 1,
+    )
+    return FormulaMachine(quotient, values, int(order.size), len(states))
+
+
+__all__ = ["FormulaMachine", "formula_machine", "leaf_values"]
