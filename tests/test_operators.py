@@ -34,18 +34,21 @@ ARCHITECTURE = ROOT / "docs" / "architecture.md"
 
 FORMULAS = frozenset(c.__name__ for c in typing.get_args(A.Formula))
 EXPRS = frozenset(c.__name__ for c in typing.get_args(A.Expr))
-#: Names that stand for several classes: the tuples of stlc/syntax/ast.py and the base classes.
-GROUPS: dict[str, frozenset[str]] = {
-    "FORMULA_TYPES": frozenset(c.__name__ for c in A.FORMULA_TYPES),
-    "EXPR_TYPES": frozenset(c.__name__ for c in A.EXPR_TYPES),
-    "TEMPORAL_TYPES": frozenset(c.__name__ for c in A.TEMPORAL_TYPES),
-}
+#: The AST names a place can use, each with the concrete classes it stands for: every node class
+#: (a base class such as `Binary` or `Temporal` stands for its subclasses) and every tuple of
+#: node classes in stlc/syntax/ast.py (`FORMULA_TYPES`, `TEMPORAL_TYPES`, ...).
+GROUPS: dict[str, frozenset[str]] = {}
 for _name in dir(A):
     _value = getattr(A, _name)
     if isinstance(_value, type) and issubclass(_value, A.Node) and _value is not A.Node:
-        GROUPS.setdefault(
-            _name, frozenset(n for n in FORMULAS | EXPRS if issubclass(getattr(A, n), _value))
-        )
+        GROUPS[_name] = frozenset(n for n in FORMULAS | EXPRS if issubclass(getattr(A, n), _value))
+    elif (
+        isinstance(_value, tuple)
+        and _value
+        and all(isinstance(c, type) and issubclass(c, A.Node) for c in _value)
+    ):
+        GROUPS[_name] = frozenset(c.__name__ for c in _value)
+
 
 #: Places that dispatch without `match` (isinstance chains, or code that builds every class):
 #: file -> scopes (a function, a class, or "<module>" for the whole file).
@@ -200,7 +203,7 @@ def test_the_ast_module_lists_every_node_class():
     leaves = {
         name
         for name, members in GROUPS.items()
-        if isinstance(getattr(A, name), type) and not members and name not in ("Span", "Interval")
+        if isinstance(getattr(A, name), type) and not members and name != "Interval"
     }
     assert not leaves, f"node classes in neither Formula nor Expr: {sorted(leaves)}"
 
@@ -255,10 +258,11 @@ def test_the_architecture_page_lists_every_place():
 
 def test_a_missing_class_is_reported():
     """The check itself: a class added to the Formula union is reported where it is not named."""
-    report = {p.key: p.missing(FORMULAS | {"Once"}) for p in places()}
-    assert report["stlc/semantics/robustness.py::_node"] == ["Once"]
-    assert report["stlc/syntax/horizon.py::hrz"] == ["Once"]
-    assert report["stlc/syntax/ast.py::expr_children"] == []
+    report = {p.key: p.missing(FORMULAS | {"NewOperator"}) for p in places()}
+    assert "NewOperator" in report["stlc/semantics/robustness.py::_node"]
+    assert "NewOperator" in report["stlc/syntax/horizon.py::hrz"]
+    assert "NewOperator" in report["stlc/monitor/program.py::_KINDS"]
+    assert "NewOperator" not in report["stlc/syntax/ast.py::expr_children"]  # expressions only
 
 
 if __name__ == "__main__":
