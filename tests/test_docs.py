@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import re
 import shlex
 import shutil
@@ -182,6 +183,29 @@ def test_readme_semantics_example():
     assert stlc.temporal_robustness("x > 0.5", xs, t=2, side="right") == np.inf
     assert np.isclose(stlc.delayed_robustness("F[0,3) (x > 0.5)", xs, 1), -0.3)
     exec(compile(_python_block(README, "stlc.delayed_robustness("), "README.md", "exec"), {})
+
+
+def test_the_semantics_page_runs_as_printed(monkeypatch, capsys):
+    """The Python blocks of docs/semantics.md, in order in one scope (the data-frame block only
+    with pandas installed), and the values their comments give."""
+    monkeypatch.chdir(ROOT)
+    page = ROOT / "docs" / "semantics.md"
+    scope: dict[str, object] = {}
+    for body in fenced(page, "python"):
+        if "import pandas" in body and importlib.util.find_spec("pandas") is None:
+            continue
+        exec(compile(body, _name(page), "exec"), scope)
+    x, y, phi = scope["x"], scope["y"], scope["phi"]
+    assert stlc.robustness(phi, {"x": x, "y": y}) == -0.25
+    assert stlc.robustness(phi, np.column_stack([x, y]), signals=["x", "y"]) == -0.25
+    assert stlc.robustness(phi, scope["record"]) == -0.25
+    signal = stlc.robustness_signal("F[0,2) x > 0.5", {"x": x})
+    assert signal.tolist() == [0.5, 0.5, 0.25, 0.5, 0.5, 0, 0.5, 0.5]
+    delayed = stlc.delayed_robustness_signal("F[0,2) x > 0.5", {"x": x}, 2)
+    assert delayed.tolist() == [-0.5, -0.5, 0.25, 0.25, 0.25, 0, 0, 0]
+    printed = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in printed] == ["0", "1", "2", "3", "4"]  # t = k - 3
+    assert [int(t) for t in scope["rest"].t] == [5, 6, 7]
 
 
 @pytest.mark.parametrize("page", [README, ROOT / "docs" / "gym.md"], ids=lambda p: p.name)
