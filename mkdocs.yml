@@ -2,7 +2,6 @@
 # `.venv/bin/mkdocs build --strict` (CI builds with --strict into a temporary directory).
 site_name: stlc
 site_description: Signal Temporal Logic specs, monitors and temporally-robust rewards
-repo_name: stlc
 docs_dir: docs
 strict: true
 

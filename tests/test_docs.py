@@ -268,8 +268,11 @@ def test_the_readme_is_a_front_door():
     text = README.read_text()
     assert len(text.splitlines()) <= 250
     assert not re.search(r"\bissue \d", text, re.IGNORECASE)
-    for target in re.findall(r"\]\(docs/([\w-]+)\.md", text):
+    linked = set(re.findall(r"\]\(docs/([\w-]+)\.md", text))
+    for target in linked:
         assert (ROOT / "docs" / f"{target}.md").exists() or target in PENDING_PAGES, target
+    pages = {p.stem for p in (ROOT / "docs").glob("*.md")} - {"index"}
+    assert pages <= linked, f"pages missing from the README's map: {sorted(pages - linked)}"
 
 
 def test_every_page_is_in_the_nav_and_every_nav_entry_is_a_page():
