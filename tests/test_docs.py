@@ -17,6 +17,7 @@ from __future__ import annotations
 import ast
 import importlib
 import importlib.util
+import json
 import re
 import shlex
 import shutil
@@ -285,3 +286,14 @@ def test_every_page_is_in_the_nav_and_every_nav_entry_is_a_page():
 def test_no_page_refers_to_an_issue_by_number():
     for page in PAGES:
         assert not re.search(r"\bissues? \d", page.read_text(), re.IGNORECASE), _name(page)
+
+
+def test_the_monitor_json_keys_are_the_documented_ones(monkeypatch, capsys):
+    text = (ROOT / "docs" / "semantics.md").read_text()
+    described = text.split('JSON: `{"specs": [{', 1)[1].split("}]}`", 1)[0]
+    documented = set(re.findall(r'"(\w+)"', described))
+    monkeypatch.chdir(ROOT)
+    argv = ["monitor", "specs/patrol.stl", "examples/patrol_trace.csv", "--delta", "1", "--json"]
+    assert main(argv) == 0
+    (row,) = json.loads(capsys.readouterr().out)["specs"]
+    assert set(row) == documented
