@@ -39,9 +39,9 @@ import stlc
 from stlc.compiler.reward import compile_reward
 from stlc.learn.evaluate import exact_value, trajectory_metrics
 from stlc.learn.evaluate import rollouts as rollouts_of
-from stlc.mdp.tables import build_mdp
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import train
+from stlc.mdp.tables import build_mdp
 from stlc.worlds.grid import STEPS, grid_world
 from stlc.worlds.slip import COMPASS, PAPER_REPLACEMENTS, PAPER_SLIP_PROBABILITY
 

@@ -14,10 +14,10 @@ import networkx as nx
 
 import stlc
 from stlc.learn.evaluate import evaluate
-from stlc.mdp.tables import build_mdp
 from stlc.learn.optimum import optimum
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import train
+from stlc.mdp.tables import build_mdp
 from stlc.worlds.slip import uniform_slip
 from stlc.worlds.world import world_from_graph
 

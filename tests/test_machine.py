@@ -8,6 +8,7 @@ against brute-force expectimax over whole histories.
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -170,3 +171,17 @@ def test_tau_twenty_on_a_ten_by_ten_grid_is_built_without_windows():
     machine = formula_machine(world, compile_exact(f, "1", 4).inner, True)
     assert machine.states == 21
     assert optimum_value(world, f, "1", 4) == pytest.approx(1.0)
+
+
+def test_an_optimum_whose_problem_2_machine_is_too_large_reports_why(monkeypatch, capsys):
+    """Problem 1 and Pr[sat] still come out; rho_delta is null with the reason, never a hang."""
+    from stlc.cli import main
+    from stlc.mdp import machine
+
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)  # Problem 1: 526 pairs, 2: 7542
+    assert main(["optimum", "specs/deliver.toml", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rho_delta"] is None and "(state, node) pairs" in out["rho_delta_issue"]
+    assert out["pr_robust"] == pytest.approx(0.7667633719821708, abs=1e-12)
+    assert main(["optimum", "specs/deliver.toml"]) == 0
+    assert "max E[rho_delta]       not computed: phi's window machine" in capsys.readouterr().out

@@ -209,7 +209,8 @@ def _row(
     row["optimum_pr_robust"] = best.pr_robust
     row["optimum_rho_delta"] = best.rho_delta
     row["optimum_pr_sat"] = best.pr_sat
-    row["value_over_optimum"] = row["exact_value"] / target if target > 0 else None
+    ratio = target is not None and target > 0
+    row["value_over_optimum"] = row["exact_value"] / target if ratio else None
     row["paper"] = paper
     if keep_plots:
         first = next(r for r in runs if r["seed"] == 0)

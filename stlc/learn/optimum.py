@@ -27,6 +27,7 @@ from stlc.learn import dynamic as D
 from stlc.learn.config import QLearningConfig
 from stlc.limits import memory_limit
 from stlc.mdp import layout as L
+from stlc.mdp.machine import MachineTooLarge
 from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
@@ -44,14 +45,20 @@ class Optimum:
 
     pr_robust: float
     """max Pr[theta-(Phi) >= delta], Problem 1."""
-    rho_delta: float
-    """max E[rho_delta(Phi)], Problem 2."""
+    rho_delta: float | None
+    """max E[rho_delta(Phi)], Problem 2; None where Problem 2's window machine (rho's values
+    remembered over phi's windows) is larger than stlc builds, `rho_delta_issue` says why."""
     pr_sat: float
     """max Pr[s |= Phi] (Problem 1 with delta = 0)."""
+    rho_delta_issue: str | None = None
+    """Why `rho_delta` is None."""
 
-    def to_json(self) -> dict[str, float]:
-        """The JSON fields of `stlc optimum --json`."""
-        return asdict(self)
+    def to_json(self) -> dict[str, float | str | None]:
+        """The JSON fields of `stlc optimum --json` (rho_delta_issue only when it is set)."""
+        out = asdict(self)
+        if out["rho_delta_issue"] is None:
+            del out["rho_delta_issue"]
+        return out
 
 
 @dataclass(frozen=True)
@@ -242,5 +249,12 @@ def optimum(
 ) -> Optimum:
     """The three optima; `progress` makes a bar per pass (see `tqdm_progress`), `report` sees
     each program's sizes before its values are computed."""
-    robust, rho, sat = (optimum_value(world, f, p, d, progress, report) for p, d in programs(delta))
-    return Optimum(pr_robust=robust, rho_delta=rho, pr_sat=sat)
+    robust = optimum_value(world, f, "1", delta, progress, report)
+    rho: float | None = None
+    issue = None
+    try:
+        rho = optimum_value(world, f, "2", delta, progress, report)
+    except MachineTooLarge as exc:
+        issue = exc.message
+    sat = optimum_value(world, f, "1", 0, progress, report)
+    return Optimum(pr_robust=robust, rho_delta=rho, pr_sat=sat, rho_delta_issue=issue)

@@ -44,6 +44,14 @@ State = tuple[tuple[float, ...], ...]
 #: (its successors, outputs and the refinement's arrays), for the memory budget; the Python
 #: state tuples are per machine state, fewer.
 PAIR_BYTES = 400
+#: The most (state, node) pairs built: beyond it the machine, stepped in Python state by state,
+#: would take minutes (rho of many distinct values remembered over long windows), and its
+#: product state would not fit a dynamic program anyway.
+MAX_PAIRS = 250_000
+
+
+class MachineTooLarge(StlcError):
+    """phi's window machine on a world has more reachable states than stlc builds."""
 
 
 @dataclass(frozen=True)
@@ -313,7 +321,7 @@ def formula_machine(
     start_letter = letters[int(letter_of[world.start])]
     z0_state, start_value = stepper.step(stepper.saturated(start_letter), start_letter)
     z0 = intern(z0_state)
-    limit = max_pairs if max_pairs is not None else memory_limit() // PAIR_BYTES
+    limit = max_pairs if max_pairs is not None else min(memory_limit() // PAIR_BYTES, MAX_PAIRS)
     n = world.n_nodes
     pair_codes = np.array([z0 * n + world.start], dtype=np.int64)  # pair = z * N + node
     frontier = pair_codes
@@ -327,12 +335,12 @@ def formula_machine(
         frontier = found[~np.isin(found, pair_codes, assume_unique=True)]
         pair_codes = np.union1d(pair_codes, frontier)
         if pair_codes.size > limit:
-            raise StlcError(
+            raise MachineTooLarge(
                 f"phi's window machine on this world has more than {limit} reachable "
                 f"(state, node) pairs ({len(states)} machine states so far, "
                 f"{'+-1' if boolean else 'rho'} values over {n_letters} distinct labellings)",
                 hint="Problem 1 (Boolean values) keeps the machine small; for Problem 2 use a "
-                "world with fewer distinct labels, a shorter hrz(phi), or raise STLC_MAX_MEMORY",
+                "world with fewer distinct labels or a shorter hrz(phi)",
             )
     # the pairs in order, the start first; their successors and outputs
     start_code = z0 * n + world.start
@@ -357,4 +365,4 @@ def formula_machine(
     return FormulaMachine(quotient, values, int(order.size), len(states))
 
 
-__all__ = ["FormulaMachine", "formula_machine", "leaf_values"]
+__all__ = ["MAX_PAIRS", "FormulaMachine", "MachineTooLarge", "formula_machine", "leaf_values"]

@@ -302,7 +302,9 @@ def optimum_report(config: ExperimentConfig, best: Optimum) -> tuple[dict[str, A
         [
             f"{config.label}: exact optimum over all policies (dynamic programming, known model)",
             f"  max Pr[theta- >= {config.delta}]   {best.pr_robust:.6f}   (Problem 1)",
-            f"  max E[rho_delta]       {best.rho_delta:.6f}   (Problem 2, delta = {config.delta})",
+            f"  max E[rho_delta]       {best.rho_delta:.6f}   (Problem 2, delta = {config.delta})"
+            if best.rho_delta is not None
+            else f"  max E[rho_delta]       not computed: {best.rho_delta_issue}",
             f"  max Pr[sat]            {best.pr_sat:.6f}",
         ]
     )
