@@ -17,6 +17,7 @@ from stlc.commands.common import UsageError
 from stlc.commands.learning import add_eval, add_optimum, add_reproduce, add_train
 from stlc.commands.monitor import add_monitor
 from stlc.commands.spec import add_check, add_compile
+from stlc.commands.sweep import add_sweep
 from stlc.errors import StlcError
 from stlc.monitor.csvfile import parses_as_number
 
@@ -43,6 +44,7 @@ _COMMANDS: list[Callable[[Any], None]] = [
     add_eval,
     add_optimum,
     add_reproduce,
+    add_sweep,
 ]
 
 

@@ -1,0 +1,61 @@
+"""Running a sweep: validate every cell, open (and lock) the store, run the runs it does not hold
+on a backend, and append each chunk's rows as they arrive."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from stlc.sweep.backends import run_chunks
+from stlc.sweep.plan import check_cells, chunks
+from stlc.sweep.store import open_store
+from stlc.sweep.sweepfile import Sweep
+
+
+@dataclass(frozen=True)
+class Outcome:
+    rows: list[dict[str, Any]]
+    """Every row of the store (of this sweep's cells and any other)."""
+    ran: int
+    """Runs this call ran (the others were in the store already)."""
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path,
+    backend: str = "local",
+    jobs: int | None = None,
+    address: str | None = None,
+    chunk: int | None = None,
+    progress: bool | None = None,
+) -> Outcome:
+    """Run the sweep's runs that `out`/runs.jsonl does not hold yet; every cell is validated
+    first, so that a bad cell stops the sweep before anything runs."""
+    infos = check_cells(sweep)
+    with open_store(Path(out)) as store:
+        todo = chunks(infos, sweep.seeds, store.done, chunk)
+        total = sum(len(c.runs) for c in todo)
+        bar = _bar(total, progress)
+        ran = 0
+        try:
+            for rows in run_chunks(todo, backend, jobs, address):
+                store.append(rows)
+                ran += len(rows)
+                if bar is not None:
+                    bar.update(len(rows))
+        finally:
+            if bar is not None:
+                bar.close()
+        return Outcome(rows=list(store.rows), ran=ran)
+
+
+def _bar(total: int, progress: bool | None) -> Any:
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress or total == 0:
+        return None
+    return tqdm(total=total, unit="run", desc="sweep", leave=False)

@@ -1,0 +1,183 @@
+"""Sweep files and their cells.
+
+    [sweep]
+    configs = ["../reach-1A.toml", "../patrol-1A.toml"]   # relative to the sweep file
+    seeds = 10
+
+    [sweep.axes]
+    "task.delta" = [0, 1, 2]
+    "learning.state" = ["tau", "product"]
+
+A cell is one config with one value of every axis. Its key is the config's label followed by
+`axis=value` for each axis in the file's order, values as JSON (`reach-1A task.delta=0
+learning.state="tau"`); the key names the cell everywhere (errors, the store, the summary) and
+seeds its runs (stlc.sweep.seeds).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+from stlc.errors import ConfigError, StlcError
+from stlc.experiments.config import SECTIONS
+from stlc.experiments.reproduce import labels
+from stlc.fileio import read_limited
+from stlc.limits import MAX_CONFIG_BYTES
+from stlc.sweep.document import with_value
+
+#: Runs per cell at most (a typo such as 10000000 is refused, not planned).
+MAX_SEEDS = 100_000
+#: Cells per sweep at most.
+MAX_CELLS = 100_000
+SWEEP_KEYS = ("configs", "seeds", "axes")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One config with one value per axis: everything a worker needs to run it, files included
+    (so that the nodes of a cluster need no shared file system)."""
+
+    key: str
+    label: str
+    """The base config's label (its file stem, or more of its path when two share a stem)."""
+    base: str
+    """The base config's path, as the sweep file resolves it."""
+    values: tuple[tuple[str, Any], ...]
+    """(axis, value) in the sweep file's order."""
+    document: dict[str, Any]
+    """The base config's parsed TOML with the axis values set."""
+    spec_path: str
+    """The spec file the cell's task.spec names, relative to the base config (as the config
+    resolves it)."""
+    spec_text: str
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    path: Path
+    configs: tuple[Path, ...]
+    seeds: int
+    axes: tuple[tuple[str, tuple[Any, ...]], ...]
+    cells: tuple[Cell, ...]
+
+    @property
+    def runs(self) -> int:
+        return len(self.cells) * self.seeds
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read a sweep file and build its cells; errors name the file and the key (a cell's
+    config is validated later, by stlc.sweep.materialize)."""
+    p = Path(path)
+    data = _toml(p, "sweep file")
+    where = f"{p}: sweep"
+    unknown = sorted(set(data) - {"sweep"})
+    if unknown or not isinstance(data.get("sweep"), dict):
+        raise ConfigError(f"{p}: expected one section [sweep], got {sorted(data)}")
+    table = data["sweep"]
+    bad = sorted(set(table) - set(SWEEP_KEYS))
+    if bad:
+        raise ConfigError(f"{where}: unknown keys {bad} (known: {list(SWEEP_KEYS)})")
+    configs = table.get("configs")
+    if not isinstance(configs, list) or not configs or not all(isinstance(c, str) for c in configs):
+        raise ConfigError(f"{where}.configs: expected a non-empty list of paths, got {configs!r}")
+    seeds = table.get("seeds")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
+        raise ConfigError(f"{where}.seeds: expected an integer in [1, {MAX_SEEDS}], got {seeds!r}")
+    axes = _axes(table.get("axes", {}), f"{where}.axes")
+    paths = tuple(p.parent / c for c in configs)
+    names = labels(list(paths))
+    documents = {str(c): _toml(c, "config") for c in paths}
+    count = len(paths)
+    for _, values in axes:
+        count *= len(values)
+    if count > MAX_CELLS:
+        raise ConfigError(f"{p}: {count} cells; a sweep has at most {MAX_CELLS}")
+    cells = tuple(
+        _cell(
+            c,
+            names[str(c)],
+            documents[str(c)],
+            tuple(zip([a for a, _ in axes], combo, strict=True)),
+        )
+        for c in paths
+        for combo in product(*(v for _, v in axes))
+    )
+    return Sweep(path=p, configs=paths, seeds=seeds, axes=axes, cells=cells)
+
+
+def _toml(path: Path, what: str) -> dict[str, Any]:
+    try:
+        text = read_limited(path, MAX_CONFIG_BYTES, what).decode("utf-8")
+        return tomllib.loads(text)
+    except StlcError as exc:
+        raise ConfigError(exc.message, hint=exc.hint) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
+
+
+def _axes(table: Any, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected a table of axes, got {table!r}")
+    out = []
+    for key, values in table.items():
+        if isinstance(values, dict):  # an unquoted dotted key: task.delta = [...] nests
+            raise ConfigError(
+                f'{where}: axis {key!r} is a table; quote dotted keys: "{key}.…" = [...]'
+            )
+        section = key.split(".")[0]
+        if "." not in key or section not in SECTIONS or section == "paper":
+            known = [s for s in SECTIONS if s != "paper"]
+            raise ConfigError(
+                f"{where}: axis {key!r}: expected a dotted config key SECTION.KEY, "
+                f"SECTION one of {known}"
+            )
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}.{key}: expected a non-empty list of values, got {values!r}")
+        shown = [_json(v) for v in values]
+        if len(set(shown)) != len(shown):
+            raise ConfigError(f"{where}.{key}: a value is given twice: {values!r}")
+        out.append((key, tuple(values)))
+    return tuple(out)
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def cell_key(label: str, values: tuple[tuple[str, Any], ...]) -> str:
+    return " ".join([label, *(f"{k}={_json(v)}" for k, v in values)])
+
+
+def _cell(
+    base: Path, label: str, document: dict[str, Any], values: tuple[tuple[str, Any], ...]
+) -> Cell:
+    key = cell_key(label, values)
+    doc = document
+    for axis, value in values:
+        try:
+            doc = with_value(doc, axis, value)
+        except ConfigError as exc:
+            raise ConfigError(f"cell {key}: {exc.message}") from None
+    task = doc.get("task")
+    spec = task.get("spec") if isinstance(task, dict) else None
+    if not isinstance(spec, str):
+        raise ConfigError(f"cell {key}: {base}: task.spec: expected a path, got {spec!r}")
+    spec_file = base.parent / spec
+    try:
+        text = read_limited(spec_file, MAX_CONFIG_BYTES, "spec").decode("utf-8")
+    except StlcError as exc:
+        raise ConfigError(f"cell {key}: {exc.message}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"cell {key}: spec {spec_file} is not UTF-8 text") from None
+    return Cell(key, label, str(base), values, doc, spec, text)
