@@ -22,7 +22,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if args.plot is not None:  # refused before any run
         output_directory(Path(args.plot))
     if args.dry_run:
-        infos = check_cells(sweep)
+        infos = check_cells(sweep, plan=True)
         done = {(r["cell"], r["seed_index"]) for r in read_rows(out)}
         report = dry_run(sweep, infos, done)
         emit(args, report, dry_run_text(report))

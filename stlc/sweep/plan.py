@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from stlc.experiments.config import build_world, load_formula
-from stlc.experiments.run import TrainPlan, choose_learning, prepare, train_plan
+from stlc.experiments.run import TrainPlan, prepare, train_plan
 from stlc.limits import size_text
 from stlc.report import train_plan_text
 from stlc.sweep.materialize import materialized
@@ -30,10 +29,10 @@ STEPS_PER_CHUNK = 200_000
 class CellInfo:
     cell: Cell
     episodes: int
-    """The configured episodes (the product state may raise them with the reachable states)."""
     steps: int
-    """Samples the formula reads: about the steps of an episode."""
+    """Steps per episode and rollout."""
     rollouts: int
+    plan: TrainPlan | None = None
 
     @property
     def chunk(self) -> int:
@@ -42,18 +41,19 @@ class CellInfo:
         return max(1, STEPS_PER_CHUNK // max(1, per_run))
 
 
-def check_cell(cell: Cell) -> CellInfo:
-    """Validate a cell as a run would load it (config, world, formula); errors name the cell."""
+def check_cell(cell: Cell, plan: bool = False) -> CellInfo:
+    """Validate a cell as a run prepares it (config, world, formula, the learner's MDP and
+    episodes); errors name the cell. With `plan`, also its training plan."""
     with materialized(cell) as config:
-        build_world(config)
-        formula = load_formula(config)
-        _, learning = choose_learning(config, config.state, None, None)
-        steps = formula.require_fragment().last + 1
-        return CellInfo(cell, learning.episodes, steps, config.rollouts)
+        experiment = prepare(config)
+        steps = experiment.mdp.steps(experiment.learning)
+        episodes = experiment.learning.episodes
+        sizes = train_plan(experiment) if plan else None
+        return CellInfo(cell, episodes, steps, config.rollouts, sizes)
 
 
-def check_cells(sweep: Sweep) -> list[CellInfo]:
-    return [check_cell(c) for c in sweep.cells]
+def check_cells(sweep: Sweep, plan: bool = False) -> list[CellInfo]:
+    return [check_cell(c, plan) for c in sweep.cells]
 
 
 def chunks(
@@ -77,13 +77,11 @@ def plan_bytes(plan: TrainPlan) -> int:
 
 
 def largest(infos: list[CellInfo]) -> tuple[Cell, TrainPlan] | None:
-    """The cell whose run needs the most memory, and its plan (each cell's MDP is built)."""
+    """The cell whose run needs the most memory, and its plan (infos checked with `plan`)."""
     best: tuple[Cell, TrainPlan] | None = None
     for info in infos:
-        with materialized(info.cell) as config:
-            plan = train_plan(prepare(config))
-        if best is None or plan_bytes(plan) > plan_bytes(best[1]):
-            best = (info.cell, plan)
+        if info.plan is not None and (best is None or plan_bytes(info.plan) > plan_bytes(best[1])):
+            best = (info.cell, info.plan)
     return best
 
 
