@@ -1,0 +1,101 @@
+"""The Ray backend on a local Ray instance of 2 CPUs: rows bit-identical to the local backend
+(a failed cell among them). The tests marked `ray_cluster` (a killed worker, a killed driver)
+run only when selected: `pytest -m ray_cluster tests/test_sweep_ray.py`."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from stlc.sweep import load_sweep, run_sweep
+from tests.sweep_helpers import stable, store_lines, write_sweep
+
+ray = pytest.importorskip("ray")
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray.get_runtime_context().gcs_address
+    ray.shutdown()
+
+
+@pytest.fixture
+def selected(request):
+    if "ray_cluster" not in (request.config.getoption("markexpr") or ""):
+        pytest.skip("a Ray cluster test: select it with -m ray_cluster")
+
+
+def _sweep(directory: Path, seeds: int = 2, episodes: int = 60) -> Path:
+    # a billion rollouts pass the config's checks and fail when the run evaluates
+    axes = {"task.delta": [0, 1], "evaluation.rollouts": [20, 10**9]}
+    return write_sweep(directory, axes, seeds=seeds, episodes=episodes)
+
+
+def test_ray_rows_are_identical_to_local_ones(tmp_path, cluster):
+    sweep = load_sweep(_sweep(tmp_path))
+    local = run_sweep(sweep, tmp_path / "local", jobs=1)
+    remote = run_sweep(sweep, tmp_path / "ray", backend="ray", chunk=1)
+    assert remote.ran == local.ran == 8
+    assert sum("error" in r for r in remote.rows) == 4
+    assert stable(store_lines(tmp_path / "ray")) == stable(local.rows)
+    assert run_sweep(sweep, tmp_path / "ray", backend="ray").ran == 0
+
+
+@pytest.mark.ray_cluster
+def test_a_killed_ray_worker_reruns_its_task(tmp_path, cluster, selected):
+    import psutil
+
+    sweep = load_sweep(_sweep(tmp_path, seeds=6, episodes=400))
+    reference = run_sweep(sweep, tmp_path / "local", jobs=1)
+    killed: list[int] = []
+
+    def kill_one() -> None:
+        deadline = time.monotonic() + 120
+        while not killed and time.monotonic() < deadline:
+            store = tmp_path / "ray" / "runs.jsonl"
+            if store.exists() and store.read_bytes().count(b"\n") >= 2:
+                for p in psutil.process_iter(["cmdline"]):
+                    if "ray::run_chunk" in " ".join(p.info["cmdline"] or []):
+                        p.kill()
+                        killed.append(p.pid)
+                        break
+            time.sleep(0.02)
+
+    killer = threading.Thread(target=kill_one)
+    killer.start()
+    outcome = run_sweep(sweep, tmp_path / "ray", backend="ray", chunk=1)
+    killer.join()
+    assert killed, "no Ray worker was running a chunk"
+    assert outcome.ran == 24
+    assert stable(store_lines(tmp_path / "ray")) == stable(reference.rows)
+
+
+@pytest.mark.ray_cluster
+def test_a_killed_ray_sweep_resumes(tmp_path, cluster, selected):
+    path = _sweep(tmp_path, seeds=6, episodes=400)
+    reference = run_sweep(load_sweep(path), tmp_path / "local", jobs=1)
+    out = tmp_path / "ray"
+    argv = [sys.executable, "-m", "stlc.cli", "sweep", str(path), "--out", str(out)]
+    argv += ["--backend", "ray", "--address", cluster, "--chunk", "1"]
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "runs.jsonl").exists() and (out / "runs.jsonl").read_bytes().count(b"\n") >= 2:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    partial = store_lines(out)
+    assert 2 <= len(partial) < 24
+    outcome = run_sweep(load_sweep(path), out, backend="ray", chunk=1)
+    assert outcome.ran == 24 - len(partial)
+    assert stable(store_lines(out)) == stable(reference.rows)
