@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from stlc.cli import main
 from stlc.errors import StlcError
 from stlc.sweep import load_sweep, read_rows, run_sweep, summarize, summary_text
 from stlc.sweep.document import dumps, with_value
+from stlc.sweep.plan import check_cells
 from stlc.sweep.seeds import run_seed, run_seeds
 from stlc.sweep.stats import estimate, iqm, mean
 from stlc.sweep.store import open_store
@@ -224,3 +226,22 @@ def test_cli_errors_exit_1_and_usage_2(tmp_path, capsys):
     assert main(["sweep", str(path), "--backend", "spark"]) == 2
     assert main(["sweep", str(tmp_path / "none.toml")]) == 1
     assert "none.toml" in capsys.readouterr().err
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "specs" / "sweeps"
+
+
+def test_a_spec_axis_fills_the_templated_spec(tmp_path):
+    sweep = load_sweep(EXAMPLES / "hold.toml")
+    assert [c.spec_text.count("G[0,2) Goal") for c in sweep.cells] == [0, 1, 0]
+    assert "{{hold}}" not in sweep.cells[0].spec_text
+    infos = check_cells(sweep)
+    assert [i.cell.key.split()[2] for i in infos] == ["spec.hold=1", "spec.hold=2", "spec.hold=3"]
+    with pytest.raises(StlcError, match=r"spec\.hold=1: axis 'spec\.hold': .*reach\.stl has no"):
+        load_sweep(write_sweep(tmp_path, {"spec.hold": [1]}))
+
+
+def test_the_example_sweeps_are_valid():
+    counts = {p.name: len(load_sweep(p).cells) for p in sorted(EXAMPLES.glob("*.toml"))}
+    assert counts == {"grid.toml": 36, "hold.toml": 3, "small.toml": 4}
+    check_cells(load_sweep(EXAMPLES / "small.toml"))

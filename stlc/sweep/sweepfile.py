@@ -12,6 +12,10 @@ A cell is one config with one value of every axis. Its key is the config's label
 `axis=value` for each axis in the file's order, values as JSON (`reach-1A task.delta=0
 learning.state="tau"`); the key names the cell everywhere (errors, the store, the summary) and
 seeds its runs (stlc.sweep.seeds).
+
+Axes name config keys, and also spec parameters: an axis "spec.NAME" replaces every `{{NAME}}`
+in the text of the cell's spec file (a templated spec such as `F[0,{{tau}}) G[0,2) Goal`); a
+spec without that placeholder is an error of the cell.
 """
 
 from __future__ import annotations
@@ -35,6 +39,8 @@ MAX_SEEDS = 100_000
 #: Cells per sweep at most.
 MAX_CELLS = 100_000
 SWEEP_KEYS = ("configs", "seeds", "axes")
+#: The section of spec parameters: "spec.tau" fills `{{tau}}` in the spec text.
+SPEC_AXIS = "spec"
 
 
 @dataclass(frozen=True)
@@ -136,8 +142,10 @@ def _axes(table: Any, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
                 f'{where}: axis {key!r} is a table; quote dotted keys: "{key}.…" = [...]'
             )
         section = key.split(".")[0]
-        if "." not in key or section not in SECTIONS or section == "paper":
-            known = [s for s in SECTIONS if s != "paper"]
+        if section == SPEC_AXIS and key.count(".") == 1 and key.split(".")[1].isidentifier():
+            pass
+        elif "." not in key or section not in SECTIONS or section == "paper":
+            known = [s for s in SECTIONS if s != "paper"] + [f"{SPEC_AXIS} (spec.NAME)"]
             raise ConfigError(
                 f"{where}: axis {key!r}: expected a dotted config key SECTION.KEY, "
                 f"SECTION one of {known}"
@@ -165,6 +173,8 @@ def _cell(
     key = cell_key(label, values)
     doc = document
     for axis, value in values:
+        if axis.startswith(f"{SPEC_AXIS}."):
+            continue
         try:
             doc = with_value(doc, axis, value)
         except ConfigError as exc:
@@ -180,4 +190,10 @@ def _cell(
         raise ConfigError(f"cell {key}: {exc.message}") from None
     except UnicodeDecodeError:
         raise ConfigError(f"cell {key}: spec {spec_file} is not UTF-8 text") from None
+    for axis, value in values:
+        if axis.startswith(f"{SPEC_AXIS}."):
+            hole = "{{" + axis.split(".")[1] + "}}"
+            if hole not in text:
+                raise ConfigError(f"cell {key}: axis {axis!r}: {spec_file} has no {hole}")
+            text = text.replace(hole, value if isinstance(value, str) else _json(value))
     return Cell(key, label, str(base), values, doc, spec, text)
