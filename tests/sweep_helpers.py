@@ -42,3 +42,18 @@ def stable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def store_lines(directory: Path) -> list[dict[str, Any]]:
     text = (directory / "runs.jsonl").read_text(encoding="utf-8")
     return [json.loads(line) for line in text.splitlines()]
+
+
+def processes_with(text: str) -> list[int]:
+    """The ids of this machine's processes whose command line contains `text` (Linux)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in cmdline:
+            out.append(int(entry.name))
+    return out

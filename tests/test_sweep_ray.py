@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from stlc.sweep import load_sweep, run_sweep
-from tests.sweep_helpers import stable, store_lines, write_sweep
+from tests.sweep_helpers import processes_with, stable, store_lines, write_sweep
 
 ray = pytest.importorskip("ray")
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,8 +52,6 @@ def test_ray_rows_are_identical_to_local_ones(tmp_path, cluster):
 
 @pytest.mark.ray_cluster
 def test_a_killed_ray_worker_reruns_its_task(tmp_path, cluster, selected):
-    import psutil
-
     sweep = load_sweep(_sweep(tmp_path, seeds=6, episodes=400))
     reference = run_sweep(sweep, tmp_path / "local", jobs=1)
     killed: list[int] = []
@@ -63,11 +61,9 @@ def test_a_killed_ray_worker_reruns_its_task(tmp_path, cluster, selected):
         while not killed and time.monotonic() < deadline:
             store = tmp_path / "ray" / "runs.jsonl"
             if store.exists() and store.read_bytes().count(b"\n") >= 2:
-                for p in psutil.process_iter(["cmdline"]):
-                    if "ray::run_chunk" in " ".join(p.info["cmdline"] or []):
-                        p.kill()
-                        killed.append(p.pid)
-                        break
+                for pid in processes_with("ray::run_chunk")[:1]:
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
             time.sleep(0.02)
 
     killer = threading.Thread(target=kill_one)

@@ -5,6 +5,7 @@ seeded from the cell's (or group's) key, so a summary is a function of its rows.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -74,15 +75,18 @@ def _number(v: Any) -> bool:
 
 
 def summary_text(summary: dict[str, Any]) -> str:
-    """One table per group: a row per cell and one for the whole group."""
+    """One table per group: a row per cell (named by the axes that vary) and one for the whole
+    group."""
     head = (
         f"{summary['sweep']}: {summary['finished']} of {summary['runs']} runs "
         f"({summary['cells']} cells x {summary['seeds']} seeds), {summary['failed']} failed"
     )
     lines = [head]
+    every = [e for g in summary["groups"] for e in g["cells"]]
+    varying = [k for k in every[0]["values"] if len({_shown(e["values"][k]) for e in every}) > 1]
     for group in summary["groups"]:
         entries = [*group["cells"], group["all"]]
-        names = [_name(e, group["config"]) for e in group["cells"]] + ["all cells"]
+        names = [_name(e, varying) for e in group["cells"]] + ["all cells"]
         width = max(len(n) for n in names)
         lines += ["", f"{group['config']}: exact value / optimum, 95 % stratified-bootstrap CIs"]
         lines.append(
@@ -94,9 +98,13 @@ def summary_text(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _name(entry: dict[str, Any], label: str) -> str:
-    rest = entry["cell"][len(label) :].strip()
-    return rest or label
+def _name(entry: dict[str, Any], varying: list[str]) -> str:
+    """A cell by the axes whose values differ between cells (all of them are in its key)."""
+    return " ".join(f"{k}={_shown(entry['values'][k])}" for k in varying) or "the cell"
+
+
+def _shown(value: Any) -> str:
+    return json.dumps(value, sort_keys=True)
 
 
 def _runs(e: dict[str, Any]) -> str:
