@@ -245,3 +245,15 @@ def test_the_example_sweeps_are_valid():
     counts = {p.name: len(load_sweep(p).cells) for p in sorted(EXAMPLES.glob("*.toml"))}
     assert counts == {"grid.toml": 36, "hold.toml": 3, "small.toml": 4}
     check_cells(load_sweep(EXAMPLES / "small.toml"))
+
+
+def test_the_dry_run_in_the_docs_is_exact(capsys):
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
+    block = docs.split("```console\n$ stlc sweep specs/sweeps/small.toml --dry-run")[1]
+    argv, expected = block.split("```")[0].split("\n", 1)
+    root = Path(__file__).resolve().parents[1]
+    args = ["sweep", str(root / "specs/sweeps/small.toml"), "--dry-run", "--out", "/nonexistent"]
+    assert argv == " --out runs/small"
+    assert main(args) == 0
+    shown = capsys.readouterr().out.replace(str(root / "specs/sweeps/small.toml"), "")
+    assert shown == expected

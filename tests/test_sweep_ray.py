@@ -4,6 +4,7 @@ run only when selected: `pytest -m ray_cluster tests/test_sweep_ray.py`."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -23,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def cluster():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray.get_runtime_context().gcs_address
     ray.shutdown()
 
@@ -95,3 +96,26 @@ def test_a_killed_ray_sweep_resumes(tmp_path, cluster, selected):
     outcome = run_sweep(load_sweep(path), out, backend="ray", chunk=1)
     assert outcome.ran == 24 - len(partial)
     assert stable(store_lines(out)) == stable(reference.rows)
+
+
+@pytest.mark.ray_cluster
+def test_reproduce_on_ray_gives_the_local_rows(tmp_path, cluster, selected):
+    from stlc.experiments.reproduce import reproduce
+    from tests.sweep_helpers import SPECS
+
+    config = tmp_path / "reach-1A.toml"
+    text = (
+        (SPECS / "reach-1A.toml")
+        .read_text()
+        .replace('"reach.stl"', json.dumps(str(SPECS / "reach.stl")))
+    )
+    config.write_text(
+        text.replace("seed = 0", "seed = 0\nepisodes = 60").replace(
+            "rollouts = 1000", "rollouts = 20"
+        )
+    )
+    local = reproduce(seeds=3, states=("tau",), configs=[config], jobs=1, progress=False)
+    remote = reproduce(
+        seeds=3, states=("tau",), configs=[config], jobs=2, progress=False, backend="ray"
+    )
+    assert remote == local

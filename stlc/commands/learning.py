@@ -179,6 +179,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         protocol=args.protocol,
         keep_plots=args.plots is not None,
         ablations=args.ablations,
+        backend=args.backend,
+        address=args.address,
     )
     rows = [{k: v for k, v in row.items() if not k.startswith("_")} for row in result["rows"]]
     shown = {**result, "rows": rows}  # without the arrays kept for the figures
@@ -208,6 +210,10 @@ def add_reproduce(sub: Any) -> None:
         help="one learning protocol for every row (default: authors for tau, long else)",
     )
     p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local", help="where runs go")
+    p.add_argument(
+        "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
+    )
     p.add_argument(
         "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
     )

@@ -28,8 +28,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         emit(args, report, dry_run_text(report))
         return 0
     payload: dict[str, Any]
-    if args.summary:
-        check_cells(sweep)
+    if args.summary:  # the cells' keys are all it needs: nothing is validated or run
         rows = read_rows(out)
         payload = {"store": str(out / RUNS), "ran": 0, **summarize(sweep, rows)}
     else:

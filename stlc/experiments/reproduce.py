@@ -127,9 +127,12 @@ def reproduce(
     keep_plots: bool = False,
     progress: bool | None = None,
     ablations: bool = False,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, Any]:
     """Run every config x state option x seed and aggregate per row; with `ablations`, also
-    the authors' protocol on the tau state with each of ABLATIONS (rows in "ablations")."""
+    the authors' protocol on the tau state with each of ABLATIONS (rows in "ablations");
+    `backend` "ray" runs the blocks as Ray tasks at `address` (stlc.sweep.raycluster)."""
     paths = configs or table_i_configs()
     names = labels(paths)
     loaded = {str(p): load_config(p) for p in paths}  # every config is validated up front
@@ -149,7 +152,7 @@ def reproduce(
         for s in range(0, seeds, per_block)
     ]
     bar = _progress(len(paths) * (len(states) + len(variants)) * seeds, progress)
-    with _executor(jobs) as pool:
+    with _executor(jobs, backend, address) as pool:
         optima = {str(p): pool.submit(_optimum, str(p)) for p in paths}
         runs: dict[tuple[str, str, str | None], list[dict[str, Any]]] = {}
         for block, rows in zip(blocks, pool.map(_run_block, blocks), strict=True):
@@ -235,7 +238,11 @@ class _Serial(Executor):
         return future
 
 
-def _executor(jobs: int) -> Executor:
+def _executor(jobs: int, backend: str = "local", address: str | None = None) -> Executor:
+    if backend == "ray":
+        from stlc.sweep.raycluster import RayExecutor
+
+        return RayExecutor(jobs, address)
     return ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else _Serial()
 
 

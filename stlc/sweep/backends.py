@@ -14,11 +14,10 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from typing import Any
 
 from stlc.errors import StlcError
+from stlc.sweep.raycluster import RAY_RETRIES, connect
 from stlc.sweep.worker import Chunk, run_chunk
 
 BACKENDS = ("local", "ray")
-#: A Ray task whose worker dies (a node lost, a process killed) is run again this many times.
-RAY_RETRIES = 5
 
 Rows = list[dict[str, Any]]
 
@@ -59,23 +58,7 @@ def _local(chunks: Sequence[Chunk], jobs: int) -> Iterator[Rows]:
 
 
 def _ray(chunks: Sequence[Chunk], jobs: int | None, address: str | None) -> Iterator[Rows]:
-    try:
-        import ray
-    except ImportError:
-        raise StlcError(
-            "--backend ray needs Ray, which is not installed",
-            hint="pip install 'stlc[ray]'",
-        ) from None
-    address = address or os.environ.get("RAY_ADDRESS") or None
-    if not ray.is_initialized():
-        options: dict[str, Any] = {"address": address, "log_to_driver": False}
-        if address is None:
-            options["num_cpus"] = jobs or os.cpu_count() or 1
-            options["include_dashboard"] = False
-        try:
-            ray.init(**options)
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise StlcError(f"cannot reach the Ray cluster at {address}: {exc}") from None
+    ray = connect(jobs, address)
     task = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, retry_exceptions=False)(run_chunk)
     pending = [task.remote(c) for c in chunks]
     try:

@@ -88,13 +88,15 @@ def summary_text(summary: dict[str, Any]) -> str:
         entries = [*group["cells"], group["all"]]
         names = [_name(e, varying) for e in group["cells"]] + ["all cells"]
         width = max(len(n) for n in names)
+        wide = max([20, *(len(_interval(s)) for e in entries for s in _shown_stats(e))])
         lines += ["", f"{group['config']}: exact value / optimum, 95 % stratified-bootstrap CIs"]
         lines.append(
-            f"{'cell':<{width}}  {'runs':>4}  {'mean':<20}  {'median':<20}  {'IQM':<20}  "
+            f"{'cell':<{width}}  {'runs':>4}  {'mean':<{wide}}  {'median':<{wide}}  "
+            f"{'IQM':<{wide}}  "
             "episodes to 0.95 (reached)"
         )
         for name, e in zip(names, entries, strict=True):
-            lines.append(f"{name:<{width}}  {_runs(e):>4}  {_stats(e)}  {_episodes(e)}")
+            lines.append(f"{name:<{width}}  {_runs(e):>4}  {_stats(e, wide)}  {_episodes(e)}")
     return "\n".join(lines)
 
 
@@ -111,12 +113,17 @@ def _runs(e: dict[str, Any]) -> str:
     return f"{e['runs']}" + (f" ({e['failed']} failed)" if e["failed"] else "")
 
 
-def _stats(e: dict[str, Any]) -> str:
+def _shown_stats(e: dict[str, Any]) -> list[dict[str, float]]:
+    ratio = e["value_over_optimum"]
+    return [] if ratio is None else [ratio[name] for name in STATISTICS]
+
+
+def _stats(e: dict[str, Any], wide: int) -> str:
     ratio = e["value_over_optimum"]
     if ratio is None:
-        return "  ".join(f"{'-':<20}" for _ in STATISTICS)
+        return "  ".join(f"{'-':<{wide}}" for _ in STATISTICS)
     shown = [ratio[name] for name in STATISTICS]
-    return "  ".join(f"{_interval(s):<20}" for s in shown)
+    return "  ".join(f"{_interval(s):<{wide}}" for s in shown)
 
 
 def _interval(s: dict[str, float]) -> str:
