@@ -86,7 +86,7 @@ def sweep(path: Path, out: Path, *options: str) -> subprocess.Popen[bytes]:
 
 def finish(proc: subprocess.Popen[bytes], what: str) -> dict[str, Any]:
     out, err = proc.communicate()
-    if proc.returncode != 0:
+    if proc.returncode != 0 or not out.strip():
         sys.exit(f"{what} failed ({proc.returncode}):\n{err.decode()}")
     payload: dict[str, Any] = json.loads(out)
     return payload
