@@ -88,7 +88,10 @@ def finish(proc: subprocess.Popen[bytes], what: str) -> dict[str, Any]:
     out, err = proc.communicate()
     if proc.returncode != 0 or not out.strip():
         sys.exit(f"{what} failed ({proc.returncode}):\n{err.decode()}")
-    payload: dict[str, Any] = json.loads(out)
+    try:
+        payload: dict[str, Any] = json.loads(out)
+    except json.JSONDecodeError:
+        sys.exit(f"{what}: not JSON on stdout:\n{out[:3000].decode()}\n{err[-3000:].decode()}")
     return payload
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         rows = read_rows(out)
         payload = {"store": str(out / RUNS), "ran": 0, **summarize(sweep, rows)}
     else:
-        outcome = run_sweep(sweep, out, args.backend, args.jobs, args.address, args.chunk)
+        # stdout is the summary's alone: what Ray prints while it runs (a retried task) goes
+        # to stderr
+        with contextlib.redirect_stdout(sys.stderr):
+            outcome = run_sweep(sweep, out, args.backend, args.jobs, args.address, args.chunk)
         rows = outcome.rows
         payload = {"store": str(out / RUNS), "ran": outcome.ran, **summarize(sweep, rows)}
         write_atomic(out / "summary.json", json_text(payload) + "\n")
