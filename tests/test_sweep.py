@@ -257,3 +257,11 @@ def test_the_dry_run_in_the_docs_is_exact(capsys):
     assert main(args) == 0
     shown = capsys.readouterr().out.replace(str(root / "specs/sweeps/small.toml"), "")
     assert shown == expected
+
+
+def test_an_unreachable_ray_address_is_refused_at_once():
+    from stlc.sweep.raycluster import check_reachable
+
+    with pytest.raises(StlcError, match=r"cannot reach the Ray cluster at 127\.0\.0\.1:1"):
+        check_reachable("127.0.0.1:1")
+    check_reachable("ray://head:10001")  # Ray client addresses are left to Ray

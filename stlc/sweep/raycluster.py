@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
 from concurrent.futures import Executor, Future
 from typing import Any
 
@@ -27,6 +28,8 @@ def connect(jobs: int | None, address: str | None) -> Any:
         ) from None
     address = address or os.environ.get("RAY_ADDRESS") or None
     if not ray.is_initialized():
+        if address is not None:
+            check_reachable(address)
         # "local": a new instance, never one that `ray start` left running on this machine
         options: dict[str, Any] = {"address": address or "local", "log_to_driver": False}
         options["logging_level"] = logging.WARNING
@@ -38,6 +41,21 @@ def connect(jobs: int | None, address: str | None) -> Any:
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise StlcError(f"cannot reach the Ray cluster at {address}: {exc}") from None
     return ray
+
+
+def check_reachable(address: str) -> None:
+    """Refuse a HOST:PORT that accepts no connection at once (Ray itself would retry for
+    minutes); other forms (ray://...) are left to Ray."""
+    host, sep, port = address.rpartition(":")
+    if not sep or "/" in address or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=10).close()
+    except OSError as exc:
+        raise StlcError(
+            f"cannot reach the Ray cluster at {address}: {exc.strerror or exc}",
+            hint="start one with `ray start --head`, or give its address (HOST:6379)",
+        ) from None
 
 
 class _RayFuture(Future[Any]):
