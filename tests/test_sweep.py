@@ -265,3 +265,20 @@ def test_an_unreachable_ray_address_is_refused_at_once():
     with pytest.raises(StlcError, match=r"cannot reach the Ray cluster at 127\.0\.0\.1:1"):
         check_reachable("127.0.0.1:1")
     check_reachable("ray://head:10001")  # Ray client addresses are left to Ray
+
+
+def test_a_store_made_with_another_config_is_refused(tmp_path):
+    from tests.sweep_helpers import SPECS
+
+    config = tmp_path / "reach-1A.toml"
+    text = (SPECS / "reach-1A.toml").read_text()
+    config.write_text(text.replace('"reach.stl"', json.dumps(str(SPECS / "reach.stl"))))
+    path = tmp_path / "s.toml"
+    path.write_text(
+        '[sweep]\nconfigs = ["reach-1A.toml"]\nseeds = 1\n[sweep.axes]\n'
+        '"learning.episodes" = [30]\n"evaluation.rollouts" = [10]\n'
+    )
+    assert run_sweep(load_sweep(path), tmp_path / "out").ran == 1
+    config.write_text(config.read_text().replace('slip = "paper"', 'slip = "none"'))
+    with pytest.raises(StlcError, match="were made with another config or spec"):
+        run_sweep(load_sweep(path), tmp_path / "out")

@@ -3,6 +3,7 @@ on a backend, and append each chunk's rows as they arrive."""
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,10 +11,13 @@ from typing import Any
 
 from tqdm import tqdm
 
+from stlc.errors import StlcError
+from stlc.report import json_text
 from stlc.sweep.backends import run_chunks
 from stlc.sweep.plan import check_cells, chunks
-from stlc.sweep.store import open_store
+from stlc.sweep.store import RUNS, open_store
 from stlc.sweep.sweepfile import Sweep
+from stlc.sweep.worker import spec_digest
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,7 @@ def run_sweep(
     first, so that a bad cell stops the sweep before anything runs."""
     infos = check_cells(sweep)
     with open_store(Path(out)) as store:
+        check_same(sweep, store.rows, Path(out))
         todo = chunks(infos, sweep.seeds, store.done, chunk)
         total = sum(len(c.runs) for c in todo)
         bar = _bar(total, progress)
@@ -51,6 +56,23 @@ def run_sweep(
             if bar is not None:
                 bar.close()
         return Outcome(rows=list(store.rows), ran=ran)
+
+
+def check_same(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> None:
+    """Refuse a store whose runs of a cell were made with another config or spec than the
+    cell's now (an edited config file): resuming would mix two experiments under one key."""
+    cells = {c.key: c for c in sweep.cells}
+    for row in rows:
+        cell = cells.get(row["cell"])
+        if cell is None:
+            continue
+        document = json.loads(json_text(cell.document))
+        if row.get("document") != document or row.get("spec_sha256") != spec_digest(cell):
+            raise StlcError(
+                f"{out / RUNS}: the runs of cell {cell.key} were made with another config or "
+                "spec than the cell's now",
+                hint="sweep into another --out, or remove that cell's rows to rerun it",
+            )
 
 
 def _bar(total: int, progress: bool | None) -> Any:

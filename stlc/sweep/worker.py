@@ -10,6 +10,7 @@ the rest of the chunk goes on.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import resource
@@ -119,8 +120,14 @@ def _head(cell: Cell, index: int, seed: int) -> dict[str, Any]:
         "seed_index": index,
         "seed": seed,
         "document": cell.document,
+        "spec_sha256": spec_digest(cell),
         "stlc_version": __version__,
     }
+
+
+def spec_digest(cell: Cell) -> str:
+    """SHA-256 of the cell's spec text (after its spec axes are filled in)."""
+    return hashlib.sha256(cell.spec_text.encode("utf-8")).hexdigest()
 
 
 def failed_row(
