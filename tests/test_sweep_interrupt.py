@@ -40,7 +40,7 @@ def _wait_for_rows(out: Path, proc: subprocess.Popen[bytes], n: int) -> None:
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     directory = tmp_path_factory.mktemp("reference")
-    path = write_sweep(directory, {"task.delta": [0, 1]}, seeds=5, episodes=400)
+    path = write_sweep(directory, {"task.delta": [0, 1]}, seeds=8, episodes=400)
     outcome = run_sweep(load_sweep(path), directory / "out", jobs=1)
     return path, stable(outcome.rows)
 
