@@ -2,6 +2,8 @@
 
 [world]       kind = "grid": size, start = [column, row], slip = "paper" | "uniform" | "none",
               slip_probability, obstacles = [[column, row], ...]
+              kind = "cfer": size (5 or 10), slip_probability (default 0.07): the follow-up's
+              world (stlc.worlds.cfer, docs/cfer.md)
               kind = "graph": start, actions, slip, slip_probability,
               [world.nodes] NAME = { signal = value, ... }, [[world.edges]] from, to, action
 [task]        spec (a path relative to the config), name, problem ("1A" | "2A"), delta, beta
@@ -31,6 +33,8 @@ from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
 from stlc.learn.protocols import PROTOCOLS
 from stlc.limits import MAX_CONFIG_BYTES, MAX_STEPS, check_steps
 from stlc.spec import SpecFormula, load_spec
+from stlc.worlds.cfer import SIZES as CFER_SIZES
+from stlc.worlds.cfer import cfer_world
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import COMPASS, SLIP_MODELS, slip_from_config
 from stlc.worlds.world import World, world_from_graph
@@ -182,7 +186,14 @@ def default_protocol(state: str) -> str:
 def _check_world(config: ExperimentConfig) -> None:
     """Validate [world] fully (types and unknown keys) without building it."""
     section = _Section(config.world, f"{config.path}: world")
-    kind = section.get("kind", _one_of(("grid", "graph")), "'grid' or 'graph'")
+    kind = section.get("kind", _one_of(("grid", "graph", "cfer")), "'grid', 'graph' or 'cfer'")
+    if kind == "cfer":
+        section.get("size", lambda v: is_int(v) and v in CFER_SIZES, "5 or 10")
+        section.get(
+            "slip_probability", lambda v: is_number(v) and 0 <= v <= 1, "a number in [0, 1]", None
+        )
+        section.done()
+        return
     section.get("slip", _one_of(SLIP_MODELS), f"one of {list(SLIP_MODELS)}", None)
     probability = "a number in [0, 1]"
     section.get("slip_probability", lambda v: is_number(v) and 0 <= v <= 1, probability, None)
@@ -222,6 +233,8 @@ def build_world(config: ExperimentConfig) -> World:
     w, where = config.world, f"{config.path}: world"
     slip_kind = w.get("slip", "paper" if w["kind"] == "grid" else "none")
     p = w.get("slip_probability")
+    if w["kind"] == "cfer":
+        return cfer_world(w["size"]) if p is None else cfer_world(w["size"], p)
     if w["kind"] == "grid":
         cells = [(c[0], c[1]) for c in w.get("obstacles", [])]
         slip = slip_from_config(slip_kind, p, COMPASS)
