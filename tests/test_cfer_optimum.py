@@ -7,15 +7,20 @@ import dataclasses
 import functools
 from pathlib import Path
 
+import networkx as nx
 import numpy as np
 import pytest
 
 import stlc
+from stlc.experiments.cfer_reference import OPTIMA, printed_value
+from stlc.experiments.config import build_world, load_config, load_formula
 from stlc.learn.flag import FlagMachine, flag_machine, flag_path
 from stlc.learn.flag_optimum import FlagValues, flag_optimum, greedy_policy, policy_values
+from stlc.learn.optimum import optimum_value
 from stlc.semantics.api import satisfied_batch, temporal_robustness_batch
 from stlc.worlds.cfer import cfer_world
-from stlc.worlds.world import World
+from stlc.worlds.slip import SlipModel
+from stlc.worlds.world import World, world_from_graph
 from tests.test_cfer_flag import formula
 
 SPECS = Path(__file__).resolve().parent.parent / "specs" / "cfer"
@@ -105,3 +110,73 @@ def test_greedy_policy_ties_and_unseen_states() -> None:
     q[0, 0] = [1.0, 2.0, 2.0]
     seen = np.array([[True, False]])
     assert greedy_policy(q, seen).tolist() == [[[0, 0.5, 0.5], [1 / 3, 1 / 3, 1 / 3]]]
+
+
+def _cell(name: str):  # type: ignore[no-untyped-def]
+    config = load_config(SPECS / f"{name}.toml")
+    world, f = build_world(config), load_formula(config)
+    return world, f, flag_machine(world, f, config.delta), config.delta
+
+
+#: The cells checked in the suite (all 69 agree; docs/cfer.md gives the full run's time).
+FAST = sorted(
+    name
+    for name in OPTIMA
+    if ("grid5" in name and "tau20" not in name and "tau25" not in name)
+    or name in ("charging-grid10-tau5-delta4", "patrolling-grid10-tau10-delta2")
+)
+
+
+def test_flag_dp_reproduces_the_independent_optima() -> None:
+    lines = []
+    for name in FAST:
+        world, _, machine, _ = _cell(name)
+        got = flag_optimum(machine, world)
+        for value, printed in zip((got.pr_sat, got.pr_robust), OPTIMA[name], strict=True):
+            want, tol = printed_value(printed)
+            assert value == pytest.approx(want, abs=tol), name
+        assert got.pr_flag == pytest.approx(got.pr_robust, abs=1e-12)  # same optimum here
+        lines.append(f"{name:36} {got.pr_sat:.6f} {got.pr_robust:.6f} {got.pr_flag:.6f}")
+    print("\n".join(lines))
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "charging-grid5-tau5-delta4",
+        "patrolling-grid5-tau5-delta0",
+        "patrolling-T5-grid5-tau5-delta0",
+        "reaching-grid5-tau5-delta2",
+    ],
+)
+def test_flag_dp_equals_the_product_dp(name: str) -> None:
+    world, f, machine, delta = _cell(name)
+    got = flag_optimum(machine, world)
+    assert got.pr_robust == pytest.approx(optimum_value(world, f, "1", delta), abs=1e-9)
+    assert got.pr_sat == pytest.approx(optimum_value(world, f, "1", 0), abs=1e-9)
+
+
+def test_the_flags_are_not_a_sufficient_statistic() -> None:
+    """The same flag state at s, reached at k = 1 or k = 2, needs the safe 3-step route with 3
+    actions left and the risky one with 2: no stationary flag-state policy is optimal."""
+    g = nx.MultiDiGraph()
+    for node in ("u", "w", "s", "m1", "m2", "a"):
+        g.add_node(node, labels={"x": 1.0 if node == "a" else 0.0})
+    moves = {"u": ("w", "s", "w"), "w": ("s",) * 3, "s": ("m1", "a", "s")}
+    moves |= {"m1": ("m2",) * 3, "m2": ("a",) * 3, "a": ("a",) * 3}
+    actions = ("safe", "risky", "stay")
+    for node, targets in moves.items():
+        for action, target in zip(actions, targets, strict=True):
+            g.add_edge(node, target, action=action)
+    slip = SlipModel("half", actions, np.array([[1, 0, 0], [0, 0.5, 0.5], [0, 0, 1.0]]))
+    world = world_from_graph(g, "u", actions, slip)
+    spec = stlc.loads_spec("signal x\npred A := x > 0.5\nspec phi := F[0,5) F[0,1) A\n")
+    machine = flag_machine(world, spec.select("phi"), 0)
+    best = flag_optimum(machine, world).pr_sat
+    assert best == pytest.approx(0.875)
+    stationary = []
+    for p in np.linspace(0, 1, 21):  # Pr[safe] in every state; only s matters
+        policy = np.zeros((world.n_nodes, machine.n_combos, 3))
+        policy[:, :, 0], policy[:, :, 1] = p, 1 - p
+        stationary.append(policy_values(machine, world, policy).pr_sat)
+    assert max(stationary) == pytest.approx(0.8125)  # p = 0: always risky
