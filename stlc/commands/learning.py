@@ -159,6 +159,8 @@ def add_optimum(sub: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.table == "cfer":
+        return _cmd_cfer_table(args)
     from stlc.bundled import table_i_configs
     from stlc.experiments.reproduce import reproduce
     from stlc.fileio import output_directory
@@ -194,6 +196,20 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_cfer_table(args: argparse.Namespace) -> int:
+    from stlc.experiments.cfer_table import cell_paths, cfer_table, render
+
+    cells = cell_paths(args.cells)
+    result = cfer_table(
+        cells,
+        args.seeds,
+        args.counterfactuals,
+        lambda c: print(f"table cfer: {c}", file=sys.stderr),
+    )
+    emit(args, result, render(result))
+    return 0
+
+
 def add_reproduce(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per row (default 20)")
@@ -216,6 +232,19 @@ def add_reproduce(sub: Any) -> None:
         "--ablations",
         action="store_true",
         help="also the authors' protocol with one choice changed at a time (tau state)",
+    )
+    p.add_argument(
+        "--table", choices=["I", "cfer"], default="I", help="the paper's Table I or Table II (cfer)"
+    )
+    p.add_argument("--cells", nargs="+", help="Table II: bundled cells (names or globs)")
+    p.add_argument(
+        "--episodes", type=positive_int, help="Table II: episodes instead of the authors' counts"
+    )
+    p.add_argument(
+        "--counterfactuals",
+        choices=["faithful", "corrected"],
+        default="faithful",
+        help="Table II: CFER's flag combinations as coded or corrected",
     )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_cmd_reproduce)
