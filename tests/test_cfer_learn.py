@@ -88,7 +88,8 @@ def test_counterfactual_combinations() -> None:
     assert ((0, 0), 2) in decoded  # g = delta although phi fails: unreachable
     corrected = {patrolling.decode(int(c)) for c in counterfactual_combos(patrolling, "corrected")}
     assert ((10, 10), 2) in corrected and ((0, 0), 2) not in corrected
-    assert len(corrected) == 11 * 11 + 10 * 10 * 3  # g = -1 always, g >= 0 where both hold
+    assert ((10, 10), -1) not in corrected and ((0, 10), -1) in corrected
+    assert len(corrected) == (11 * 11 - 10 * 10) + 10 * 10 * 3  # g >= 0 iff both hold
 
 
 def test_protocols() -> None:

@@ -6,7 +6,7 @@ decay 400 episodes (1000 in the `02` configs), 4000 episodes (10000 in `02`), bu
 batch 64, replay every 4 steps, episodes of H = T + tau steps. `counterfactuals` chooses the
 flag combinations CFER replays: "faithful" as coded (every inner flag in 0..tau-1, so the
 value tau is skipped, times every g in -1..delta, reachable or not) or "corrected" (flags in
-0..tau and only the g values the flags allow: g >= 0 only where phi holds).
+0..tau and only the g values the flags allow: g >= 0 where phi holds, g = -1 where it fails).
 
 `train_flag` trains in blocks and, with `check_every`, records the exact value of the greedy
 policy after each block (stlc.learn.flag_optimum): the learning curve without sampling noise.
@@ -77,7 +77,7 @@ def counterfactual_combos(machine: FlagMachine, counterfactuals: str) -> NDArray
     for flags in itertools.product(*[range(t + top) for t in machine.taus]):
         for g in range(-1, machine.delta + 1):
             c = machine.encode(tuple(flags), g)
-            if counterfactuals == "faithful" or g == -1 or machine.phi[c]:
+            if counterfactuals == "faithful" or (g >= 0) == bool(machine.phi[c]):
                 out.append(c)
     return np.array(out, dtype=np.int64)
 
