@@ -106,6 +106,7 @@ def test_naive_er_learns_charging() -> None:
     m = flag_machine(w, f, 2)
     run = train_flag(m, w, FlagProtocol("naiveER", episodes=600), seed=0, check_every=300)
     best = flag_optimum(m, w)
-    assert run.curve[-1][1].pr_robust > 0.9 * best.pr_robust
+    assert run.curve[-1] == (600, run.final.pr_robust) and len(run.curve) == 2
+    assert run.final.pr_robust > 0.9 * best.pr_robust
     sat, robust = rollouts(m, w, f, run, n=200, seed=1)
     assert robust > 0.8 and sat >= robust

@@ -115,14 +115,14 @@ def cfer_rows(
         robust, sat, flag, sampled, to95, entries = [], [], [], [], [], []
         for seed in range(seeds):
             run = train_flag(machine, world, protocol, seed, check_every)
-            final = run.curve[-1][1]
+            final = run.final
             robust.append(final.pr_robust)
             sat.append(final.pr_sat)
             flag.append(final.pr_flag)
             sampled.append(rollouts(machine, world, f, run, ROLLOUTS, seed)[0])
             entries.append(run.q_entries)
             goal = 0.95 * best.pr_robust
-            hit = [e for e, v in run.curve if best.pr_robust > 0 and v.pr_robust >= goal]
+            hit = [e for e, v in run.curve if best.pr_robust > 0 and v >= goal]
             if hit:
                 to95.append(hit[0])
         rows.append(

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from stlc.errors import StlcError
 from stlc.learn import flag_kernel as K
 from stlc.learn.flag import FlagMachine
-from stlc.learn.flag_optimum import FlagValues, greedy_policy, policy_values
+from stlc.learn.flag_optimum import FlagValues, greedy_policy, policy_value, policy_values
 from stlc.semantics.api import satisfied_batch, temporal_robustness_batch
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
@@ -88,7 +88,8 @@ class FlagRun:
 
     q: NDArray[np.float64]  # (n_nodes, n_combos, n_actions)
     seen: NDArray[np.bool_]  # (n_nodes, n_combos)
-    curve: tuple[tuple[int, FlagValues], ...]  # (episodes done, exact greedy values)
+    curve: tuple[tuple[int, float], ...]  # (episodes done, exact Pr[theta- >= delta] of greedy)
+    final: FlagValues  # the exact values of the final greedy policy
 
     @property
     def q_entries(self) -> int:
@@ -102,7 +103,8 @@ def train_flag(
     seed: int,
     check_every: int | None = None,
 ) -> FlagRun:
-    """Train one learner from a seeded np.random.Generator."""
+    """Train one learner from a seeded np.random.Generator; with `check_every`, the curve
+    holds the exact Pr[theta- >= delta] of the greedy policy after every block."""
     rng = np.random.default_rng(seed)
     n_states = world.n_nodes * machine.n_combos
     q = np.zeros((n_states, world.n_actions))
@@ -124,19 +126,22 @@ def train_flag(
             machine.steps, done, count, hp, q, seen, buf, buf_r, fill, rng,
         )  # fmt: skip
         done += count
-        if check_every:
-            curve.append((done, greedy_values(machine, world, q, seen)))
+        if check_every and done < p.episodes:
+            policy = _greedy(machine, world, q, seen)
+            curve.append((done, policy_value(machine, world, policy, "robust")))
+    final = policy_values(machine, world, _greedy(machine, world, q, seen))
+    if check_every:
+        curve.append((done, final.pr_robust))
     shape = (world.n_nodes, machine.n_combos)
-    return FlagRun(q.reshape(*shape, -1), seen.reshape(shape), tuple(curve))
+    return FlagRun(q.reshape(*shape, -1), seen.reshape(shape), tuple(curve), final)
 
 
-def greedy_values(
+def _greedy(
     machine: FlagMachine, world: World, q: NDArray[np.float64], seen: NDArray[np.bool_]
-) -> FlagValues:
-    """The exact event probabilities of the greedy policy of a Q table (ties uniform)."""
+) -> NDArray[np.float64]:
+    """The greedy policy of a flat Q table (ties uniform, unseen states uniform)."""
     shape = (world.n_nodes, machine.n_combos)
-    policy = greedy_policy(q.reshape(*shape, -1), seen.reshape(shape))
-    return policy_values(machine, world, policy)
+    return greedy_policy(q.reshape(*shape, -1), seen.reshape(shape))
 
 
 def rollouts(

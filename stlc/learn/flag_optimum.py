@@ -138,6 +138,14 @@ def policy_values(machine: FlagMachine, world: World, policy: NDArray[np.float64
     return FlagValues(*(_backward(machine, world, tracker(machine, e), policy) for e in EVENTS))
 
 
+def policy_value(
+    machine: FlagMachine, world: World, policy: NDArray[np.float64], event: str
+) -> float:
+    """The exact probability of one event ("sat", "robust" or "flag") under `policy`."""
+    check_exact(machine, world)
+    return _backward(machine, world, tracker(machine, event), policy)
+
+
 def greedy_policy(q: NDArray[np.float64], seen: NDArray[np.bool_]) -> NDArray[np.float64]:
     """The follow-up's test policy: uniform over the maximal Q values of a seen state,
     uniform over all actions at an unseen one (its Q row is all zeros)."""
