@@ -110,3 +110,12 @@ def test_naive_er_learns_charging() -> None:
     assert run.final.pr_robust > 0.9 * best.pr_robust
     sat, robust = rollouts(m, w, f, run, n=200, seed=1)
     assert robust > 0.8 and sat >= robust
+
+
+def test_a_seed_fixes_the_run() -> None:
+    w = cfer_world(5)
+    m = flag_machine(w, formula("patrolling", 3, 4), 1)
+    p = FlagProtocol("cfer", episodes=20)
+    a, b = train_flag(m, w, p, seed=5), train_flag(m, w, p, seed=5)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert not np.array_equal(a.q, train_flag(m, w, p, seed=6).q)
