@@ -169,7 +169,13 @@ def cfer_table(
         if progress is not None:
             progress(path.stem)
         rows += cfer_rows(path, seeds, counterfactuals, CHECK_EVERY, episodes)
-    return {"table": "cfer", "seeds": seeds, "rows": rows, "seconds": time.perf_counter() - start}
+    return {
+        "table": "cfer",
+        "seeds": seeds,
+        "counterfactuals": counterfactuals,
+        "rows": rows,
+        "seconds": time.perf_counter() - start,
+    }
 
 
 def _num(x: float | None, width: int = 6) -> str:
@@ -182,7 +188,10 @@ def render(result: dict[str, Any]) -> str:
         f"{'cell':36} {'learner':8} {'opt':>6} {'mean':>6} {'sd':>6} {'IQM':>6} "
         f"{'/opt':>6} {'ep95':>6} {'Pr[Phi]':>7}  authors' saved (Pr[theta>=d])"
     )
-    lines = [f"Table II ({result['seeds']} seeds per row, exact values)", head]
+    title = f"Table II ({result['seeds']} seeds per row, exact values)"
+    if result.get("counterfactuals", "faithful") != "faithful":
+        title += f", CFER with {result['counterfactuals']} counterfactuals"
+    lines = [title, head]
     for r in result["rows"]:
         saved = " ".join(f"{s}:{v['pr_robust']:.3f}" for s, v in sorted(r["authors"].items()))
         ep = f"{r['episodes_to_95']:6.0f}" if r["episodes_to_95"] is not None else "   n/a"
