@@ -40,3 +40,9 @@ def test_reproduce_table_cfer_json(capsys: pytest.CaptureFixture[str]) -> None:
         assert 0 <= r["exact_value"] <= r["optimum_pr_robust"] + 1e-12
         assert r["authors"]["0420"]["pr_robust"] <= 1
     assert main(["reproduce", "--table", "cfer", "--cells", "nope"]) == 1
+
+
+def test_table_options_are_checked(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reproduce", "--cells", "charging-grid5-tau5-delta1"]) == 2
+    assert main(["reproduce", "--table", "cfer", "--ablations"]) == 2
+    assert "Table I's" in capsys.readouterr().err

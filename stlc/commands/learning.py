@@ -161,6 +161,10 @@ def add_optimum(sub: Any) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.table == "cfer":
         return _cmd_cfer_table(args)
+    if args.cells or args.episodes or args.counterfactuals != "faithful":
+        raise UsageError(
+            "stlc reproduce: error: --cells, --episodes and --counterfactuals need --table cfer"
+        )
     from stlc.bundled import table_i_configs
     from stlc.experiments.reproduce import reproduce
     from stlc.fileio import output_directory
@@ -199,6 +203,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_cfer_table(args: argparse.Namespace) -> int:
     from stlc.experiments.cfer_table import cell_paths, cfer_table, render
 
+    if args.configs or args.ablations or args.plots is not None or args.protocol:
+        raise UsageError(
+            "stlc reproduce: error: --configs, --ablations, --plots and --protocol are Table I's"
+        )
     cells = cell_paths(args.cells)
     result = cfer_table(
         cells,
