@@ -93,7 +93,9 @@ def _run(
         "optimum_pr_robust": best.pr_robust,
         "optimum_rho_delta": best.rho_delta,
         "optimum_pr_sat": best.pr_sat,
-        "value_over_optimum": exact / target if exact is not None and target > 0 else None,
+        "value_over_optimum": (
+            exact / target if exact is not None and target is not None and target > 0 else None
+        ),
         "episodes_to_095": episodes_to(curve, SHARE * best.pr_sat),
         "curve": {
             "episode": [int(e) + 1 for e in small["episode"]],
