@@ -3,23 +3,36 @@
 This module owns the machine and the incremental algorithms: the layout constants below, and
 what a step does; `program` compiles formulas into that layout. Samples are processed in blocks
 of up to BLOCK steps, node after node (leaves first, parents after children), each node reading
-its children's values from their ring buffers:
+its children's values from their ring buffers.
+
+One number per node and time carries both semantics. rho and the Boolean value agree in sign
+wherever rho is not zero (rho > 0 implies satisfied, rho < 0 violated), so the pair is the one
+float rho, with a zero rho signed by the Boolean value: +0.0 where it holds, -0.0 where not.
+Under the total order of float64 that puts -0.0 below +0.0, min and max of these numbers are
+the pairs of min and max of both semantics, and negation is both negations; this is how every
+operator below compares (`_tmax`, `_tmin`, `_pops`). The verdict's rho is the number with its
+zero made +0.0 (offline, the sign of a zero rho depends on the evaluation order anyway).
 
 - comparisons and atoms are evaluated on each new sample (reverse-Polish code, IEEE arithmetic
   exactly as numpy's: no fast-math, division by zero gives inf or NaN);
-- not, and, or, implies, iff combine their children's values at one time (ties as np.maximum
-  and np.minimum break them);
+- not, and, or, implies, iff combine their children's values at one time;
 - F[a,b) / G[a,b) are a sliding max / min over the last b - a values of the child: Lemire's
   monotonic deque, amortised O(1) per sample, at most b - a entries;
-- `l U[a,b) r` keeps, for each of the b start times t still open, acc(t) = the best
-  min(r(t'), min of l on [t, t')) so far and the running min of l since t: O(b) per sample;
+- `l U[0,w) r` (`program` rewrites U[a,b) as G[0,a) l & F[a,a+1) (l U[0,b-a) r)) by blocks of
+  w steps: when a block closes, one backward pass gives, for each u in it, the until V(u)
+  inside the block and the min Lb(u) of l from u to the block's end; the next block keeps, as
+  samples arrive, the forward until W of its own prefix; the value at u is then
+  max(V(u), min(Lb(u), W)) once the window [u, u + w) is complete. O(1) amortised per sample,
+  2 w numbers (Donze, Ferrere and Maler's decomposition of a window into two blocks);
 - theta- is the current run of chi at the root (its start and sign); rho_delta is a sliding
-  min (the same deque) over the root's last delta + 1 values of rho.
+  min (the same deque) over the root's last delta + 1 values.
 
 A block first evaluates every leaf on its samples and runs the other nodes only up to the first
 sample that is not finite or makes a comparison NaN, so the state is always that of the samples
 accepted so far.
 """
+
+import math
 
 import numpy as np
 from numba import njit
@@ -34,7 +47,10 @@ PUSH_VAR, PUSH_NUM, NEG, ADD, SUB, MUL, DIV, CMP = range(8)
 H_STEP, H_NODES, H_LEAVES, H_ROOT, H_PRE, H_DELTA, H_RUN, H_CHI = range(8)
 H_DQ, H_DQ_MASK, H_DQ_VALS, H_NSIG, H_STACK = range(8, 13)
 H_ERROR, H_ERROR_ROW, H_ERROR_ARG = range(13, 16)  # what the last run stopped at, if anything
-HEADER = 16
+H_SHOW, H_NSHOW = 16, 17  # the nodes whose values each verdict row also carries (int offset)
+H_LAST = 18  # the last accepted sample (float offset): what finish() holds
+H_AT, H_EMITTED, H_ROW = 19, 20, 21  # `one`: its output row; verdicts so far; its sample
+HEADER = 22
 # fields of a node: kind, children, interval [a, b), first step it runs (its input lag), lag,
 # ring buffer (float offset, capacity - 1), state (float offset, int offset, capacity - 1),
 # comparison code (int offset, instruction count), and an argument (signal column, or +-1)
@@ -44,6 +60,8 @@ NF = 16
 #: The engine runs blocks of up to BLOCK steps node after node (each node's loop over the
 #: block is tight); every ring buffer holds BLOCK values more than its parents look back.
 BLOCK = 32
+#: the columns of a verdict row before the shown nodes: rho, satisfied, theta-, rho_delta
+COLUMNS = 4
 
 
 Ints = NDArray[np.int64]
@@ -53,14 +71,42 @@ OK, NOT_FINITE, UNDEFINED = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
-def _maximum(x: float, y: float) -> float:
-    """np.maximum of two numbers that are not NaN: y on ties, as numpy (so the same zero)."""
-    return x if x > y else y
+def _neg0(x: float) -> bool:
+    """Whether x is -0.0 (or negative): the sign bit."""
+    return math.copysign(1.0, x) < 0.0
 
 
 @njit(cache=True, inline="always")
-def _minimum(x: float, y: float) -> float:
-    return x if x < y else y
+def _tmax(x: float, y: float) -> float:
+    """max under the total order with -0.0 < +0.0."""
+    if x > y:
+        return x
+    if y > x:
+        return y
+    return y if _neg0(x) else x
+
+
+@njit(cache=True, inline="always")
+def _tmin(x: float, y: float) -> float:
+    if x < y:
+        return x
+    if y < x:
+        return y
+    return x if _neg0(x) else y
+
+
+@njit(cache=True, inline="always")
+def _holds(x: float) -> bool:
+    """The Boolean value a number carries: > 0, or +0.0."""
+    return x > 0.0 or (x == 0.0 and not _neg0(x))
+
+
+@njit(cache=True, inline="always")
+def _pops(back: float, value: float, is_max: bool) -> bool:
+    """Whether a deque entry `back` is dominated by a newer `value` (ties: the newer wins)."""
+    if is_max:
+        return back < value or (back == value and (_neg0(back) or not _neg0(value)))
+    return back > value or (back == value and (_neg0(value) or not _neg0(back)))
 
 
 @njit(cache=True, inline="always")
@@ -71,9 +117,9 @@ def _ring(ints: Ints, node: int) -> tuple[int, int]:
 
 
 @njit(cache=True, inline="always")
-def _slot(ring: tuple[int, int], t: int, lane: int) -> int:
+def _slot(ring: tuple[int, int], t: int) -> int:
     """The index in `floats` of a node's value at step-time t."""
-    return ring[0] + 2 * (t & ring[1]) + lane
+    return ring[0] + (t & ring[1])
 
 
 @njit(cache=True, inline="always")
@@ -95,12 +141,8 @@ def _deque(
     while count > 0 and ints[times + head] < first:
         head = (head + 1) & mask
         count -= 1
-    while count > 0:
-        back = floats[vals + ((head + count - 1) & mask)]
-        if (back <= value) if is_max else (back >= value):
-            count -= 1
-        else:
-            break
+    while count > 0 and _pops(floats[vals + ((head + count - 1) & mask)], value, is_max):
+        count -= 1
     slot = (head + count) & mask
     floats[vals + slot] = value
     ints[times + slot] = t
@@ -108,26 +150,29 @@ def _deque(
 
 
 @njit(cache=True, inline="always")
-def _margin(lhs: float, rhs: float, kind: int) -> tuple[float, float]:
-    """(rho, Boolean value) of one comparison lhs > rhs (kind 0), >=, <, <= (kind 3)."""
+def _margin(lhs: float, rhs: float, kind: int) -> float:
+    """One comparison lhs > rhs (kind 0), >=, <, <= (kind 3): its margin, a zero signed by
+    whether it holds; NaN where undefined."""
     margin = lhs - rhs if kind <= 1 else rhs - lhs
-    if kind == 0:
-        holds = lhs > rhs
-    elif kind == 1:
-        holds = lhs >= rhs
-    elif kind == 2:
-        holds = lhs < rhs
-    else:
-        holds = lhs <= rhs
-    return margin, 1.0 if holds else -1.0
+    if margin == 0.0:
+        if kind == 0:
+            holds = lhs > rhs
+        elif kind == 1:
+            holds = lhs >= rhs
+        elif kind == 2:
+            holds = lhs < rhs
+        else:
+            holds = lhs <= rhs
+        return 0.0 if holds else -0.0
+    return margin
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _compare(
     ints: Ints, floats: Floats, start: int, length: int, row: Floats, stack: Floats
-) -> tuple[float, float]:
-    """(rho, Boolean value) of a comparison chain on one sample; NaN where undefined."""
-    sp, rho, sat = 0, np.inf, np.inf
+) -> float:
+    """A comparison chain on one sample (the min of its comparisons); NaN where undefined."""
+    sp, value = 0, np.inf
     for p in range(start, start + 2 * length, 2):
         op, arg = ints[p], ints[p + 1]
         if op == PUSH_VAR:
@@ -139,10 +184,10 @@ def _compare(
         elif op == NEG:
             stack[sp - 1] = -stack[sp - 1]
         elif op == CMP:
-            margin, holds = _margin(stack[sp - 2], stack[sp - 1], arg)
+            margin = _margin(stack[sp - 2], stack[sp - 1], arg)
             if np.isnan(margin):
-                return np.nan, np.nan
-            rho, sat = _minimum(rho, margin), _minimum(sat, holds)
+                return np.nan
+            value = _tmin(value, margin)
             stack[sp - 2] = stack[sp - 1]
             sp -= 1
         else:
@@ -156,7 +201,7 @@ def _compare(
                 stack[sp - 1] = x * y
             else:
                 stack[sp - 1] = x / y
-    return rho, sat
+    return value
 
 
 @njit(cache=True, inline="always")
@@ -176,22 +221,24 @@ def _leaf(
     """Evaluate leaf i on rows r0.. (steps e0..); return how many rows it is defined on."""
     b = HEADER + i * NF
     op, arg, code, length = ints[b + F_OP], ints[b + F_ARG], ints[b + F_CODE], ints[b + F_LEN]
-    simple = op == COMPARE and length == 3 and ints[code] == PUSH_VAR and ints[code + 2] == PUSH_NUM
     ring = _ring(ints, i)
+    if op == COMPARE and length == 3 and ints[code] == PUSH_VAR and ints[code + 2] == PUSH_NUM:
+        column, c, kind = ints[code + 1], floats[ints[code + 3]], ints[code + 5]
+        for s in range(size):  # x op c, the common case, without the interpreter
+            floats[_slot(ring, e0 + s)] = _margin(rows[r0 + s, column], c, kind)
+        return size
     for s in range(size):
-        if simple:  # x op c, the common case, without the interpreter
-            rho, sat = _margin(rows[r0 + s, ints[code + 1]], floats[ints[code + 3]], ints[code + 5])
-        elif op == COMPARE:
-            rho, sat = _compare(ints, floats, code, length, rows[r0 + s], stack)
+        if op == COMPARE:
+            value = _compare(ints, floats, code, length, rows[r0 + s], stack)
+            if np.isnan(value):
+                return s
         elif op == ATOM:
-            rho = rows[r0 + s, arg]
-            sat = 1.0 if rho > 0 else -1.0
+            value = rows[r0 + s, arg]
+            if value == 0.0:
+                value = -0.0
         else:
-            rho = sat = np.inf * arg
-        if np.isnan(rho):
-            return s
-        floats[_slot(ring, e0 + s, 0)] = rho
-        floats[_slot(ring, e0 + s, 1)] = sat
+            value = np.inf * arg
+        floats[_slot(ring, e0 + s)] = value
     return size
 
 
@@ -213,22 +260,21 @@ def _boolean(ints: Ints, floats: Floats, i: int, e0: int, size: int) -> None:
     b = HEADER + i * NF
     op, lag = ints[b + F_OP], ints[b + F_LAG]
     own, left, right = _ring(ints, i), _ring(ints, ints[b + F_LEFT]), _ring(ints, ints[b + F_RIGHT])
-    for lane in range(2):
-        for t in range(max(e0 - lag, 0), e0 + size - lag):
-            x = floats[_slot(left, t, lane)]
-            if op == NOT:
-                v = -x
+    for t in range(max(e0 - lag, 0), e0 + size - lag):
+        x = floats[_slot(left, t)]
+        if op == NOT:
+            v = -x
+        else:
+            y = floats[_slot(right, t)]
+            if op == AND:
+                v = _tmin(x, y)
+            elif op == OR:
+                v = _tmax(x, y)
+            elif op == IMPLIES:
+                v = _tmax(-x, y)
             else:
-                y = floats[_slot(right, t, lane)]
-                if op == AND:
-                    v = _minimum(x, y)
-                elif op == OR:
-                    v = _maximum(x, y)
-                elif op == IMPLIES:
-                    v = _maximum(-x, y)
-                else:
-                    v = _maximum(_minimum(x, y), _minimum(-x, -y))
-            floats[_slot(own, t, lane)] = v
+                v = _tmax(_tmin(x, y), _tmin(-x, -y))
+        floats[_slot(own, t)] = v
 
 
 @njit(cache=True, inline="always")
@@ -239,57 +285,64 @@ def _window(ints: Ints, floats: Floats, i: int, e0: int, size: int) -> None:
     start, hi, mask = ints[b + F_START], ints[b + F_B], ints[b + F_SMASK]
     w, is_max = hi - ints[b + F_A], ints[b + F_OP] == EVENTUALLY
     own, child = _ring(ints, i), _ring(ints, ints[b + F_LEFT])
-    for lane in range(2):
-        hd = ints[b + F_IST] + 2 * lane
-        where = (ints[b + F_FST] + lane * (mask + 1), ints[b + F_IST] + 4 + lane * (mask + 1), mask)
-        head, count = ints[hd], ints[hd + 1]
-        for k in range(max(e0 - start, 0), e0 + size - start):
-            value = floats[_slot(child, k, lane)]
-            front, head, count = _deque(
-                ints, floats, where, head, count, value, k, k - w + 1, is_max
-            )
-            if k >= hi - 1:
-                floats[_slot(own, k - hi + 1, lane)] = front
-        ints[hd], ints[hd + 1] = head, count
+    hd = ints[b + F_IST]
+    where = (ints[b + F_FST], hd + 2, mask)
+    head, count = ints[hd], ints[hd + 1]
+    for k in range(max(e0 - start, 0), e0 + size - start):
+        value = floats[_slot(child, k)]
+        front, head, count = _deque(ints, floats, where, head, count, value, k, k - w + 1, is_max)
+        if k >= hi - 1:
+            floats[_slot(own, k - hi + 1)] = front
+    ints[hd], ints[hd + 1] = head, count
 
 
 @njit(cache=True, inline="always")
 def _until(ints: Ints, floats: Floats, i: int, e0: int, size: int) -> None:
-    """l U[a,b): with both children known up to k, every start t in (k - b, k] takes
-    min(r(k), min of l on [t, k)) into acc(t) if k - t >= a, then takes l(k) into its min."""
+    """l U[0,w): blocks of w steps (see the module docstring). State: l and r of the open
+    block (overwritten by Lb and V when it closes), then W and the running min of l."""
     b = HEADER + i * NF
-    start, lo, hi, mask = ints[b + F_START], ints[b + F_A], ints[b + F_B], ints[b + F_SMASK]
+    start, w = ints[b + F_START], ints[b + F_B]
     own, left, right = _ring(ints, i), _ring(ints, ints[b + F_LEFT]), _ring(ints, ints[b + F_RIGHT])
-    for lane in range(2):
-        acc = ints[b + F_FST] + lane * 2 * (mask + 1)
-        low = acc + mask + 1
-        for k in range(max(e0 - start, 0), e0 + size - start):
-            lv, rv = floats[_slot(left, k, lane)], floats[_slot(right, k, lane)]
-            floats[acc + (k & mask)] = -np.inf
-            floats[low + (k & mask)] = np.inf
-            oldest = max(0, k - hi + 1)
-            for t in range(oldest, k - lo + 1):
-                s = t & mask
-                floats[acc + s] = _maximum(floats[acc + s], _minimum(rv, floats[low + s]))
-            for t in range(oldest, k + 1):
-                s = t & mask
-                floats[low + s] = _minimum(floats[low + s], lv)
-            if k >= hi - 1:
-                floats[_slot(own, k - hi + 1, lane)] = floats[acc + ((k - hi + 1) & mask)]
+    cl = ints[b + F_FST]
+    cr = cl + w
+    fw, lf = floats[cr + w], floats[cr + w + 1]
+    for k in range(max(e0 - start, 0), e0 + size - start):
+        pos = k % w
+        if pos == 0:
+            fw, lf = -np.inf, np.inf
+        lv, rv = floats[_slot(left, k)], floats[_slot(right, k)]
+        floats[cl + pos], floats[cr + pos] = lv, rv
+        fw = _tmax(fw, _tmin(rv, lf))
+        lf = _tmin(lf, lv)
+        if pos == w - 1:  # the block closes: its value at its first step is W
+            if k >= w - 1:
+                floats[_slot(own, k - w + 1)] = fw
+            v, low = -np.inf, np.inf
+            for s in range(w - 1, -1, -1):
+                lv = floats[cl + s]
+                v = _tmax(floats[cr + s], _tmin(lv, v))
+                low = _tmin(low, lv)
+                floats[cl + s], floats[cr + s] = low, v
+        elif k >= w - 1:  # u = k - w + 1 is at pos + 1 of the previous (closed) block
+            value = _tmax(floats[cr + pos + 1], _tmin(floats[cl + pos + 1], fw))
+            floats[_slot(own, k - w + 1)] = value
+    floats[cr + w], floats[cr + w + 1] = fw, lf
 
 
 @njit(cache=True, inline="always")
 def _root(ints: Ints, floats: Floats, e0: int, size: int, out: Floats, count: int) -> int:
-    """Take the root's new values into theta- and rho_delta; write the verdicts for t >= 0."""
+    """Take the root's new values into theta- and rho_delta; write the verdicts for t >= 0
+    (and the values of the shown nodes at t)."""
     root, pre, delta = ints[H_ROOT], ints[H_PRE], ints[H_DELTA]
     lag, ring = ints[HEADER + root * NF + F_LAG], _ring(ints, root)
     hd = ints[H_DQ]
     where = (ints[H_DQ_VALS], hd + 2, ints[H_DQ_MASK])
     head, queued = ints[hd], ints[hd + 1]
     run_start, last = ints[H_RUN], ints[H_CHI]
+    show, n_show = ints[H_SHOW], ints[H_NSHOW]
     for t in range(max(e0 - lag, 0), e0 + size - lag):
-        rho = floats[_slot(ring, t, 0)]
-        chi = 1 if floats[_slot(ring, t, 1)] > 0 else -1
+        value = floats[_slot(ring, t)]
+        chi = 1 if _holds(value) else -1
         if t == 0 or chi != last:
             run_start, last = t, chi
         # a run that starts at step 0 reaches time 1 - hrz, before which chi is constant
@@ -297,28 +350,46 @@ def _root(ints: Ints, floats: Floats, e0: int, size: int, out: Floats, count: in
         delayed = np.nan
         if delta >= 0:
             delayed, head, queued = _deque(
-                ints, floats, where, head, queued, rho, t, t - delta, False
+                ints, floats, where, head, queued, value, t, t - delta, False
             )
         if t >= pre:
-            out[count, 0], out[count, 1] = rho, 1.0 if chi > 0 else 0.0
-            out[count, 2], out[count, 3] = theta, delayed
+            out[count, 0], out[count, 1] = value + 0.0, 1.0 if chi > 0 else 0.0
+            out[count, 2], out[count, 3] = theta, delayed + 0.0
+            for j in range(n_show):
+                out[count, COLUMNS + j] = floats[_slot(_ring(ints, ints[show + j]), t)] + 0.0
             count += 1
+            ints[H_EMITTED] += 1
     ints[hd], ints[hd + 1], ints[H_RUN], ints[H_CHI] = head, queued, run_start, last
     return count
 
 
 @njit(cache=True, error_model="numpy")
-def run(ints: Ints, floats: Floats, rows: Floats, out: Floats) -> int:
+def one(ints: Ints, floats: Floats, out: Floats) -> int:
+    """Feed the one sample at H_ROW; write its verdict, if one becomes final, into row H_AT
+    of `out` and return its t; -1 if none, -2 if the sample is rejected (as `run`)."""
+    n = ints[H_NSIG]
+    row = floats[ints[H_ROW] : ints[H_ROW] + n].reshape((1, n))
+    at = ints[H_AT]
+    count = run(ints, floats, row, out, at)
+    if count == 1:
+        ints[H_AT] = at + 1
+        return ints[H_EMITTED] - 1
+    return -1 if count == 0 else -2
+
+
+@njit(cache=True, error_model="numpy")
+def run(ints: Ints, floats: Floats, rows: Floats, out: Floats, at: int) -> int:
     """Feed `rows` (samples x signals), one step each, in blocks of BLOCK steps; write the
-    verdicts that become final into `out` (rho, satisfied, theta-, rho_delta) and return how
-    many. If a row is rejected, stop before it, record (error code, the row, the signal or
-    leaf) in the header and return -1 - how many."""
+    verdicts that become final into `out` from row `at` on (rho, satisfied, theta-, rho_delta,
+    then the shown nodes) and return how many. If a row is rejected, stop before it, record
+    (error code, the row, the signal or leaf) in the header and return -1 - how many. The
+    last accepted row is kept in the state (H_LAST)."""
     stack = floats[ints[H_STACK] :]
     good, signal = _first_bad_input(ints, rows)
     ints[H_ERROR], ints[H_ERROR_ROW], ints[H_ERROR_ARG] = OK, good, 0
     if good < rows.shape[0]:
         ints[H_ERROR], ints[H_ERROR_ARG] = NOT_FINITE, signal
-    count, r0 = 0, 0
+    count, r0 = at, 0
     while r0 < good:
         e0, size = ints[H_STEP], min(BLOCK, good - r0)
         defined, leaf = _leaves(ints, floats, rows, r0, e0, size, stack)
@@ -336,4 +407,21 @@ def run(ints: Ints, floats: Floats, rows: Floats, out: Floats) -> int:
         if defined < size:
             ints[H_ERROR], ints[H_ERROR_ROW], ints[H_ERROR_ARG] = UNDEFINED, r0, leaf
             break
+    if r0 > 0:
+        last = ints[H_LAST]
+        for j in range(ints[H_NSIG]):
+            floats[last + j] = rows[r0 - 1, j]
+    count -= at
     return count if ints[H_ERROR] == OK else -1 - count
+
+
+def one_entry(ints: Ints, floats: Floats) -> object:
+    """`one`'s compiled entry point, without numba's dispatch on argument types (a third of
+    the cost of a single push), loaded by one call on a copy of a program's initial state.
+    The caller passes exactly (int64 array, float64 array, 2-D float64 array), all
+    C-contiguous, as the monitor's state always is."""
+    one(ints.copy(), floats.copy(), np.zeros((1, COLUMNS + ints[H_NSHOW])))
+    try:
+        return one.overloads[one.signatures[0]].entry_point
+    except (AttributeError, IndexError, KeyError):  # another numba: its dispatcher
+        return one

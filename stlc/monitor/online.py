@@ -1,7 +1,8 @@
 """Online monitoring: verdicts as samples arrive, equal to the offline semantics, in O(hrz) memory.
 
 This module owns the monitor's interface (`Monitor`, `Verdicts`) and its input validation; the
-incremental algorithms are in `stlc.monitor.engine`, the compiled formula in `program`.
+incremental algorithms are in `stlc.monitor.engine`, the compiled formula in `program`, the
+names of shown sub-formulas in `nodes`.
 
     monitor = Monitor("G[0,100) (F[0,10) (x > 0.5) & y < 0.8)", delta=2)
     for sample in stream:
@@ -13,9 +14,12 @@ Latency: the verdict at t is final, and returned, by the call that brings sample
 At the end, `finish()` holds the last sample, as the offline semantics do past the end of a
 trace, so the concatenated verdicts of a stream equal `robustness_signal`, `satisfied_signal`
 and `temporal_robustness_signal(side="left")` of the whole trace at every t, and
-`delayed_robustness` at every t: the same float64 values, infinities included (a zero may differ
-in sign: which of tied +0.0 and -0.0 a max or min returns depends on the evaluation order, which
-the offline semantics do not fix either).
+`delayed_robustness` at every t: the same float64 values, infinities included (a zero rho is
++0.0; offline its sign depends on the evaluation order).
+
+`push_values(*values)` is `push` with the values in the order of `monitor.signals`, without a
+mapping. With `nodes=True` every verdict also carries rho of the named sub-formulas at t
+(`Verdicts.nodes`; `stlc.monitor.nodes` says which and how they are named).
 
 A stream shorter than hrz is not refused: `finish()` returns one verdict per sample, what the
 offline semantics give on the trace extended by holding its last sample (the offline functions
@@ -24,12 +28,15 @@ refuse such a trace). A stream with no sample has no verdicts.
 Errors are `TraceError`s with the offending signal and sample, checked before the sample changes
 the state: a sample that is rejected (missing signal, not a number, NaN or infinite, or a
 comparison that is undefined, e.g. 0 / 0) leaves the monitor as it was before it, so the stream
-can go on. When a chunk is rejected at its k-th sample, the samples before it are kept and the
-verdicts they made final are returned by the next call. Signals a formula does not read are
-ignored (in a chunk, only their lengths are checked). A chunk is any form of trace
-`stlc.semantics.trace.as_trace` takes. After `finish()` every call is an error.
+can go on. When a chunk is rejected at its k-th sample, the samples before it are kept (the
+last of them is the one `finish()` holds) and the verdicts they made final are returned by the
+next call. Signals a formula does not read are ignored (in a chunk, only their lengths are
+checked). A chunk is any form of trace `stlc.semantics.trace.as_trace` takes. After `finish()`
+every call is an error.
 
-Memory: O(hrz + delta) numbers per node of the formula, never the trace (`engine` says how).
+Memory: O(hrz + delta) numbers per node of the formula, never the trace (`engine` says how),
+estimated and checked against the budget of `stlc.limits` before anything is allocated.
+Copies (`copy.deepcopy`, `pickle`) are independent monitors in the same state.
 """
 
 from __future__ import annotations
@@ -41,13 +48,11 @@ import numpy as np
 
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
-from stlc.limits import check_memory
+from stlc.monitor.nodes import NodesLike, shown_nodes
 from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import check_delta
-from stlc.syntax import ast as A
-from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:
@@ -55,63 +60,96 @@ if TYPE_CHECKING:
 
 __all__ = ["Monitor", "Verdict", "Verdicts"]
 
+_new = object.__new__
 
-def _check_delta(formula: A.Formula, delta: int | None) -> int | None:
-    """`delta` as an int, if it is None or a delay bound (stlc.spec.check_delta) whose state
-    fits the memory budget: a queue of about 2 (delta + 1) numbers, and the first sample held
-    for max(hrz - 1, delta) steps before the start."""
+#: rows of the block that single pushes write their verdicts into (then a new block)
+_OUT_ROWS = 512
+#: the most steps fed to the engine at once when padding (hold before the start, after the end)
+_PIECE = 1 << 14
+
+
+def _check_delta(delta: int | None) -> int | None:
+    """`delta` as an int, if it is None or a delay bound (stlc.spec.check_delta); its queue is
+    part of the program's memory estimate."""
     if delta is None:
         return None
     if isinstance(delta, bool) or not isinstance(delta, int | np.integer) or delta < 0:
         raise ArgumentError(f"delta must be None or an integer >= 0, got {delta!r}")
-    delta = check_delta(int(delta))
-    atoms, variables = A.names(formula)
-    pre = max(hrz(formula) - 1, delta)
-    need = 16 * (1 << delta.bit_length()) + 16 * pre * max(len(atoms | variables), 1)
-    check_memory(f"a monitor with delta = {delta}", need, "monitor with a smaller delta")
-    return delta
+    return check_delta(int(delta))
 
 
 class Monitor:
     """Online monitor of one bounded formula: push samples, get the verdicts that became final.
 
-    `formula` is text, an AST or a checked `SpecFormula`; `delta` (optional) adds rho_delta.
-    State: O(hrz + delta) numbers per formula node, whatever the stream's length.
+    `formula` is text, an AST or a checked `SpecFormula`; `delta` (optional) adds rho_delta;
+    `nodes` (True, "all" or a mapping name -> sub-formula) adds rho of sub-formulas to every
+    verdict. State: O(hrz + delta) numbers per formula node, whatever the stream's length.
     """
 
-    def __init__(self, formula: FormulaLike, delta: int | None = None) -> None:
+    def __init__(
+        self, formula: FormulaLike, delta: int | None = None, nodes: NodesLike = False
+    ) -> None:
         try:  # numba: imported with the first monitor, not with stlc
-            from stlc.monitor import engine, program
+            from stlc.monitor import program
         except ImportError as exc:
             raise StlcError(f"the online monitor needs numba ({exc}): pip install numba") from None
 
         self.formula = as_formula(formula)
-        self.delta = _check_delta(self.formula, delta)
-        self._program: Program = program.compile_program(self.formula, self.delta)
-        self._run = engine.run
-        self._status = (engine.H_ERROR, engine.H_ERROR_ROW, engine.H_ERROR_ARG)
+        self.delta = _check_delta(delta)
+        names, show = shown_nodes(formula, self.formula, nodes)
+        self.node_names: tuple[str, ...] = names
+        self._program: Program = program.compile_program(self.formula, self.delta, show)
         self.signals: tuple[str, ...] = self._program.signals
         self.hrz: int = self._program.hrz
-        self._columns = tuple(enumerate(self.signals))
         self._ints, self._floats = self._program.fresh_state()
-        self._row = _buffer(len(self.signals))  # the sample being pushed
-        self._last = _buffer(len(self.signals))  # the last accepted sample
-        self._samples = 0
-        self._emitted = 0
         self._finished = False
+        self._final = 0  # the samples accepted, once finished
         self._pending: Verdicts | None = None
-        self._none = Verdicts.empty(0, self.delta is not None)
+        self._attach()
+
+    def _attach(self) -> None:
+        """The parts that are not state: the engine, views, the block single pushes fill."""
+        from stlc.monitor import engine as E
+
+        self._E = E
+        self._run, self._one = E.run, _one_entry(self._ints, self._floats)
+        self._columns = tuple(enumerate(self.signals))
+        at = int(self._ints[E.H_ROW])
+        self._values = self._floats[at : at + len(self.signals)]  # where a push writes
+        self._kind = (self.delta is not None, self.node_names)
+        self._width = COLUMNS + len(self.node_names)
+        self._out = np.empty((_OUT_ROWS, self._width))
+        self._at = self._ints[E.H_AT] = 0
+        self._none = Verdicts.empty(0, *self._kind)
+        # a single push takes the short way: after the first sample, nothing pending
+        self._fast = bool(self._ints[E.H_STEP]) and self._pending is None and not self._finished
+
+    def _reset(self) -> None:
+        """Back to the state before the first sample."""
+        self._ints, self._floats = self._program.fresh_state()
+        self._attach()
+
+    def __getstate__(self) -> dict[str, Any]:
+        keep = ("formula", "delta", "node_names", "_program", "signals", "hrz", "_ints")
+        return {k: self.__dict__[k] for k in (*keep, "_floats", "_finished", "_final", "_pending")}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._attach()
 
     def __repr__(self) -> str:
         return (
             f"Monitor({to_text(self.formula)!r}, delta={self.delta}, hrz={self.hrz}, "
-            f"samples={self._samples}{', finished' if self._finished else ''})"
+            f"samples={self.samples}{', finished' if self._finished else ''})"
         )
 
     @property
     def samples(self) -> int:
         """How many samples the monitor has accepted."""
-        return self._samples
+        if self._finished:
+            return self._final
+        steps = int(self._ints[self._E.H_STEP])
+        return steps - self._program.pre if steps else 0
 
     @property
     def finished(self) -> bool:
@@ -120,26 +158,63 @@ class Monitor:
 
     def push(self, sample: Mapping[str, Any]) -> Verdicts:
         """Take one sample (signal -> value); return the verdicts that became final."""
-        if self._finished:
-            raise self._after_finish()
-        row, values = self._row
+        values = self._values
         try:
             for j, name in self._columns:
                 values[j] = sample[name]
-        except (LookupError, TypeError, ValueError):
+        except (LookupError, TypeError, ValueError, OverflowError):
+            if self._finished:
+                raise self._after_finish() from None
             raise _bad_sample(sample, self.signals) from None
-        if not self._samples or self._pending is not None:
-            return self._feed(row)
-        out = np.empty((1, COLUMNS))  # the common case, kept short: one step, one verdict
-        count = self._run(self._ints, self._floats, row, out)
-        if count < 0:
-            raise self._error(row)
-        self._samples += 1
-        self._row, self._last = self._last, self._row
-        if not count:
-            return self._none
-        self._emitted += 1
-        return Verdicts(self._emitted - 1, out, self.delta is not None)
+        return self._step()
+
+    def push_values(self, *values: float) -> Verdicts:
+        """`push` with the values in the order of `signals` (no mapping to build or read)."""
+        row = self._values
+        if len(values) != len(row):
+            raise TraceError(
+                f"push_values takes {len(row)} values ({', '.join(self.signals)}), "
+                f"got {len(values)}"
+            )
+        try:
+            for j, value in enumerate(values):
+                row[j] = value
+        except (TypeError, ValueError, OverflowError):
+            if self._finished:
+                raise self._after_finish() from None
+            raise _bad_sample(dict(zip(self.signals, values, strict=True)), self.signals) from None
+        return self._step()
+
+    def _step(self) -> Verdicts:
+        """Run the sample in `_values`: one step, at most one verdict, written into row `_at`
+        of the block `_out` (a full block is left to the verdicts that point into it)."""
+        if not self._fast:
+            return self._first_or_pending()
+        out = self._out
+        t = self._one(self._ints, self._floats, out)
+        if t < 0:
+            return self._no_verdict(t)
+        at = self._at
+        if at == _OUT_ROWS - 1:
+            self._out = np.empty((_OUT_ROWS, self._width))
+            self._at = self._ints[self._E.H_AT] = 0
+        else:
+            self._at = at + 1
+        v = _new(Verdicts)
+        v._t0, v._base, v._lo, v._n, v._kind = t, out, at, 1, self._kind
+        return v
+
+    def _first_or_pending(self) -> Verdicts:
+        """The slow way of a single push: the first sample, verdicts pending, or finished."""
+        if self._finished:
+            raise self._after_finish()
+        return self._feed(self._values.reshape(1, -1).copy())
+
+    def _no_verdict(self, code: int) -> Verdicts:
+        """A single push that made no verdict final (the first hrz - 1), or was rejected."""
+        if code == -2:
+            raise self._error(self._values)
+        return self._none
 
     def push_many(self, columns: TraceLike, *, signals: Sequence[str] | None = None) -> Verdicts:
         """Take a chunk (signal -> 1-D array of equal lengths, or any form of trace: a data
@@ -156,70 +231,84 @@ class Monitor:
         """End the stream: samples past the end hold the last one; return the last verdicts."""
         if self._finished:
             raise self._after_finish()
-        self._finished = True
-        if not self._samples:
+        self._final = self.samples
+        self._finished, self._fast = True, False
+        if not self._final:
             return self._take_pending(self._none)
-        tail = np.repeat(self._last[0], self.hrz - 1, axis=0)
-        out = np.empty((len(tail), COLUMNS))
-        count = self._run(self._ints, self._floats, tail, out)
-        return self._take_pending(self._verdicts(out, count))
+        out = np.empty((self.hrz - 1, self._width))
+        t0 = int(self._ints[self._E.H_EMITTED])
+        count = self._hold(self._program.last_sample(self._floats), self.hrz - 1, out)
+        return self._take_pending(Verdicts(t0, out[:count], *self._kind))
 
     # ---------------------------------------------------------------- internals
 
+    def _hold(self, row: Array, steps: int, out: Array) -> int:
+        """Feed `steps` copies of one accepted sample, in pieces; return the verdict count."""
+        piece = np.repeat(row, min(steps, _PIECE), axis=0)
+        count = 0
+        while steps > 0:
+            n = min(steps, _PIECE)
+            count += self._run(self._ints, self._floats, piece[:n], out, count)
+            steps -= n
+        return count
+
     def _feed(self, rows: Array) -> Verdicts:
         """Run `rows`; the very first sample is preceded by `pre` copies of itself."""
-        first, pre = self._samples == 0, self._program.pre
-        data = np.concatenate([np.repeat(rows[:1], pre, axis=0), rows]) if first and pre else rows
-        out = np.empty((len(rows), COLUMNS))
-        count = self._run(self._ints, self._floats, data, out)
+        E = self._E
+        if not self._ints[E.H_STEP] and self._program.pre:
+            if self._run(self._ints, self._floats, rows[:1], self._out[:0], 0) < 0:
+                error = self._error(rows[0])  # the first sample is rejected: nothing is kept
+                self._reset()
+                raise error
+            self._reset()
+            self._hold(rows[:1], self._program.pre, self._out[:0])
+        out = np.empty((len(rows), self._width))
+        t0 = int(self._ints[E.H_EMITTED])
+        count = self._run(self._ints, self._floats, rows, out, 0)
         rejected, count = count < 0, max(count, -1 - count)
-        accepted = int(self._ints[self._status[1]]) - (pre if first else 0)
-        if accepted > 0:
-            self._samples += accepted
-            self._last[1][:] = rows[accepted - 1]
-        error = self._error(rows[max(accepted, 0)]) if rejected else None
-        if first and accepted <= 0:  # the first sample itself was rejected: forget the padding
-            self._ints, self._floats = self._program.fresh_state()
-        verdicts = self._take_pending(self._verdicts(out, count))
-        if error is not None:
+        verdicts = self._take_pending(Verdicts(t0, out[:count], *self._kind))
+        self._fast = bool(self._ints[E.H_STEP])
+        if rejected:
+            error = self._error(rows[int(self._ints[E.H_ERROR_ROW])])
             self._pending = verdicts if len(verdicts) else None
+            self._fast = self._fast and self._pending is None
             raise error
         return verdicts
-
-    def _verdicts(self, out: Array, count: int) -> Verdicts:
-        t0 = self._emitted
-        self._emitted += count
-        return Verdicts(t0, out[:count], self.delta is not None)
 
     def _take_pending(self, verdicts: Verdicts) -> Verdicts:
         if self._pending is None:
             return verdicts
         pending, self._pending = self._pending, None
+        self._fast = bool(self._ints[self._E.H_STEP]) and not self._finished
         return Verdicts.concat([pending, verdicts])
 
     def _error(self, row: Array) -> TraceError:
         """The error the last run stopped at; `row` is the rejected sample, whose index is
         the number of samples accepted before it."""
-        from stlc.monitor.engine import NOT_FINITE
-
-        code, arg = int(self._ints[self._status[0]]), int(self._ints[self._status[2]])
-        if code == NOT_FINITE:
+        code, arg = int(self._ints[self._E.H_ERROR]), int(self._ints[self._E.H_ERROR_ARG])
+        if code == self._E.NOT_FINITE:
             value = np.ravel(row)[arg]
             return TraceError(
                 f"signal '{self.signals[arg]}' has a non-finite value {value} "
-                f"at sample {self._samples}"
+                f"at sample {self.samples}"
             )
         text = self._program.leaf_texts[arg]
-        return TraceError(f"'{text}' is undefined (NaN) at sample {self._samples}")
+        return TraceError(f"'{text}' is undefined (NaN) at sample {self.samples}")
 
     def _after_finish(self) -> StlcError:
-        return StlcError(f"the stream has ended: finish() was called after {self._samples} samples")
+        return StlcError(f"the stream has ended: finish() was called after {self.samples} samples")
 
 
-def _buffer(width: int) -> tuple[Array, Array]:
-    """One sample as a (1, width) array and a 1-D view of it."""
-    row = np.empty((1, width))
-    return row, row[0]
+_ENTRY: list[Any] = []
+
+
+def _one_entry(ints: Any, floats: Array) -> Any:
+    """The engine's single step, loaded once per process."""
+    if not _ENTRY:
+        from stlc.monitor.engine import one_entry
+
+        _ENTRY.append(one_entry(ints, floats))
+    return _ENTRY[0]
 
 
 def _missing(mapping: Mapping[str, Any], name: str, what: str) -> TraceError:
@@ -243,6 +332,8 @@ def _bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
             float(sample[name])
         except (TypeError, ValueError):
             return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
+        except OverflowError:
+            return TraceError(f"signal '{name}' is too large for a float64: {sample[name]!r}")
     return TraceError(f"the sample could not be read: {sample!r}")
 
 

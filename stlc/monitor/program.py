@@ -9,8 +9,13 @@ time t = e - pre. Every node has a *lag* L = hrz(node) - 1: after step e it has 
 e - L. A node's value at time t is kept in a ring buffer for as long as a parent reads it (plus one
 block of E.BLOCK steps), so the state is O(size * (hrz + delta)), whatever the stream's length.
 
-Every node carries two lanes: lane 0 is rho, lane 1 the Boolean semantics over +-1 (and +-inf
-for constants), exactly the two recursions of `stlc.semantics.robustness`.
+Every node carries one number per time: rho, a zero signed by the Boolean semantics (the
+engine's docstring says why that is both recursions of `stlc.semantics.robustness`). An until
+with a > 0 is compiled as `G[0,a) l & F[a,a+1) (l U[0,b-a) r)`, the same numbers.
+
+Memory. The layout is computed as sizes first; `compile_program` refuses, through
+`stlc.limits`, a program whose state (rings, deques, until blocks, the delay queue) and whose
+`finish()` (hrz - 1 verdict rows) would not fit the budget, before anything is allocated.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.limits import check_memory, size_text
 from stlc.monitor import engine as E
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
@@ -53,6 +59,12 @@ class Program:
     hrz: int
     pre: int
     leaf_texts: tuple[str, ...]
+    shown: int  # how many node values each verdict row carries after the COLUMNS
+
+    def last_sample(self, floats: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The last accepted sample in a state, as a (1, signals) array."""
+        at = int(self.ints[E.H_LAST])
+        return floats[at : at + len(self.signals)].reshape(1, -1).copy()
 
     def fresh_state(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """A copy of the initial state: nothing seen yet."""
@@ -61,6 +73,37 @@ class Program:
 
 def _pow2(n: int) -> int:
     return 1 << max(n - 1, 0).bit_length()
+
+
+def _lower(phi: A.Formula) -> dict[A.Formula, A.Formula]:
+    """Each sub-formula of phi -> what the engine runs: U[a,b) with a > 0 rewritten (module
+    docstring), everything else rebuilt over its rewritten children. No recursion."""
+    out: dict[A.Formula, A.Formula] = {}
+    for node in A.postorder(phi):
+        if node in out:
+            continue
+        kids = [out[c] for c in A.children(node)]
+        new: A.Formula
+        match node:
+            case A.Until(interval=A.Interval(start=a, end=b)) if a > 0:
+                left, right = kids
+                later = A.Until(A.Interval(0, b - a), left, right)
+                new = A.And(
+                    A.Always(A.Interval(0, a), left),
+                    A.Eventually(A.Interval(a, a + 1), later),
+                )
+            case A.Until():
+                new = A.Until(node.interval, *kids)
+            case A.Eventually() | A.Always():
+                new = type(node)(node.interval, kids[0])
+            case A.Not():
+                new = A.Not(kids[0])
+            case A.Binary():
+                new = type(node)(*kids)
+            case _:
+                new = node
+        out[node] = new
+    return out
 
 
 def _distinct_nodes(phi: A.Formula) -> list[A.Formula]:
@@ -84,18 +127,19 @@ def _distinct_nodes(phi: A.Formula) -> list[A.Formula]:
 
 
 class _Builder:
-    """Lays out nodes, rings, window/until state and comparison code in two growing arrays."""
+    """Lays out nodes, rings, window/until state and comparison code as sizes and offsets
+    (nothing is allocated until the whole layout is known and checked)."""
 
     def __init__(self, signals: tuple[str, ...]) -> None:
         self.column = {name: j for j, name in enumerate(signals)}
-        self.floats: list[float] = []
+        self.n_floats = 0
+        self.numbers: list[tuple[int, float]] = []
         self.code: list[int] = []
         self.n_ints = 0
         self.stack = 1
 
-    def floats_at(self, count: int, fill: float = 0.0) -> int:
-        start = len(self.floats)
-        self.floats.extend([fill] * count)
+    def floats_at(self, count: int) -> int:
+        start, self.n_floats = self.n_floats, self.n_floats + count
         return start
 
     def ints_at(self, count: int) -> int:
@@ -116,7 +160,9 @@ class _Builder:
         """Append the code of one expression; return the stack depth it needs."""
         match e:
             case A.Num(value=v):
-                self.code += [E.PUSH_NUM, self.floats_at(1, float(v))]
+                at = self.floats_at(1)
+                self.numbers.append((at, float(v)))
+                self.code += [E.PUSH_NUM, at]
                 return 1
             case A.Var(name=n):
                 self.code += [E.PUSH_VAR, self.column[n]]
@@ -143,24 +189,29 @@ def _lags(kind: int, node: A.Formula, kid_lags: list[int]) -> tuple[int, int]:
     return start, start
 
 
-def _ring_needs(rows: list[list[int]], kids: list[list[int]]) -> list[int]:
-    """How many values of each node its parents read (ring buffer capacity)."""
+def _ring_needs(rows: list[list[int]], kids: list[list[int]], shown: list[int]) -> list[int]:
+    """How many values of each node its readers need (ring buffer capacity): its parents, and
+    the root's verdict rows for a shown node."""
     need = [E.BLOCK] * len(rows)
-    for row, children in zip(rows, kids, strict=True):
+    readers = [(row[E.F_START], children) for row, children in zip(rows, kids, strict=True)]
+    readers.append((rows[-1][E.F_LAG], shown))
+    for start, children in readers:
         for c in children:
-            # at step e a parent reads its inputs at time e - start: a window its child's
+            # at step e a reader reads its inputs at time e - start: a window its child's
             # newest value, a Boolean node or until the child's value start - lag(child)
             # steps back; a block of BLOCK steps runs node after node, so BLOCK more
-            need[c] = max(need[c], row[E.F_START] - rows[c][E.F_LAG] + E.BLOCK)
+            need[c] = max(need[c], start - rows[c][E.F_LAG] + E.BLOCK)
     return need
 
 
-def compile_program(phi: A.Formula, delta: int | None) -> Program:
-    """Compile an expanded formula (and the delay bound of rho_delta) for the engine."""
+def compile_program(phi: A.Formula, delta: int | None, show: tuple[A.Formula, ...] = ()) -> Program:
+    """Compile an expanded formula (and the delay bound of rho_delta) for the engine; each
+    verdict row also carries the values of the sub-formulas `show`, in that order."""
     atoms, variables = A.names(phi)
     signals = tuple(sorted(atoms | variables))
     b = _Builder(signals)
-    nodes = _distinct_nodes(phi)
+    lowered = _lower(phi)
+    nodes = _distinct_nodes(lowered[phi])
     index = {node: i for i, node in enumerate(nodes)}
     rows: list[list[int]] = []
     kids: list[list[int]] = []
@@ -176,26 +227,22 @@ def compile_program(phi: A.Formula, delta: int | None) -> Program:
         )
         rows.append(row)
         kids.append(children)
-    for row, need, node in zip(rows, _ring_needs(rows, kids), nodes, strict=True):
+    shown = [index[lowered[s]] for s in show]
+    for row, need, node in zip(rows, _ring_needs(rows, kids, shown), nodes, strict=True):
         _layout(b, row, need, node)
-    return _assemble(b, rows, nodes, phi, signals, delta)
+    return _assemble(b, rows, nodes, phi, signals, delta, shown)
 
 
 def _layout(b: _Builder, row: list[int], need: int, node: A.Formula) -> None:
     """Place one node's ring buffer, operator state and code."""
     cap = _pow2(need)
-    row[E.F_RING], row[E.F_MASK] = b.floats_at(2 * cap), cap - 1
+    row[E.F_RING], row[E.F_MASK] = b.floats_at(cap), cap - 1
     kind = row[E.F_OP]
     if kind in (E.EVENTUALLY, E.ALWAYS):
         cap = _pow2(row[E.F_B] - row[E.F_A])  # the deque holds at most b - a entries
-        row[E.F_FST], row[E.F_IST], row[E.F_SMASK] = (
-            b.floats_at(2 * cap),
-            b.ints_at(4 + 2 * cap),
-            cap - 1,
-        )
-    elif kind == E.UNTIL:
-        cap = _pow2(row[E.F_B])  # one pending (acc, min of left) per start time in the window
-        row[E.F_FST], row[E.F_SMASK] = b.floats_at(4 * cap), cap - 1
+        row[E.F_FST], row[E.F_IST], row[E.F_SMASK] = b.floats_at(cap), b.ints_at(2 + cap), cap - 1
+    elif kind == E.UNTIL:  # l and r (then Lb and V) of one block of b steps, W, min of l
+        row[E.F_FST] = b.floats_at(2 * row[E.F_B] + 2)
     elif kind == E.ATOM:
         assert isinstance(node, A.Atom)
         row[E.F_ARG] = b.column[node.name]
@@ -214,16 +261,22 @@ def _assemble(
     phi: A.Formula,
     signals: tuple[str, ...],
     delta: int | None,
+    shown: list[int],
 ) -> Program:
     h = hrz(phi)
     pre = max(h - 1, delta or 0)
     dq_cap = _pow2((delta or 0) + 1)
     dq_ints = b.ints_at(2 + dq_cap)
     dq_vals = b.floats_at(dq_cap)
+    show_at = b.ints_at(len(shown))
+    stack_at = b.floats_at(b.stack)
+    last_at = b.floats_at(len(signals))
+    row_at = b.floats_at(len(signals))
     n_leaves = sum(1 for r in rows if r[E.F_OP] in (E.CONST, E.ATOM, E.COMPARE))
     # integer layout: header, node table, comparison code, then the int state
     table = E.HEADER + E.NF * len(rows)
     state = table + len(b.code)
+    _check_size(8 * (state + b.n_ints + b.n_floats), h, len(shown), to_text(phi))
     for r in rows:
         r[E.F_CODE] += table
         r[E.F_IST] += state
@@ -231,9 +284,27 @@ def _assemble(
     ints[E.H_NODES], ints[E.H_LEAVES], ints[E.H_ROOT] = len(rows), n_leaves, len(rows) - 1
     ints[E.H_PRE], ints[E.H_DELTA], ints[E.H_CHI] = pre, -1 if delta is None else delta, 0
     ints[E.H_DQ], ints[E.H_DQ_MASK], ints[E.H_DQ_VALS] = dq_ints + state, dq_cap - 1, dq_vals
-    ints[E.H_NSIG], ints[E.H_STACK] = len(signals), b.floats_at(b.stack)
+    ints[E.H_NSIG], ints[E.H_STACK] = len(signals), stack_at
+    ints[E.H_SHOW], ints[E.H_NSHOW], ints[E.H_LAST] = show_at + state, len(shown), last_at
+    ints[E.H_ROW] = row_at
     ints[E.HEADER : table] = np.asarray(rows, dtype=np.int64).reshape(-1)
     ints[table:state] = b.code
+    ints[show_at + state : show_at + state + len(shown)] = shown
+    floats = np.zeros(b.n_floats, dtype=np.float64)
+    for at, value in b.numbers:
+        floats[at] = value
     texts = tuple(to_text(n) for n in nodes[:n_leaves])
-    floats = np.asarray(b.floats, dtype=np.float64)
-    return Program(ints, floats, signals, h, pre, texts)
+    return Program(ints, floats, signals, h, pre, texts, len(shown))
+
+
+def _check_size(state: int, h: int, shown: int, text: str) -> None:
+    """Refuse a monitor whose state, and the hrz - 1 verdict rows `finish()` returns, would
+    not fit the memory budget (stlc.limits)."""
+    tail = 8 * (E.COLUMNS + shown) * (h - 1)
+    short = text if len(text) <= 60 else text[:57] + "..."
+    check_memory(
+        f"an online monitor of {short!r} (hrz {h}: state {size_text(state)}, "
+        f"{h - 1} final verdicts)",
+        state + tail,
+        "shorten the formula's windows",
+    )

@@ -1,16 +1,18 @@
 """The verdicts an online `Monitor` returns: consecutive samples' rho, sat, theta-, rho_delta.
 
 This module owns their representation. One call's verdicts are always for consecutive samples
-t0, t0 + 1, ..., so a `Verdicts` stores t0 and one block of numbers, and gives its columns as
-read-only array views on access: a per-sample `push` then builds one small object.
-Immutable: the public attributes are read-only properties over a read-only block.
+t0, t0 + 1, ..., so a `Verdicts` stores t0 and one block of numbers (rows of rho, satisfied,
+theta-, rho_delta, then the values of the monitor's shown sub-formulas), and gives its columns
+as read-only array views on access. A per-sample `push` hands out one row of a block shared
+with later pushes, which only ever write rows after it, so building the object costs nothing
+and it stays immutable: the public attributes are read-only properties over read-only views.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Iterable, Iterator
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,8 +20,13 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.errors import StlcError
 
-#: the columns of a block: rho, satisfied (1.0 or 0.0), theta-, rho_delta (NaN without delta)
+#: the columns of a block before the shown sub-formulas: rho, satisfied (1.0 or 0.0), theta-,
+#: rho_delta (NaN without delta)
 COLUMNS = 4
+
+
+_new = object.__new__
+_tuple = tuple.__new__
 
 
 class Verdict(NamedTuple):
@@ -35,19 +42,28 @@ class Verdict(NamedTuple):
 class Verdicts:
     """The verdicts of consecutive samples: equal-length read-only arrays `t` (int64),
     `robustness`, `satisfied` (bool), `theta_left` and `delayed_robustness` (None without
-    delta). Immutable; `len()` counts them; iterating gives `Verdict` rows."""
+    delta), and `nodes` (name -> rho of that sub-formula, for a monitor with nodes).
+    Immutable; `len()` counts them; iterating gives `Verdict` rows."""
 
-    __slots__ = ("_block", "_delayed", "_t0")
+    __slots__ = ("_base", "_kind", "_lo", "_n", "_t0")
 
-    def __init__(self, t0: int, block: Array, delayed: bool) -> None:
+    def __init__(self, t0: int, block: Array, delayed: bool, names: tuple[str, ...] = ()) -> None:
         block.setflags(write=False)  # so are its views (and cheaper than flags.writeable)
-        self._t0 = t0
-        self._block = block
-        self._delayed = delayed
+        self._t0, self._base, self._lo, self._n = t0, block, 0, len(block)
+        self._kind = (delayed, names)
 
     @classmethod
-    def empty(cls, t0: int = 0, delayed: bool = False) -> Verdicts:
-        return cls(t0, np.empty((0, COLUMNS)), delayed)
+    def row_of(cls, t0: int, base: Array, row: int, kind: tuple[bool, tuple[str, ...]]) -> Verdicts:
+        """One verdict, row `row` of a block the caller never writes at or before that row
+        again (views of it are made read-only when they are handed out); `kind` is (whether
+        there is rho_delta, the names of the shown nodes)."""
+        v = _new(cls)
+        v._t0, v._base, v._lo, v._n, v._kind = t0, base, row, 1, kind
+        return v
+
+    @classmethod
+    def empty(cls, t0: int = 0, delayed: bool = False, names: tuple[str, ...] = ()) -> Verdicts:
+        return cls(t0, np.empty((0, COLUMNS + len(names))), delayed, names)
 
     @classmethod
     def concat(cls, parts: Iterable[Verdicts]) -> Verdicts:
@@ -57,48 +73,71 @@ class Verdicts:
         if not items:
             return every[0] if every else cls.empty()
         for before, after in itertools.pairwise(items):
-            if after._t0 != before._t0 + len(before) or after._delayed != before._delayed:
+            if after._t0 != before._t0 + len(before) or after._kind != before._kind:
                 raise StlcError(
                     f"cannot concatenate verdicts for t = {before._t0}..{before._t0 + len(before)}"
                     f" with verdicts from t = {after._t0}: they do not follow each other"
                 )
-        block = np.concatenate([v._block for v in items])
-        return cls(items[0]._t0, block, items[0]._delayed)
+        block = np.concatenate([v._rows() for v in items])
+        return cls(items[0]._t0, block, *items[0]._kind)
+
+    def _rows(self) -> Array:
+        rows = self._base[self._lo : self._lo + self._n]
+        rows.setflags(write=False)
+        return rows
+
+    def _column(self, j: int) -> Array:
+        column = self._base[self._lo : self._lo + self._n, j]
+        column.setflags(write=False)
+        return column
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Verdicts, (self._t0, self._rows().copy(), *self._kind))
 
     @property
     def t(self) -> NDArray[np.int64]:
         """The sample index of each verdict."""
-        return np.arange(self._t0, self._t0 + len(self._block), dtype=np.int64)
+        return np.arange(self._t0, self._t0 + self._n, dtype=np.int64)
 
     @property
     def robustness(self) -> Array:
         """rho at t."""
-        return self._block[:, 0]
+        return self._column(0)
 
     @property
     def satisfied(self) -> NDArray[np.bool_]:
         """Boolean satisfaction at t (the qualitative semantics, not rho > 0)."""
-        return self._block[:, 1] > 0
+        return self._column(1) > 0
 
     @property
     def theta_left(self) -> Array:
         """theta- at t (Definition 2; +-inf where the run of chi reaches the start)."""
-        return self._block[:, 2]
+        return self._column(2)
 
     @property
     def delayed_robustness(self) -> Array | None:
         """rho_delta at t (the worst rho under delays 0..delta), or None without delta."""
-        return self._block[:, 3] if self._delayed else None
+        return self._column(3) if self._kind[0] else None
+
+    @property
+    def nodes(self) -> dict[str, Array]:
+        """rho of each shown sub-formula at t, by name (empty for a monitor without nodes)."""
+        return {name: self._column(COLUMNS + j) for j, name in enumerate(self._kind[1])}
 
     def __len__(self) -> int:
-        return len(self._block)
+        return self._n
 
     def __iter__(self) -> Iterator[Verdict]:
-        for k, (rho, sat, theta, delayed) in enumerate(self._block.tolist()):
-            d = delayed if self._delayed else None
-            yield Verdict(self._t0 + k, rho, sat > 0, theta, d)
+        rows = self._base[self._lo : self._lo + self._n, :COLUMNS].tolist()
+        delayed, make = self._kind[0], _tuple
+        return iter(
+            [
+                make(Verdict, (k, rho, sat > 0, theta, d if delayed else None))
+                for k, (rho, sat, theta, d) in enumerate(rows, self._t0)
+            ]
+        )
 
     def __repr__(self) -> str:
-        if not len(self):
+        if not self._n:
             return "Verdicts(none)"
-        return f"Verdicts(t={self._t0}..{self._t0 + len(self) - 1})"
+        return f"Verdicts(t={self._t0}..{self._t0 + self._n - 1})"
