@@ -26,8 +26,20 @@ Online (issue 12), in the same run: stlc's `Monitor` against rtamt's online moni
 - stlc does more per sample: `push` computes rho, the Boolean verdict and theta- (rtamt: rho);
 - `push_many` (chunks of `--chunk` samples, then `finish()`) is compared with the offline
   monitor on the whole trace, for rho alone and for the same outputs (rho, sat, theta-).
-Goals (issue 12): push >= 10x rtamt's update (50x aimed for); push_many >= 10^6 samples/s
-(the offline speed aimed for).
+Goals: push >= 10x rtamt's update (50x aimed for); push_many >= 10^6 samples/s (the offline
+speed aimed for).
+
+mstlo (mstlo-python, Rust), in the same run, on the F/G formula and on `x > 0 U[0,1000) y > 0`:
+- its verdicts are checked equal to stlc's first. mstlo's intervals are closed, `[0,99]` for
+  stlc's `[0,100)`; its until also reads the left operand at the instant the right one is
+  taken (`l U[a,b] r` is stlc's `l U[a,b+1) (l & r)`), so that is the formula the check uses;
+- mstlo takes one sample of one signal per `update(signal, value, t)`: a sample of x and y is
+  two calls; each loop reads the robustness of the verdicts a call returns, as stlc's does;
+  `update_batch` takes the whole trace at once;
+- every figure of this table is CPU time per sample (time.process_time, best of `--repeat`):
+  on a loaded machine wall-clock time mostly measures the wait for a core.
+Goals: push <= 2 us on F/G and <= 5 us on U[0,1000), and no more than mstlo's update per
+sample on both; push_many >= 10^7 samples/s on F/G.
 """
 
 from __future__ import annotations
@@ -35,6 +47,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -88,6 +101,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rtamt-samples", type=int, default=10_000, help="rtamt online updates")
     parser.add_argument("--stream", type=int, default=10**6, help="online push_many samples")
     parser.add_argument("--chunk", type=int, default=10_000, help="push_many chunk size")
+    parser.add_argument("--no-mstlo", action="store_true", help="skip mstlo-python")
+    parser.add_argument("--mstlo-samples", type=int, default=20_000, help="mstlo, per sample")
     args = parser.parse_args(argv)
     phi = stlc.parse(FORMULA)
     header = (
@@ -101,6 +116,9 @@ def main(argv: list[str] | None = None) -> None:
         print(row(phi, n, args.repeat, not args.no_rtamt))
     print()
     online(args)
+    if not args.no_mstlo:
+        print()
+        peers(args)
 
 
 def row(phi: stlc.syntax.ast.Formula, n: int, repeat: int, with_rtamt: bool) -> str:
@@ -231,6 +249,109 @@ def chunks(args: argparse.Namespace) -> None:
     print(
         f"  offline rho + sat + theta-              {n / t_all:11.3g} samples/s"
         f"   push_many / offline: {t_all / t_many:.2f}x"
+    )
+
+
+# ---------------------------------------------------------------- mstlo
+
+UNTIL = "x > 0 U[0,1000) y > 0"
+#: stlc formula, mstlo formula, stlc formula with mstlo's verdicts (see the docstring)
+PEER_FORMULAS = (
+    (FORMULA, "G[0,99](F[0,9](x > 0.5) && y < 0.8)", FORMULA),
+    (UNTIL, "x > 0 U[0,999] y > 0", "x > 0 U[0,1000) (x > 0 & y > 0)"),
+)
+
+
+def cpu_best(fn: Callable[[], object], repeat: int) -> tuple[float, object]:
+    """The least CPU time of `repeat` runs (process_time), and the result of the last."""
+    best, result = float("inf"), None
+    for _ in range(repeat):
+        start = time.process_time()
+        result = fn()
+        best = min(best, time.process_time() - start)
+    return best, result
+
+
+def mstlo_update(theirs: str, xs: list[float], ys: list[float]) -> dict[float, float]:
+    """mstlo's online monitor, one update per signal sample: {t: robustness}."""
+    import mstlo_python as mstlo
+
+    update = mstlo.Monitor(mstlo.parse_formula(theirs), semantics="DelayedQuantitative").update
+    out: dict[float, float] = {}
+    for i, (x, y) in enumerate(zip(xs, ys, strict=True)):
+        t = float(i)
+        for ts, value in update("x", x, t).verdicts():
+            out[ts] = value
+        for ts, value in update("y", y, t).verdicts():
+            out[ts] = value
+    return out
+
+
+def mstlo_batch(theirs: str, xs: list[float], ys: list[float]) -> dict[float, float]:
+    import mstlo_python as mstlo
+
+    monitor = mstlo.Monitor(mstlo.parse_formula(theirs), semantics="DelayedQuantitative")
+    ts = [float(i) for i in range(len(xs))]
+    steps = {"x": list(zip(xs, ts, strict=True)), "y": list(zip(ys, ts, strict=True))}
+    return dict(monitor.update_batch(steps).verdicts())
+
+
+def stlc_pushes(formula: str, samples: list[dict[str, float]]) -> list[float]:
+    push, out = Monitor(formula).push, []
+    for sample in samples:
+        for v in push(sample):
+            out.append(v.robustness)
+    return out
+
+
+def stlc_values(formula: str, xs: list[float], ys: list[float]) -> list[float]:
+    push, out = Monitor(formula).push_values, []
+    for x, y in zip(xs, ys, strict=True):
+        for v in push(x, y):
+            out.append(v.robustness)
+    return out
+
+
+def peers(args: argparse.Namespace) -> None:
+    """stlc against mstlo: verdicts checked equal, then CPU time per sample."""
+    n = args.mstlo_samples
+    print(f"mstlo-python: {n} samples, CPU time per sample (best of {args.repeat})")
+    print(f"  {'formula':<40} {'tool':<34} {'us/sample':>9}")
+    for ours, theirs, same in PEER_FORMULAS:
+        rng = np.random.default_rng(22)
+        x, y = rng.random(n) - (0.5 if ours == UNTIL else 0.0), rng.random(n)
+        y = y - 0.5 if ours == UNTIL else y
+        xs, ys = x.tolist(), y.tolist()
+        samples = [{"x": a, "y": b} for a, b in zip(xs, ys, strict=True)]
+        expected = stlc.robustness_signal(same, {"x": x, "y": y})
+        got = mstlo_update(theirs, xs, ys)
+        assert got and all(got[t] == expected[int(t)] for t in got), "mstlo and stlc disagree"
+        batch = mstlo_batch(theirs, xs, ys)
+        assert all(batch[t] == expected[int(t)] for t in batch), "mstlo's batch disagrees"
+        mine = stlc.robustness_signal(ours, {"x": x, "y": y})
+        stlc_pushes(ours, samples[:500])  # warm-up: the compiled engine is loaded once
+        runs: list[tuple[str, Callable[[], object]]] = [
+            ("stlc Monitor.push (dict)", partial(stlc_pushes, ours, samples)),
+            ("stlc Monitor.push_values", partial(stlc_values, ours, xs, ys)),
+            ("mstlo update (x, then y)", partial(mstlo_update, theirs, xs, ys)),
+            ("mstlo update_batch", partial(mstlo_batch, theirs, xs, ys)),
+        ]
+        cost = {}
+        for name, fn in runs:
+            seconds, result = cpu_best(fn, args.repeat)
+            if name.startswith("stlc"):
+                assert np.array_equal(result, mine[: len(result)]), "online and offline disagree"
+            cost[name] = seconds / n * 1e6
+            print(f"  {ours:<40} {name:<34} {cost[name]:9.2f}")
+        ratio = cost["mstlo update (x, then y)"] / cost["stlc Monitor.push (dict)"]
+        print(f"  {ours:<40} {'push vs mstlo update':<34} {ratio:8.2f}x  (goal >= 1x)")
+    m = args.stream
+    rng = np.random.default_rng(23)
+    x, y = rng.random(m), rng.random(m)
+    seconds, _ = cpu_best(lambda: stlc_chunks(x, y, args.chunk), args.repeat)
+    print(
+        f"  {FORMULA:<40} {'stlc push_many (' + str(args.chunk) + '/chunk)':<34} "
+        f"{seconds / m * 1e6:9.3f}  = {m / seconds:.3g} samples/s (goal >= 1e7)"
     )
 
 

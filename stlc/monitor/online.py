@@ -49,7 +49,7 @@ import numpy as np
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
 from stlc.monitor.nodes import NodesLike, shown_nodes
-from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts
+from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts, columns_of, flat_view
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import check_delta
@@ -114,15 +114,23 @@ class Monitor:
         self._E = E
         self._run, self._one = E.run, _one_entry(self._ints, self._floats)
         self._columns = tuple(enumerate(self.signals))
-        at = int(self._ints[E.H_ROW])
-        self._values = self._floats[at : at + len(self.signals)]  # where a push writes
+        at, self._n_signals = int(self._ints[E.H_ROW]), len(self.signals)
+        # where a push writes the sample: a memoryview of the state takes a Python float
+        # faster than numpy, and refuses text (TypeError)
+        self._values: Any = self._floats.data[at : at + self._n_signals]
         self._kind = (self.delta is not None, self.node_names)
         self._width = COLUMNS + len(self.node_names)
-        self._out = np.empty((_OUT_ROWS, self._width))
-        self._at = self._ints[E.H_AT] = 0
+        self._new_block()
         self._none = Verdicts.empty(0, *self._kind)
         # a single push takes the short way: after the first sample, nothing pending
         self._fast = bool(self._ints[E.H_STEP]) and self._pending is None and not self._finished
+
+    def _new_block(self) -> None:
+        """A new block for the verdict rows of single pushes (the old one stays with the
+        verdicts that point into it)."""
+        self._out = np.empty((_OUT_ROWS, self._width))
+        self._cols, self._mv = columns_of(self._out), flat_view(self._out)
+        self._at = self._ints[self._E.H_AT] = 0
 
     def _reset(self) -> None:
         """Back to the state before the first sample."""
@@ -163,26 +171,35 @@ class Monitor:
             for j, name in self._columns:
                 values[j] = sample[name]
         except (LookupError, TypeError, ValueError, OverflowError):
-            if self._finished:
-                raise self._after_finish() from None
-            raise _bad_sample(sample, self.signals) from None
-        return self._step()
+            return self._refuse(sample)
+        if not self._fast:
+            return self._first_or_pending()
+        out = self._out  # the rest is `_step`, inlined: a third of the cost of a push
+        t = self._one(self._ints, self._floats, out)
+        if t < 0:
+            return self._no_verdict(t)
+        at = self._at
+        v = _new(Verdicts)
+        v._t0, v._base, v._cols, v._mv, v._lo = t, out, self._cols, self._mv, at
+        v._n, v._kind = 1, self._kind
+        if at == _OUT_ROWS - 1:
+            self._new_block()
+        else:
+            self._at = at + 1
+        return v
 
     def push_values(self, *values: float) -> Verdicts:
         """`push` with the values in the order of `signals` (no mapping to build or read)."""
         row = self._values
-        if len(values) != len(row):
-            raise TraceError(
-                f"push_values takes {len(row)} values ({', '.join(self.signals)}), "
-                f"got {len(values)}"
-            )
         try:
             for j, value in enumerate(values):
                 row[j] = value
+        except IndexError:
+            raise self._count_error(values) from None
         except (TypeError, ValueError, OverflowError):
-            if self._finished:
-                raise self._after_finish() from None
-            raise _bad_sample(dict(zip(self.signals, values, strict=True)), self.signals) from None
+            return self._refuse(dict(zip(self.signals, values, strict=False)))
+        if len(values) != self._n_signals:
+            raise self._count_error(values)
         return self._step()
 
     def _step(self) -> Verdicts:
@@ -195,25 +212,37 @@ class Monitor:
         if t < 0:
             return self._no_verdict(t)
         at = self._at
+        v = _new(Verdicts)
+        v._t0, v._base, v._cols, v._mv, v._lo = t, out, self._cols, self._mv, at
+        v._n, v._kind = 1, self._kind
         if at == _OUT_ROWS - 1:
-            self._out = np.empty((_OUT_ROWS, self._width))
-            self._at = self._ints[self._E.H_AT] = 0
+            self._new_block()
         else:
             self._at = at + 1
-        v = _new(Verdicts)
-        v._t0, v._base, v._lo, v._n, v._kind = t, out, at, 1, self._kind
         return v
+
+    def _refuse(self, sample: Any) -> Verdicts:
+        """Raise the error of a sample that could not be read (or of a finished stream)."""
+        if self._finished:
+            raise self._after_finish()
+        raise _bad_sample(sample, self.signals)
+
+    def _count_error(self, values: tuple[Any, ...]) -> TraceError:
+        return TraceError(
+            f"push_values takes {self._n_signals} values ({', '.join(self.signals)}), "
+            f"got {len(values)}"
+        )
 
     def _first_or_pending(self) -> Verdicts:
         """The slow way of a single push: the first sample, verdicts pending, or finished."""
         if self._finished:
             raise self._after_finish()
-        return self._feed(self._values.reshape(1, -1).copy())
+        return self._feed(np.array(self._values, dtype=np.float64).reshape(1, -1))
 
     def _no_verdict(self, code: int) -> Verdicts:
         """A single push that made no verdict final (the first hrz - 1), or was rejected."""
         if code == -2:
-            raise self._error(self._values)
+            raise self._error(np.array(self._values, dtype=np.float64))
         return self._none
 
     def push_many(self, columns: TraceLike, *, signals: Sequence[str] | None = None) -> Verdicts:

@@ -29,6 +29,19 @@ _new = object.__new__
 _tuple = tuple.__new__
 
 
+def columns_of(block: Array) -> tuple[Array, ...]:
+    """Read-only views of the columns of a block of verdict rows."""
+    cols = tuple(block[:, j] for j in range(block.shape[1]))
+    for c in cols:
+        c.setflags(write=False)
+    return cols
+
+
+def flat_view(block: Array) -> memoryview:
+    """The numbers of a C-contiguous block as a flat memoryview (reads Python floats fast)."""
+    return block.reshape(-1).data
+
+
 class Verdict(NamedTuple):
     """One final verdict: the formula at sample t."""
 
@@ -45,20 +58,30 @@ class Verdicts:
     delta), and `nodes` (name -> rho of that sub-formula, for a monitor with nodes).
     Immutable; `len()` counts them; iterating gives `Verdict` rows."""
 
-    __slots__ = ("_base", "_kind", "_lo", "_n", "_t0")
+    __slots__ = ("_base", "_cols", "_kind", "_lo", "_mv", "_n", "_t0")
 
     def __init__(self, t0: int, block: Array, delayed: bool, names: tuple[str, ...] = ()) -> None:
+        block = np.ascontiguousarray(block, dtype=np.float64)
         block.setflags(write=False)  # so are its views (and cheaper than flags.writeable)
         self._t0, self._base, self._lo, self._n = t0, block, 0, len(block)
-        self._kind = (delayed, names)
+        self._cols, self._mv, self._kind = columns_of(block), flat_view(block), (delayed, names)
 
     @classmethod
-    def row_of(cls, t0: int, base: Array, row: int, kind: tuple[bool, tuple[str, ...]]) -> Verdicts:
+    def row_of(
+        cls,
+        t0: int,
+        base: Array,
+        cols: tuple[Array, ...],
+        mv: memoryview,
+        row: int,
+        kind: tuple[bool, tuple[str, ...]],
+    ) -> Verdicts:
         """One verdict, row `row` of a block the caller never writes at or before that row
-        again (views of it are made read-only when they are handed out); `kind` is (whether
-        there is rho_delta, the names of the shown nodes)."""
+        again; `cols` and `mv` are `columns_of(base)` and `flat_view(base)`, `kind` is
+        (whether there is rho_delta, the names of the shown nodes)."""
         v = _new(cls)
-        v._t0, v._base, v._lo, v._n, v._kind = t0, base, row, 1, kind
+        v._t0, v._base, v._cols, v._mv, v._lo, v._n = t0, base, cols, mv, row, 1
+        v._kind = kind
         return v
 
     @classmethod
@@ -87,9 +110,7 @@ class Verdicts:
         return rows
 
     def _column(self, j: int) -> Array:
-        column = self._base[self._lo : self._lo + self._n, j]
-        column.setflags(write=False)
-        return column
+        return self._cols[j][self._lo : self._lo + self._n]  # a view of a read-only view
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (Verdicts, (self._t0, self._rows().copy(), *self._kind))
@@ -128,8 +149,12 @@ class Verdicts:
         return self._n
 
     def __iter__(self) -> Iterator[Verdict]:
-        rows = self._base[self._lo : self._lo + self._n, :COLUMNS].tolist()
         delayed, make = self._kind[0], _tuple
+        if self._n == 1:  # a single push's verdict, the common case, kept short
+            mv, i = self._mv, self._lo * self._base.shape[1]
+            d = mv[i + 3] if delayed else None
+            return iter((make(Verdict, (self._t0, mv[i], mv[i + 1] > 0, mv[i + 2], d)),))
+        rows = self._base[self._lo : self._lo + self._n, :COLUMNS].tolist()
         return iter(
             [
                 make(Verdict, (k, rho, sat > 0, theta, d if delayed else None))
