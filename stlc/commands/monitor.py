@@ -67,27 +67,39 @@ def _check_monitor_options(args: argparse.Namespace) -> None:
 
 
 def _follow(args: argparse.Namespace, spec: Any) -> int:
-    """`stlc monitor SPEC TRACE --follow`: online, each verdict printed as soon as it is final."""
-    from stlc.monitor.follow import follow
-    from stlc.report import verdict_lines
+    """`stlc monitor SPEC TRACE --follow`: online, each verdict printed as soon as it is final
+    (stlc.monitor.follow: the input read from its file descriptor, the output batched)."""
+    from stlc.monitor.follow import Output, fd_lines, follow
 
     formulas = {args.spec: spec.select(args.spec)} if args.spec else dict(spec.formulas)
-
-    def write(name: str, verdicts: Any) -> None:
-        for line in verdict_lines(name, verdicts, args.json):
-            print(line, flush=True)
-
+    output = Output(sys.stdout, args.json)
     try:
         if args.trace == "-":
-            follow(formulas, args.delta, sys.stdin, write)
+            fd = _stdin_fd()
+            follow(formulas, args.delta, fd_lines(fd, "<stdin>", output.flush), output.write)
         else:
-            with open(args.trace, newline="", encoding="utf-8") as fh:
-                follow(formulas, args.delta, fh, write, source=args.trace)
-    except BrokenPipeError:  # main() handles it
+            try:
+                fh = open(args.trace, "rb")  # noqa: SIM115 (closed below, after the stream)
+            except OSError as exc:
+                raise StlcError(f"cannot read trace {args.trace}: {exc.strerror or exc}") from None
+            with fh:
+                lines = fd_lines(fh.fileno(), args.trace, output.flush)
+                follow(formulas, args.delta, lines, output.write, source=args.trace)
+    except StlcError:
+        output.flush()  # what was final before the error stays written
         raise
-    except OSError as exc:
-        raise StlcError(f"cannot read trace {args.trace}: {exc.strerror or exc}") from None
+    output.flush()
     return 0
+
+
+def _stdin_fd() -> int:
+    """Standard input's file descriptor, or a clear error when it is closed."""
+    try:
+        if sys.stdin is None:
+            raise ValueError
+        return sys.stdin.fileno()
+    except (ValueError, OSError, AttributeError):
+        raise StlcError("cannot read trace <stdin>: standard input is closed") from None
 
 
 def add_monitor(sub: Any) -> None:

@@ -31,7 +31,8 @@ _tuple = tuple.__new__
 
 def columns_of(block: Array) -> tuple[Array, ...]:
     """Read-only views of the columns of a block of verdict rows."""
-    cols = tuple(block[:, j] for j in range(block.shape[1]))
+    cols = tuple([block[:, j] for j in range(block.shape[1])])  # no generator: its frame and
+    # the block make a reference cycle, garbage that waits for the cycle collector
     for c in cols:
         c.setflags(write=False)
     return cols
