@@ -7,6 +7,7 @@ stderr, nothing on stdout), 2 on a usage error. No traceback reaches the user fo
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -67,6 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         code: int = args.run(args)
+        sys.stdout.flush()  # a write that fails fails here, not at the interpreter's exit
     except UsageError as exc:
         print(exc, file=sys.stderr)
         return 2
@@ -79,7 +81,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # the reader left (| head): stop quietly, as a pipeline expects
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:  # the output could not be written (a full disk, /dev/full)
+        if exc.errno not in _WRITE_ERRORS:
+            raise
+        print(f"stlc: cannot write the output: {exc.strerror or exc}", file=sys.stderr)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     return code
+
+
+_WRITE_ERRORS = {errno.ENOSPC, errno.EIO, errno.EFBIG, errno.EDQUOT}
 
 
 def entry() -> None:

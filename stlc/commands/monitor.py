@@ -28,7 +28,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     if args.follow:
         return _follow(args, spec)
     formulas = [spec.select(args.spec)] if args.spec is not None else list(spec)
-    trace = load_csv(args.trace, {s for f in formulas for s in f.signals})
+    signals = {s for f in formulas for s in f.signals}
+    trace = load_csv(args.trace, signals, _per_sample(formulas, args))
     if args.all or args.plot:
         every = [measure_signals(f, trace, args.delta) for f in formulas]
         if args.plot:
@@ -46,6 +47,21 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     for line in [] if args.output else lines:
         print(line)
     return 0
+
+
+def _per_sample(formulas: list[Any], args: argparse.Namespace) -> tuple[int, str]:
+    """What `--all` and `--plot` build per sample of the trace, in bytes (measured: the
+    measures of a formula take about 96 + 32 per node of it, the lines of --all 160 more, the
+    plot 200 more), and how to name it in an error."""
+    if not (args.all or args.plot):
+        return 0, ""
+    from stlc.syntax.ast import size_and_depth
+
+    nodes = sum(size_and_depth(f.expanded)[0] for f in formulas)
+    per = 96 * len(formulas) + 32 * nodes + (32 * len(formulas) if args.delta is not None else 0)
+    per += 160 * len(formulas) * bool(args.all) + 200 * len(formulas) * bool(args.plot)
+    given = " and ".join(o for o, g in (("--all", args.all), ("--plot", args.plot)) if g)
+    return per, f" with {given}"
 
 
 def _check_monitor_options(args: argparse.Namespace) -> None:

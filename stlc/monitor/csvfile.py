@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import TraceError
-from stlc.limits import MAX_TRACE_BYTES
+from stlc.limits import MAX_TRACE_BYTES, check_memory
 from stlc.semantics.trace import TIME_COLUMNS, signal_names
 
 __all__ = ["Header", "csv_rows", "load_csv", "parses_as_number"]
@@ -125,15 +125,23 @@ def parses_as_number(text: str) -> bool:
     return True
 
 
-def load_csv(path: str | Path, signals: Iterable[str] = ()) -> dict[str, NDArray[np.float64]]:
+def load_csv(
+    path: str | Path, signals: Iterable[str] = (), per_sample: tuple[int, str] = (0, "")
+) -> dict[str, NDArray[np.float64]]:
     """A trace from a CSV file with a header row. A column named time, t or timestamp is
-    dropped, unless one of `signals` (the names the formulas read) has that name."""
+    dropped, unless one of `signals` (the names the formulas read) has that name.
+
+    Memory: once the header is read, every sample costs 8 bytes per column, plus the bytes
+    `per_sample` = (bytes, what) says what the caller will build from the trace needs per
+    sample (e.g. `stlc monitor --all`); the rows read so far, and the next block, are checked
+    against the budget of `stlc.limits` as they are read, so a trace that would not fit is
+    refused before it is all read."""
     if not isinstance(path, str | Path):
         raise TraceError(f"a trace path must be a str or Path, got {type(path).__name__}")
     names = signal_names(signals)
     p = Path(path)
     try:
-        with p.open(newline="", encoding="utf-8") as fh:
+        with p.open(newline="", encoding="utf-8-sig") as fh:  # a byte-order mark is skipped
             rows = csv_rows(fh, str(p))
             first = next(rows, None)
             if first is None:
@@ -141,12 +149,16 @@ def load_csv(path: str | Path, signals: Iterable[str] = ()) -> dict[str, NDArray
                     f"{p}: the trace file is empty (expected a header row of signal names)"
                 )
             header = Header.parse(first[1], str(p), first[0], names)
+            cost = 2 * 8 * len(header.keep) + per_sample[0]  # the blocks, then one array
             blocks, block = [], []
             for line, cells in rows:  # parsed into float blocks, never a list of all rows
                 block.append(header.values(cells, str(p), line))
                 if len(block) == _BLOCK_ROWS:
                     blocks.append(np.array(block, dtype=np.float64))
                     block = []
+                    samples = _BLOCK_ROWS * (len(blocks) + 1)
+                    what = f"{p} read{per_sample[1]} (more than {samples - _BLOCK_ROWS} samples)"
+                    check_memory(what, samples * cost, "split the trace, or --follow it")
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
         raise TraceError(f"cannot read trace {p}: {reason}") from None

@@ -93,10 +93,8 @@ def fd_lines(fd: int, source: str, before_wait: Callable[[], None]) -> Iterator[
         try:
             text = decoder.decode(data, final=not data)
         except UnicodeDecodeError as exc:
-            raise TraceError(
-                f"{source}:{number + pending.count(chr(10)) + 1}: the input is not UTF-8 text "
-                f"({exc.reason} at byte {exc.start} of a read)"
-            ) from None
+            at = number + pending.count("\n") + data[: exc.start].count(b"\n") + 1
+            raise TraceError(f"{source}:{at}: the input is not UTF-8 text ({exc.reason})") from None
         pending += text
         *complete, pending = pending.split("\n")
         for line in complete:
