@@ -80,33 +80,35 @@ def follow(
 
 
 def fd_lines(fd: int, source: str, before_wait: Callable[[], None]) -> Iterator[str]:
-    """The lines of the input behind file descriptor `fd`, decoded as UTF-8 (a leading
+    """The lines of the input behind file descriptor `fd`, each decoded as UTF-8 (a leading
     byte-order mark skipped); `before_wait()` is called before every read that may wait."""
-    decoder = codecs.getincrementaldecoder("utf-8-sig")("strict")
-    pending, number = "", 0
+    pending, number = b"", 0
     while True:
         before_wait()
         try:
             data = os.read(fd, _READ)
         except OSError as exc:
             raise StlcError(f"cannot read trace {source}: {exc.strerror or exc}") from None
-        try:
-            text = decoder.decode(data, final=not data)
-        except UnicodeDecodeError as exc:
-            at = number + pending.count("\n") + data[: exc.start].count(b"\n") + 1
-            raise TraceError(f"{source}:{at}: the input is not UTF-8 text ({exc.reason})") from None
-        pending += text
-        *complete, pending = pending.split("\n")
-        for line in complete:
+        pending += data
+        *complete, pending = pending.split(b"\n")
+        if not data and pending:
+            complete.append(pending)
+        for raw in complete:
+            if number == 0 and raw.startswith(codecs.BOM_UTF8):
+                raw = raw[len(codecs.BOM_UTF8) :]
             number += 1
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise TraceError(
+                    f"{source}:{number}: the input is not UTF-8 text ({exc.reason})"
+                ) from None
             yield line + "\n"
         if len(pending) > MAX_LINE:
             raise TraceError(
                 f"{source}:{number + 1}: the line is longer than {MAX_LINE} characters"
             )
         if not data:
-            if pending:
-                yield pending
             return
 
 

@@ -33,14 +33,27 @@ def shown_nodes(
         return _explicit(phi, nodes)
     if nodes is not True and nodes != "all":
         raise ArgumentError(f"nodes must be False, True, 'all' or a mapping, got {nodes!r}")
-    named = dict(_predicates(given)) if isinstance(given, SpecFormula) else {}
-    named[given.name if isinstance(given, SpecFormula) else "formula"] = phi
-    if nodes == "all":
-        taken = set(named.values())
-        anonymous = [n for n in A.postorder(phi) if n not in taken]
-        distinct = list(dict.fromkeys(anonymous))
-        named.update({f"node_{k}": n for k, n in enumerate(distinct)})
+    spec = given if isinstance(given, SpecFormula) else None
+    predicates = dict(_predicates(spec)) if spec is not None else {}
+    named = named_nodes(predicates, spec.name if spec else "formula", phi, nodes == "all")
     return tuple(named), tuple(named.values())
+
+
+def named_nodes(
+    predicates: Mapping[str, A.Formula], name: str, phi: A.Formula, every: bool
+) -> dict[str, A.Formula]:
+    """The sub-formulas of phi to show, by name: the predicates (name -> expanded body) that
+    occur in phi, in the mapping's order, then phi as `name`, then with `every` each other
+    distinct sub-formula as node_0, node_1, ... (children before parents)."""
+    inside = list(dict.fromkeys(A.postorder(phi)))
+    present = set(inside)
+    named = {p: body for p, body in predicates.items() if body in present}
+    named[name] = phi
+    if every:
+        taken = set(named.values())
+        anonymous = [n for n in inside if n not in taken]
+        named.update({f"node_{k}": n for k, n in enumerate(anonymous)})
+    return named
 
 
 def _explicit(

@@ -357,6 +357,8 @@ def _bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
     for name in signals:
         if name not in sample:
             return _missing(sample, name, "sample")
+        if isinstance(sample[name], str | bytes):  # text is never read as a number
+            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
         try:
             float(sample[name])
         except (TypeError, ValueError):
