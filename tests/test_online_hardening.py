@@ -4,6 +4,7 @@ that make it fast (push_values, batched --follow output, until by blocks)."""
 
 import copy
 import io
+import json
 import os
 import pickle
 import subprocess
@@ -317,3 +318,27 @@ def test_all_and_plot_are_budgeted_as_the_trace_is_read(spec, tmp_path, monkeypa
     assert "with --all" in err and "would need about" in err
     assert not (tmp_path / "o.csv").exists()
     assert main(["monitor", spec, str(trace)]) == 0  # one instant: the trace alone fits
+
+
+def test_all_nodes_rows_are_the_monitors_node_values(tmp_path, capsys):
+    from stlc.cli import main
+
+    text = "signal x\nsignal y\npred P := x > 1\npred Q := P & y < 2\n"
+    text += "spec s := F[0,2) Q | G[0,3) P\n"
+    spec = tmp_path / "n.stl"
+    spec.write_text(text)
+    trace = _trace(40, seed=3)
+    trace["x"] = trace["x"] * 4
+    csv = tmp_path / "n.csv"
+    pairs = zip(trace["x"].tolist(), trace["y"].tolist(), strict=True)
+    csv.write_text("x,y\n" + "".join(f"{a!r},{b!r}\n" for a, b in pairs))
+    assert main(["monitor", str(spec), str(csv), "--all", "--nodes", "--json"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["name"] for r in rows[::40]] == ["s", "s.P", "s.Q"]  # as the spec orders them
+    v = _all(Monitor(stlc.loads_spec(text)["s"], nodes=True), trace)
+    for name in ("P", "Q"):
+        mine = [r["robustness"] for r in rows if r["name"] == f"s.{name}"]
+        assert mine == v.nodes[name].tolist()
+    assert main(["monitor", str(spec), str(csv), "--all", "--nodes=all"]) == 0
+    assert "s.node_0," in capsys.readouterr().out
+    assert main(["monitor", str(spec), str(csv), "--nodes"]) == 2

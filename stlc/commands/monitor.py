@@ -32,6 +32,8 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     trace = load_csv(args.trace, signals, _per_sample(formulas, args))
     if args.all or args.plot:
         every = [measure_signals(f, trace, args.delta) for f in formulas]
+        if args.nodes:
+            every += _node_measures(spec, formulas, trace, args)
         if args.plot:
             from stlc.monitor.plot import monitor_plot
 
@@ -49,6 +51,31 @@ def _cmd_monitor(args: argparse.Namespace) -> int:
     return 0
 
 
+def _node_measures(
+    spec: Any, formulas: list[Any], trace: Any, args: argparse.Namespace
+) -> list[Any]:
+    """`--all --nodes`: the rows of each formula's named sub-formulas (its predicates, as the
+    spec names them; with --nodes=all also the others as node_0, node_1, ...), named
+    FORMULA.NODE, after the formulas' own rows."""
+    import dataclasses
+
+    from stlc.monitor.nodes import named_nodes
+    from stlc.semantics.measures import measure_signals
+    from stlc.syntax.horizon import hrz
+
+    rows = []
+    for f in formulas:
+        named = named_nodes(spec.predicates, f.name, f.expanded, args.nodes == "all")
+        for name, sub in named.items():
+            if sub is f.expanded:
+                continue
+            node = dataclasses.replace(
+                f, name=f"{f.name}.{name}", formula=sub, expanded=sub, hrz=hrz(sub)
+            )
+            rows.append(measure_signals(node, trace, args.delta))
+    return rows
+
+
 def _per_sample(formulas: list[Any], args: argparse.Namespace) -> tuple[int, str]:
     """What `--all` and `--plot` build per sample of the trace, in bytes (measured: the
     measures of a formula take about 96 + 32 per node of it, the lines of --all 160 more, the
@@ -58,6 +85,8 @@ def _per_sample(formulas: list[Any], args: argparse.Namespace) -> tuple[int, str
     from stlc.syntax.ast import size_and_depth
 
     nodes = sum(size_and_depth(f.expanded)[0] for f in formulas)
+    if args.nodes:  # each shown node is measured as a formula of its own
+        nodes *= 2
     per = 96 * len(formulas) + 32 * nodes + (32 * len(formulas) if args.delta is not None else 0)
     per += 160 * len(formulas) * bool(args.all) + 200 * len(formulas) * bool(args.plot)
     given = " and ".join(o for o, g in (("--all", args.all), ("--plot", args.plot)) if g)
@@ -71,6 +100,8 @@ def _check_monitor_options(args: argparse.Namespace) -> None:
         raise UsageError(f"stlc monitor: error: {given[0]} does not apply with --follow")
     if not args.follow and args.trace == "-":
         raise UsageError("stlc monitor: error: TRACE '-' (standard input) needs --follow")
+    if args.nodes and not args.all:
+        raise UsageError("stlc monitor: error: --nodes needs --all")
     if args.at is not None and (args.follow or args.all):
         where = "--follow" if args.follow else "--all"
         raise UsageError(f"stlc monitor: error: --at does not apply with {where}")
@@ -137,6 +168,14 @@ def add_monitor(sub: Any) -> None:
         action="store_true",
         help="every sample: name, t, satisfied, robustness, theta_left, theta_right (and "
         "delayed_robustness with --delta) as CSV, or JSON lines with --json",
+    )
+    p.add_argument(
+        "--nodes",
+        nargs="?",
+        const="named",
+        choices=("named", "all"),
+        help="with --all: also rows FORMULA.NODE for each predicate the formula uses, named as "
+        "in the spec (--nodes=all: every other sub-formula too, as node_0, node_1, ...)",
     )
     p.add_argument("-o", "--output", metavar="FILE", help="write the output to FILE (atomically)")
     p.add_argument(
