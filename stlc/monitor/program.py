@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.errors import StlcError
 from stlc.limits import check_memory, size_text
 from stlc.monitor import engine as E
 from stlc.syntax import ast as A
@@ -175,7 +176,10 @@ class _Builder:
                 depth = max(self._expr(l), 1 + self._expr(r))
                 self.code += [_BINOPS[op], 0]
                 return depth
-        raise TypeError(f"not an expression: {e!r}")
+        raise StlcError(
+            f"the online monitor does not support {type(e).__name__} in an expression; "
+            "the offline functions do"
+        )
 
 
 def _lags(kind: int, node: A.Formula, kid_lags: list[int]) -> tuple[int, int]:
@@ -218,6 +222,11 @@ def compile_program(phi: A.Formula, delta: int | None, show: tuple[A.Formula, ..
     for node in nodes:
         row = [0] * E.NF
         children = [index[c] for c in A.children(node)]
+        if type(node) not in _KINDS:
+            raise StlcError(
+                f"the online monitor does not support {type(node).__name__} "
+                f"({to_text(node)}); the offline functions do"
+            )
         row[E.F_OP] = _KINDS[type(node)]
         row[E.F_LEFT], row[E.F_RIGHT] = [*children, 0, 0][:2]
         if isinstance(node, A.Eventually | A.Always | A.Until):
