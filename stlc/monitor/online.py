@@ -48,11 +48,12 @@ import numpy as np
 
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
+from stlc.monitor.eager import Pending, no_pending, pending
 from stlc.monitor.nodes import NodesLike, shown_nodes
 from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts, columns_of, flat_view
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
-from stlc.spec import check_delta
+from stlc.spec import SpecFormula, check_delta
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:
@@ -87,7 +88,11 @@ class Monitor:
     """
 
     def __init__(
-        self, formula: FormulaLike, delta: int | None = None, nodes: NodesLike = False
+        self,
+        formula: FormulaLike,
+        delta: int | None = None,
+        eager: bool = False,
+        nodes: NodesLike = False,
     ) -> None:
         try:  # numba: imported with the first monitor, not with stlc
             from stlc.monitor import program
@@ -102,6 +107,10 @@ class Monitor:
         self.signals: tuple[str, ...] = self._program.signals
         self.hrz: int = self._program.hrz
         self._ints, self._floats = self._program.fresh_state()
+        if not isinstance(eager, bool):
+            raise ArgumentError(f"eager must be True or False, got {eager!r}")
+        self._ranges = given_ranges(formula) if eager else None
+        self._recent = np.empty((0, len(self.signals)))  # eager: the pending samples
         self._finished = False
         self._final = 0  # the samples accepted, once finished
         self._pending: Verdicts | None = None
@@ -124,6 +133,7 @@ class Monitor:
         self._none = Verdicts.empty(0, *self._kind)
         # a single push takes the short way: after the first sample, nothing pending
         self._fast = bool(self._ints[E.H_STEP]) and self._pending is None and not self._finished
+        self._fast = self._fast and self._ranges is None
 
     def _new_block(self) -> None:
         """A new block for the verdict rows of single pushes (the old one stays with the
@@ -139,7 +149,8 @@ class Monitor:
 
     def __getstate__(self) -> dict[str, Any]:
         keep = ("formula", "delta", "node_names", "_program", "signals", "hrz", "_ints")
-        return {k: self.__dict__[k] for k in (*keep, "_floats", "_finished", "_final", "_pending")}
+        more = ("_floats", "_finished", "_final", "_pending", "_ranges", "_recent")
+        return {k: self.__dict__[k] for k in (*keep, *more)}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
@@ -158,6 +169,17 @@ class Monitor:
             return self._final
         steps = int(self._ints[self._E.H_STEP])
         return steps - self._program.pre if steps else 0
+
+    @property
+    def pending(self) -> Pending:
+        """With eager=True: the samples whose verdict is not final yet, each with the interval
+        of rho the stream can still reach (`stlc.monitor.eager`); empty after finish()."""
+        if self._ranges is None:
+            raise StlcError("pending intervals need Monitor(..., eager=True)")
+        if self._finished:
+            return no_pending()
+        first = self.samples - len(self._recent)
+        return pending(self.formula, self.signals, self._ranges, self._recent, first, self.hrz)
 
     @property
     def finished(self) -> bool:
@@ -296,7 +318,12 @@ class Monitor:
         count = self._run(self._ints, self._floats, rows, out, 0)
         rejected, count = count < 0, max(count, -1 - count)
         verdicts = self._take_pending(Verdicts(t0, out[:count], *self._kind))
-        self._fast = bool(self._ints[E.H_STEP])
+        self._fast = bool(self._ints[E.H_STEP]) and self._ranges is None
+        if self._ranges is not None:
+            accepted = int(self._ints[E.H_ERROR_ROW])
+            self._recent = np.concatenate([self._recent, rows[:accepted]])[-(self.hrz - 1) :]
+            if self.hrz == 1:
+                self._recent = self._recent[:0]
         if rejected:
             error = self._error(rows[int(self._ints[E.H_ERROR_ROW])])
             self._pending = verdicts if len(verdicts) else None
@@ -309,6 +336,7 @@ class Monitor:
             return verdicts
         pending, self._pending = self._pending, None
         self._fast = bool(self._ints[self._E.H_STEP]) and not self._finished
+        self._fast = self._fast and self._ranges is None
         return Verdicts.concat([pending, verdicts])
 
     def _error(self, row: Array) -> TraceError:
@@ -326,6 +354,11 @@ class Monitor:
 
     def _after_finish(self) -> StlcError:
         return StlcError(f"the stream has ended: finish() was called after {self.samples} samples")
+
+
+def given_ranges(formula: FormulaLike) -> dict[str, tuple[float, float]]:
+    """The declared signal ranges of a SpecFormula (none for text or an AST)."""
+    return formula.signal_ranges() if isinstance(formula, SpecFormula) else {}
 
 
 _ENTRY: list[Any] = []

@@ -1,0 +1,141 @@
+"""Eager verdicts: for every sample whose verdict is still pending, the interval of rho that the
+stream can still reach (robust satisfaction intervals), given the declared signal ranges.
+
+This module owns `Pending` and its computation; `Monitor(..., eager=True)` keeps the last
+hrz - 1 samples and recomputes the intervals after every call that brings samples.
+
+At the newest sample k, the pending times are t = k - hrz + 2 .. k (earlier ones are final).
+rho at t reads the samples t .. t + hrz - 1, of which those after k are not known yet. Every
+leaf (comparison, atom, constant) at a known time has its value; at an unknown time it can take
+any value in its bounds over the declared ranges (`stlc.compiler.bounds.rho_bounds`; a signal
+without a declared range is unbounded). The interval [low, high] of each node follows by
+interval arithmetic: min, max and the windows of F, G and U are monotone, so they map the lows
+to the low and the highs to the high, and negation swaps them. It is sound (rho of every
+continuation lies in it) and exact when no leaf is read twice in opposite polarities (e.g.
+under `<->`), where the interval can be wider than what the stream can reach. When low > 0 the
+verdict is satisfied, when high < 0 violated, before it is final.
+
+Cost: O(hrz x window x nodes) numbers per call, in numpy; the plain monitor stays O(1).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from numpy.typing import NDArray
+
+from stlc._arrays import Array
+from stlc.compiler.bounds import Bounds, rho_bounds
+from stlc.semantics.api import robustness_signal
+from stlc.syntax import ast as A
+
+
+@dataclass(frozen=True)
+class Pending:
+    """The samples whose verdict is not final yet: their times `t`, and the interval
+    [`low`, `high`] of rho that the stream can still reach at each."""
+
+    t: NDArray[np.int64]
+    low: Array
+    high: Array
+
+    @property
+    def decided(self) -> NDArray[np.bool_]:
+        """Whether the verdict is known already: low > 0 (satisfied) or high < 0 (violated)."""
+        return (self.low > 0) | (self.high < 0)
+
+    @property
+    def satisfied(self) -> NDArray[np.bool_]:
+        """The verdict where it is decided (low > 0); False where it is not."""
+        return self.low > 0
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def no_pending() -> Pending:
+    return Pending(np.empty(0, dtype=np.int64), np.empty(0), np.empty(0))
+
+
+def pending(
+    phi: A.Formula,
+    signals: tuple[str, ...],
+    ranges: Mapping[str, Bounds],
+    recent: Array,
+    first: int,
+    h: int,
+) -> Pending:
+    """The intervals of the pending times: `recent` holds the samples first, first + 1, ...
+    up to the newest (rows x signals), all of them pending."""
+    n = len(recent)
+    if not n:
+        return no_pending()
+    length = n + h - 1
+    known = {name: recent[:, j] for j, name in enumerate(signals)}
+    memo: dict[int, tuple[Array, Array]] = {}
+    for node in A.postorder(phi):
+        memo[id(node)] = _node(node, memo, known, ranges, n, length)
+    low, high = memo[id(phi)]
+    return Pending(np.arange(first, first + n, dtype=np.int64), low[:n], high[:n])
+
+
+def _node(
+    node: A.Formula,
+    memo: dict[int, tuple[Array, Array]],
+    known: dict[str, Array],
+    ranges: Mapping[str, Bounds],
+    n: int,
+    length: int,
+) -> tuple[Array, Array]:
+    kids = [memo[id(c)] for c in A.children(node)]
+    match node:
+        case A.Const() | A.Atom() | A.Compare():
+            lo, hi = rho_bounds(node, ranges)
+            reads = any(A.names(node))  # a leaf over constants is its bounds, exactly
+            values = robustness_signal(node, known) if reads else None
+            low, high = np.full(length, lo), np.full(length, hi)
+            if values is not None:
+                low[:n] = high[:n] = values
+            return low, high
+        case A.Not():
+            return -kids[0][1], -kids[0][0]
+        case A.And() | A.Or():
+            pick = np.minimum if isinstance(node, A.And) else np.maximum
+            return pick(kids[0][0], kids[1][0]), pick(kids[0][1], kids[1][1])
+        case A.Implies():
+            (a, b), (c, d) = kids
+            return np.maximum(-b, c), np.maximum(-a, d)
+        case A.Iff():
+            (a, b), (c, d) = kids
+            low = np.maximum(np.minimum(a, c), np.minimum(-b, -d))
+            return low, np.maximum(np.minimum(b, d), np.minimum(-a, -c))
+        case A.Eventually(interval=i) | A.Always(interval=i):
+            reduce = np.max if isinstance(node, A.Eventually) else np.min
+            return tuple(_window(x, i.start, i.end, reduce) for x in kids[0])  # type: ignore[return-value]
+        case A.Until(interval=i):
+            (a, b), (c, d) = kids
+            return _until(a, c, i.start, i.end), _until(b, d, i.start, i.end)
+    raise TypeError(f"the eager monitor does not support {type(node).__name__}")
+
+
+def _window(x: Array, a: int, b: int, reduce: object) -> Array:
+    """max / min of x over [s + a, s + b) at every s (the end held: those values are unused)."""
+    padded = np.concatenate([x, np.repeat(x[-1:], b)])
+    return reduce(sliding_window_view(padded, b - a)[a : a + len(x)], axis=1)  # type: ignore[operator]
+
+
+def _until(left: Array, right: Array, a: int, b: int) -> Array:
+    """max over t' in [s + a, s + b) of min(right(t'), min of left on [s, t'))."""
+    n = len(left)
+    lp = np.concatenate([left, np.repeat(left[-1:], b)])
+    rp = np.concatenate([right, np.repeat(right[-1:], b)])
+    best, running = np.full(n, -math.inf), np.full(n, math.inf)
+    for d in range(b):
+        if d >= a:
+            best = np.maximum(best, np.minimum(rp[d : d + n], running))
+        running = np.minimum(running, lp[d : d + n])
+    return best
