@@ -24,6 +24,7 @@ Online (issue 12), in the same run: stlc's `Monitor` against rtamt's online moni
   G[0,100)(F[9,19)(x > 0.5) & y < 0.8) at t = i - 117: the same operators and windows plus
   one 10-sample delay buffer, O(1) per update, so the cost comparison stands;
 - stlc does more per sample: `push` computes rho, the Boolean verdict and theta- (rtamt: rho);
+- the per-sample loops are timed in CPU time (time.process_time), as the mstlo table below;
 - `push_many` (chunks of `--chunk` samples, then `finish()`) is compared with the offline
   monitor on the whole trace, for rho alone and for the same outputs (rho, sat, theta-).
 Goals: push >= 10x rtamt's update (50x aimed for); push_many >= 10^6 samples/s (the offline
@@ -157,21 +158,21 @@ def rtamt_online(xs: list[float], ys: list[float]) -> tuple[float, list[float]]:
     spec.parse()
     spec.pastify()
     update, out = spec.update, []
-    start = time.perf_counter()
+    start = time.process_time()
     for i, (x, y) in enumerate(zip(xs, ys, strict=True)):
         out.append(update(i, [("x", x), ("y", y)]))
-    return time.perf_counter() - start, out
+    return time.process_time() - start, out
 
 
 def stlc_push(samples: list[dict[str, float]]) -> tuple[float, list[float]]:
     """stlc's online monitor, one push per sample: (seconds, robustness of each verdict)."""
     push, out = Monitor(FORMULA).push, []
-    start = time.perf_counter()
+    start = time.process_time()
     for sample in samples:
         v = push(sample)
         if len(v):
             out.append(v.robustness[0])
-    return time.perf_counter() - start, out
+    return time.process_time() - start, out
 
 
 def stlc_chunks(x: np.ndarray, y: np.ndarray, chunk: int) -> Verdicts:
@@ -199,7 +200,7 @@ def online(args: argparse.Namespace) -> None:
     t_push, ours = best_of(lambda: stlc_push(samples[: args.push_samples]), args.repeat)
     print(f"online: {FORMULA}, hrz = {HRZ}; verdict t is returned with sample t + {HRZ - 1}")
     print(
-        f"  stlc Monitor.push        {args.push_samples / t_push:11.3g} samples/s"
+        f"  stlc Monitor.push        {args.push_samples / t_push:11.3g} samples/s CPU"
         f"  ({t_push / args.push_samples * 1e6:.2f} us per sample: rho, sat, theta-)"
     )
     offline = stlc.robustness_signal(FORMULA, {"x": x, "y": y})
@@ -210,7 +211,7 @@ def online(args: argparse.Namespace) -> None:
         expected = stlc.robustness_signal(RTAMT_PASTIFIED, {"x": x, "y": y})
         assert np.allclose(theirs[RTAMT_LAG:], expected[: m - RTAMT_LAG]), "rtamt is off"
         print(
-            f"  rtamt update (pastified) {m / t_rt:11.3g} samples/s"
+            f"  rtamt update (pastified) {m / t_rt:11.3g} samples/s CPU"
             f"  ({t_rt / m * 1e6:.2f} us per sample: rho)"
         )
         ratio = (t_rt / m) / (t_push / args.push_samples)

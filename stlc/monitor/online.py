@@ -47,13 +47,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from stlc._arrays import Array
-from stlc.errors import ArgumentError, StlcError, TraceError, did_you_mean
+from stlc.errors import ArgumentError, StlcError, TraceError
 from stlc.monitor.eager import Pending, no_pending, pending
 from stlc.monitor.nodes import NodesLike, shown_nodes
+from stlc.monitor.samples import bad_sample, chunk_rows, given_ranges, one_entry
 from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts, columns_of, flat_view
 from stlc.semantics.api import FormulaLike, as_formula
-from stlc.semantics.trace import TraceLike, as_trace, trace_length
-from stlc.spec import SpecFormula, check_delta
+from stlc.semantics.trace import TraceLike
+from stlc.spec import check_delta
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:
@@ -121,7 +122,7 @@ class Monitor:
         from stlc.monitor import engine as E
 
         self._E = E
-        self._run, self._one = E.run, _one_entry(self._ints, self._floats)
+        self._run, self._one = E.run, one_entry(self._ints, self._floats)
         self._columns = tuple(enumerate(self.signals))
         at, self._n_signals = int(self._ints[E.H_ROW]), len(self.signals)
         # where a push writes the sample: a memoryview of the state takes a Python float
@@ -247,7 +248,7 @@ class Monitor:
         """Raise the error of a sample that could not be read (or of a finished stream)."""
         if self._finished:
             raise self._after_finish()
-        raise _bad_sample(sample, self.signals)
+        raise bad_sample(sample, self.signals)
 
     def _count_error(self, values: tuple[Any, ...]) -> TraceError:
         return TraceError(
@@ -273,7 +274,7 @@ class Monitor:
         verdicts."""
         if self._finished:
             raise self._after_finish()
-        rows = _chunk(columns, self.signals, signals)
+        rows = chunk_rows(columns, self.signals, signals)
         if not len(rows):
             return self._take_pending(self._none)
         return self._feed(rows)
@@ -354,60 +355,3 @@ class Monitor:
 
     def _after_finish(self) -> StlcError:
         return StlcError(f"the stream has ended: finish() was called after {self.samples} samples")
-
-
-def given_ranges(formula: FormulaLike) -> dict[str, tuple[float, float]]:
-    """The declared signal ranges of a SpecFormula (none for text or an AST)."""
-    return formula.signal_ranges() if isinstance(formula, SpecFormula) else {}
-
-
-_ENTRY: list[Any] = []
-
-
-def _one_entry(ints: Any, floats: Array) -> Any:
-    """The engine's single step, loaded once per process."""
-    if not _ENTRY:
-        from stlc.monitor.engine import one_entry
-
-        _ENTRY.append(one_entry(ints, floats))
-    return _ENTRY[0]
-
-
-def _missing(mapping: Mapping[str, Any], name: str, what: str) -> TraceError:
-    known = ", ".join(map(str, mapping)) or "none"
-    return TraceError(
-        f"the {what} has no signal '{name}' (it has: {known})",
-        hint=did_you_mean(name, map(str, mapping)),
-    )
-
-
-def _bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
-    """The precise error for a sample that could not be read."""
-    if not isinstance(sample, Mapping):
-        return TraceError(
-            f"a sample is a mapping from signal name to value, got {type(sample).__name__}"
-        )
-    for name in signals:
-        if name not in sample:
-            return _missing(sample, name, "sample")
-        if isinstance(sample[name], str | bytes):  # text is never read as a number
-            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
-        try:
-            float(sample[name])
-        except (TypeError, ValueError):
-            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
-        except OverflowError:
-            return TraceError(f"signal '{name}' is too large for a float64: {sample[name]!r}")
-    return TraceError(f"the sample could not be read: {sample!r}")
-
-
-def _chunk(columns: TraceLike, signals: tuple[str, ...], names: Sequence[str] | None) -> Array:
-    """A chunk in any form of trace as a (samples x signals) array, the lengths checked; its
-    values are checked sample by sample by the engine."""
-    arrays = as_trace(
-        columns, signals=names, needed=signals, what="chunk", finite=False, allow_empty=True
-    )
-    rows = np.empty((trace_length(arrays), len(signals)))
-    for j, name in enumerate(signals):
-        rows[:, j] = arrays[name]
-    return rows

@@ -1,0 +1,72 @@
+"""What the online monitor reads: samples and chunks as the engine's rows, the errors for those
+that cannot be read, declared ranges, and the engine's single step loaded once per process."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from stlc._arrays import Array
+from stlc.errors import TraceError, did_you_mean
+from stlc.semantics.api import FormulaLike
+from stlc.semantics.trace import TraceLike, as_trace, trace_length
+from stlc.spec import SpecFormula
+
+
+def given_ranges(formula: FormulaLike) -> dict[str, tuple[float, float]]:
+    """The declared signal ranges of a SpecFormula (none for text or an AST)."""
+    return formula.signal_ranges() if isinstance(formula, SpecFormula) else {}
+
+
+_ENTRY: list[Any] = []
+
+
+def one_entry(ints: Any, floats: Array) -> Any:
+    """The engine's single step, loaded once per process."""
+    if not _ENTRY:
+        from stlc.monitor.engine import one_entry as load
+
+        _ENTRY.append(load(ints, floats))
+    return _ENTRY[0]
+
+
+def missing(mapping: Mapping[str, Any], name: str, what: str) -> TraceError:
+    known = ", ".join(map(str, mapping)) or "none"
+    return TraceError(
+        f"the {what} has no signal '{name}' (it has: {known})",
+        hint=did_you_mean(name, map(str, mapping)),
+    )
+
+
+def bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
+    """The precise error for a sample that could not be read."""
+    if not isinstance(sample, Mapping):
+        return TraceError(
+            f"a sample is a mapping from signal name to value, got {type(sample).__name__}"
+        )
+    for name in signals:
+        if name not in sample:
+            return missing(sample, name, "sample")
+        if isinstance(sample[name], str | bytes):  # text is never read as a number
+            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
+        try:
+            float(sample[name])
+        except (TypeError, ValueError):
+            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
+        except OverflowError:
+            return TraceError(f"signal '{name}' is too large for a float64: {sample[name]!r}")
+    return TraceError(f"the sample could not be read: {sample!r}")
+
+
+def chunk_rows(columns: TraceLike, signals: tuple[str, ...], names: Sequence[str] | None) -> Array:
+    """A chunk in any form of trace as a (samples x signals) array, the lengths checked; its
+    values are checked sample by sample by the engine."""
+    arrays = as_trace(
+        columns, signals=names, needed=signals, what="chunk", finite=False, allow_empty=True
+    )
+    rows = np.empty((trace_length(arrays), len(signals)))
+    for j, name in enumerate(signals):
+        rows[:, j] = arrays[name]
+    return rows
