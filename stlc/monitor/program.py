@@ -285,7 +285,7 @@ def _assemble(
     # integer layout: header, node table, comparison code, then the int state
     table = E.HEADER + E.NF * len(rows)
     state = table + len(b.code)
-    _check_size(8 * (state + b.n_ints + b.n_floats), h, len(shown), to_text(phi))
+    _check_size(8 * (state + b.n_ints + b.n_floats), h, len(shown), to_text(phi), delta)
     for r in rows:
         r[E.F_CODE] += table
         r[E.F_IST] += state
@@ -306,14 +306,15 @@ def _assemble(
     return Program(ints, floats, signals, h, pre, texts, len(shown))
 
 
-def _check_size(state: int, h: int, shown: int, text: str) -> None:
+def _check_size(state: int, h: int, shown: int, text: str, delta: int | None) -> None:
     """Refuse a monitor whose state, and the hrz - 1 verdict rows `finish()` returns, would
     not fit the memory budget (stlc.limits)."""
     tail = 8 * (E.COLUMNS + shown) * (h - 1)
     short = text if len(text) <= 60 else text[:57] + "..."
-    check_memory(
-        f"an online monitor of {short!r} (hrz {h}: state {size_text(state)}, "
-        f"{h - 1} final verdicts)",
-        state + tail,
-        "shorten the formula's windows",
-    )
+    parts = f"hrz {h}: state {size_text(state)}, {h - 1} final verdicts"
+    if delta is None:
+        what, advice = f"an online monitor of {short!r} ({parts})", "shorten the formula's windows"
+    else:
+        what = f"a monitor with delta = {delta}"
+        advice = f"the monitor of {short!r} ({parts}): monitor with a smaller delta"
+    check_memory(what, state + tail, advice)
