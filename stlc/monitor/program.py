@@ -101,7 +101,9 @@ def _lower(phi: A.Formula) -> dict[A.Formula, A.Formula]:
                 new = A.Not(kids[0])
             case A.Binary():
                 new = type(node)(*kids)
-            case _:
+            case A.Const() | A.Atom() | A.Compare():  # leaves: as they are
+                new = node
+            case _:  # a node the engine does not compile: refused by compile_program
                 new = node
         out[node] = new
     return out
