@@ -75,6 +75,10 @@ SHARED: dict[str, dict[str, str]] = {
     "stlc/spec.py::_operator": dict.fromkeys(
         ("Eventually", "Always", "Until"), "fragment_issue words these itself, before _operator"
     ),
+    "stlc/mdp/machine.py::_kind": dict.fromkeys(
+        ("Const", "Atom", "Compare"),
+        "a leaf: _compile evaluates leaves once per world node and never asks _kind",
+    ),
     "stlc/syntax/horizon.py::hrz": dict.fromkeys(
         ("Const", "Atom", "Compare", "Not", "And", "Or", "Implies", "Iff"), _MAX
     ),
