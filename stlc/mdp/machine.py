@@ -294,6 +294,7 @@ def formula_machine(
     succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
     ids: dict[State, int] = {}
     states: list[State] = []
+    limit = max_pairs if max_pairs is not None else min(memory_limit() // PAIR_BYTES, MAX_PAIRS)
     # the memo of steps, as growing arrays indexed by state * n_letters + letter
     step_next = np.full(0, -1, dtype=np.int64)
     step_out = np.full(0, np.nan)
@@ -301,6 +302,8 @@ def formula_machine(
     def intern(state: State) -> int:
         found = ids.get(state)
         if found is None:
+            if len(states) >= limit:  # each new state costs Python work: stop at once
+                raise _too_large(limit, len(states), boolean, n_letters)
             found = ids[state] = len(states)
             states.append(state)
         return found
@@ -321,7 +324,6 @@ def formula_machine(
     start_letter = letters[int(letter_of[world.start])]
     z0_state, start_value = stepper.step(stepper.saturated(start_letter), start_letter)
     z0 = intern(z0_state)
-    limit = max_pairs if max_pairs is not None else min(memory_limit() // PAIR_BYTES, MAX_PAIRS)
     n = world.n_nodes
     pair_codes = np.array([z0 * n + world.start], dtype=np.int64)  # pair = z * N + node
     frontier = pair_codes
@@ -335,13 +337,7 @@ def formula_machine(
         frontier = found[~np.isin(found, pair_codes, assume_unique=True)]
         pair_codes = np.union1d(pair_codes, frontier)
         if pair_codes.size > limit:
-            raise MachineTooLarge(
-                f"phi's window machine on this world has more than {limit} reachable "
-                f"(state, node) pairs ({len(states)} machine states so far, "
-                f"{'+-1' if boolean else 'rho'} values over {n_letters} distinct labellings)",
-                hint="Problem 1 (Boolean values) keeps the machine small; for Problem 2 use a "
-                "world with fewer distinct labels or a shorter hrz(phi)",
-            )
+            raise _too_large(limit, len(states), boolean, n_letters)
     # the pairs in order, the start first; their successors and outputs
     start_code = z0 * n + world.start
     order = np.concatenate([[start_code], pair_codes[pair_codes != start_code]])
@@ -363,6 +359,16 @@ def formula_machine(
         start_mid=int(np.searchsorted(values, start_value)) + 1,
     )
     return FormulaMachine(quotient, values, int(order.size), len(states))
+
+
+def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:
+    return MachineTooLarge(
+        f"phi's window machine on this world has more than {limit} reachable (state, node) "
+        f"pairs ({states} machine states so far, {'+-1' if boolean else 'rho'} values over "
+        f"{letters} distinct labellings)",
+        hint="Problem 1 (Boolean values) keeps the machine small; for Problem 2 use a world "
+        "with fewer distinct labels or a shorter hrz(phi)",
+    )
 
 
 __all__ = ["MAX_PAIRS", "FormulaMachine", "MachineTooLarge", "formula_machine", "leaf_values"]
