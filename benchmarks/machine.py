@@ -1,0 +1,126 @@
+"""The product state at the follow-up's sizes: phi's window machine against the window
+construction, and the exact optimum, on the bundled cells of specs/cfer/.
+
+    .venv/bin/python -m benchmarks.machine [--grids 5,10] [--taus 5,10,20] [--delta 4]
+
+Per cell (reaching F[0,10) F[0,tau) A, charging F[0,10) G[0,tau) C, patrolling
+G[0,10) (F[0,tau) A & F[0,tau) B), on the follow-up's world), each in a fresh process so that
+its peak resident memory is its own (it includes the ~110 MiB of an idle process with stlc's
+kernels loaded):
+
+- machine: phi's minimal window machine built from phi (stlc.mdp.machine) for Problem 1: the
+  (state, node) pairs it reaches, the classes they minimise to, seconds;
+- windows: the same classes by the construction it replaces, which enumerates every reachable
+  window of hrz(phi) - 1 nodes and minimises them (stlc.mdp.quotient.minimise, kept as the
+  test oracle), timed in the same run: the baseline is the project's own previous code path,
+  exact and vectorised, so the ratio is what building from phi buys; "refused" where its
+  window codes do not fit an int64;
+- optimum: `stlc optimum` (max Pr[theta- >= delta], max E[rho_delta] where Problem 2's machine
+  fits, max Pr[sat]), seconds and peak memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from typing import Any
+
+TASKS = ("reaching", "charging", "patrolling")
+
+
+def config_path(task: str, grid: int, tau: int, delta: int) -> str:
+    return f"specs/cfer/{task}-grid{grid}-tau{tau}-delta{delta}.toml"
+
+
+def job(stage: str, path: str) -> dict[str, Any]:
+    from stlc.compiler.exact import compile_exact
+    from stlc.errors import StlcError
+    from stlc.experiments.config import build_world, load_config, load_formula
+
+    config = load_config(path)
+    world, f = build_world(config), load_formula(config)
+    phi = compile_exact(f, "1", config.delta).inner
+    start = time.perf_counter()
+    out: dict[str, Any] = {}
+    if stage == "machine":
+        from stlc.mdp.machine import formula_machine
+
+        m = formula_machine(world, phi, True)
+        out = {"pairs": m.pairs, "classes": m.quotient.n_classes}
+    elif stage == "windows":
+        from stlc.mdp.quotient import minimise
+        from stlc.mdp.windows import phi_windows
+
+        try:
+            windows = phi_windows(world, phi, f.signals, f.exact_fragment().hrz_inner, True)
+            out = {"classes": minimise(world, windows).n_classes}
+        except StlcError:
+            out = {"refused": True}
+    else:
+        from stlc.learn.optimum import optimum
+
+        best = optimum(world, f, config.delta)
+        out = best.to_json()
+    out["seconds"] = time.perf_counter() - start
+    out["mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def run_job(stage: str, path: str) -> dict[str, Any]:
+    done = subprocess.run(
+        [sys.executable, "-m", "benchmarks.machine", "--job", stage, path],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grids", default="5,10")
+    parser.add_argument("--taus", default="5,10,20")
+    parser.add_argument("--delta", type=int, default=4)
+    parser.add_argument("--job", nargs=2, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.job:
+        print(json.dumps(job(*args.job)))
+        return
+    head = (
+        f"{'task':<11}{'n':>3}{'tau':>4}  {'pairs':>7} {'classes':>8} {'machine s':>9} "
+        f"{'windows s':>9} {'ratio':>7}  {'optimum s':>9} {'MiB':>5}  "
+        f"{'Pr[θ≥δ]':>10} {'Pr[sat]':>10} {'E[ρ_δ]':>8}"
+    )
+    print(head)
+    print("-" * len(head))
+    for grid in (int(x) for x in args.grids.split(",")):
+        for tau in (int(x) for x in args.taus.split(",")):
+            for task in TASKS:
+                path = config_path(task, grid, tau, args.delta)
+                m, w, o = (run_job(stage, path) for stage in ("machine", "windows", "optimum"))
+                if w.get("refused"):
+                    windows, ratio = "refused", "-"
+                else:
+                    assert w["classes"] == m["classes"], (path, w, m)
+                    windows, ratio = f"{w['seconds']:.2f}", f"{w['seconds'] / m['seconds']:.1f}x"
+                rho = "-" if o["rho_delta"] is None else f"{o['rho_delta']:.4f}"
+                print(
+                    f"{task:<11}{grid:>3}{tau:>4}  {m['pairs']:>7} {m['classes']:>8} "
+                    f"{m['seconds']:>9.2f} {windows:>9} {ratio:>7}  {o['seconds']:>9.1f} "
+                    f"{o['mib']:>5.0f}  {o['pr_robust']:>10.6f} {o['pr_sat']:>10.6f} {rho:>8}",
+                    flush=True,
+                )
+    print(
+        "\nmachine/windows: Problem 1's minimal window machine built from phi, and by enumerating "
+        "every window (the\n  oracle); optimum: `stlc optimum` (E[ρ_δ] '-' where Problem 2's "
+        "machine is larger than stlc builds)."
+    )
+
+
+if __name__ == "__main__":
+    main()
