@@ -4,7 +4,10 @@ Loading a plug-in runs its code, so load only files you trust. Before anything i
 source is parsed (Python's `ast`, no execution) and refused unless it has the stlc header, this
 version, a matching checksum, and only the shapes of top-level statement that `stlc compile`
 writes: the allowed imports, constants and function definitions, with no call anywhere that is
-evaluated at load time. The checksum detects damage and edits, not forgery: anyone can
+evaluated at load time, no top-level dunder name (a module `__getattr__` would run on every
+lookup of a missing name) and no name bound twice. The metadata constants are read from the
+syntax tree as literals and checked before the module is executed, so no code of a refused file
+runs. The checksum detects damage and edits, not forgery: anyone can
 recompute a sha256.
 """
 
@@ -111,20 +114,21 @@ def load_plugin(path: str | Path) -> Plugin:
         source = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise PluginError(f"cannot read plug-in {p}: {exc}") from None
-    _validate_source(source, p)
+    tree = _validate_source(source, p)
+    meta = _metadata(_constants(tree), _functions(tree), p)
     module = types.ModuleType(f"stlc_plugin_{p.stem}")
     module.__file__ = str(p)
     try:
-        exec(compile(source, str(p), "exec"), module.__dict__)
+        exec(compile(tree, str(p), "exec"), module.__dict__)
     except Exception as exc:
         raise PluginError(f"cannot load plug-in {p}: {type(exc).__name__}: {exc}") from None
-    return Plugin(path=p, module=module, **_metadata(module, p))
+    return Plugin(path=p, module=module, **meta)
 
 
 _IMPORTS = {"math", "numpy", "numpy.typing", "collections.abc", "typing"}
 
 
-def _validate_source(source: str, p: Path) -> None:
+def _validate_source(source: str, p: Path) -> ast.Module:
     """Refuse, without running anything, what `stlc compile` would not have written."""
     if HEADER not in source[:200]:
         raise PluginError(f"{p} is not an stlc reward plug-in (no '{HEADER}' header)")
@@ -158,6 +162,34 @@ def _validate_source(source: str, p: Path) -> None:
                 f"{p}:{statement.lineno}: a statement stlc compile does not write "
                 f"({type(statement).__name__}); the file is refused without running it"
             )
+    seen: set[str] = set()
+    for statement in tree.body:
+        for name in _bound(statement):
+            if name.startswith("__") and name.endswith("__"):
+                raise PluginError(
+                    f"{p}:{statement.lineno}: a top-level dunder name {name!r}, which stlc "
+                    "compile does not write; the file is refused without running it"
+                )
+            if name in seen:
+                raise PluginError(
+                    f"{p}:{statement.lineno}: the name {name!r} is bound twice, which stlc "
+                    "compile does not write; the file is refused without running it"
+                )
+            seen.add(name)
+    return tree
+
+
+def _bound(s: ast.stmt) -> list[str]:
+    """The top-level names an allowed statement binds."""
+    if isinstance(s, ast.Assign):
+        return [t.id for t in s.targets if isinstance(t, ast.Name)]
+    if isinstance(s, ast.FunctionDef):
+        return [s.name]
+    if isinstance(s, ast.Import):
+        return [(a.asname or a.name).split(".")[0] for a in s.names]
+    if isinstance(s, ast.ImportFrom):
+        return [a.asname or a.name for a in s.names]
+    return []
 
 
 def _allowed(s: ast.stmt) -> bool:
@@ -200,12 +232,50 @@ _INERT = (
 )
 
 
-def _metadata(module: types.ModuleType, p: Path) -> dict[str, Any]:
+_MISSING = object()
+
+
+def _literal(e: ast.expr) -> object:
+    """The value of a literal constant as `stlc compile` writes it (numbers, strings, tuples
+    of them, `math.inf`, a unary minus), or `_MISSING` for anything else; nothing is run."""
+    if isinstance(e, ast.Constant):
+        return e.value
+    if isinstance(e, ast.Tuple):
+        items = [_literal(x) for x in e.elts]
+        return _MISSING if any(x is _MISSING for x in items) else tuple(items)
+    if isinstance(e, ast.UnaryOp) and isinstance(e.op, ast.USub):
+        inner = _literal(e.operand)
+        ok = isinstance(inner, int | float) and not isinstance(inner, bool)
+        return -inner if ok else _MISSING  # type: ignore[operator]
+    if isinstance(e, ast.Attribute) and isinstance(e.value, ast.Name) and e.attr == "inf":
+        return math.inf if e.value.id == "math" else _MISSING
+    return _MISSING
+
+
+def _constants(tree: ast.Module) -> dict[str, object]:
+    """The top-level `NAME = literal` assignments of a validated tree."""
+    out: dict[str, object] = {}
+    for s in tree.body:
+        if isinstance(s, ast.Assign):
+            value = _literal(s.value)
+            for t in s.targets:
+                if isinstance(t, ast.Name):
+                    out[t.id] = value
+    return out
+
+
+def _functions(tree: ast.Module) -> set[str]:
+    return {s.name for s in tree.body if isinstance(s, ast.FunctionDef)}
+
+
+def _metadata(constants: dict[str, object], functions: set[str], p: Path) -> dict[str, Any]:
     meta: dict[str, Any] = {}
     for key, kind in _FIELDS.items():
-        if not hasattr(module, key):
+        if key not in constants:
             raise PluginError(f"{p} lacks the constant {key}")
-        value = getattr(module, key)
+        value = constants[key]
+        if value is _MISSING:
+            raise PluginError(f"{p}: {key} is not a literal constant")
         if isinstance(value, bool) or not isinstance(value, kind):
             raise PluginError(f"{p}: {key} has the wrong type {type(value).__name__}")
         meta[key] = value
@@ -223,7 +293,7 @@ def _metadata(module: types.ModuleType, p: Path) -> dict[str, Any]:
     if meta["TAU"] != meta["HRZ_INNER"] + meta["DELTA"]:
         raise PluginError(f"{p}: inconsistent TAU = {meta['TAU']} (HRZ_INNER + DELTA expected)")
     for fn in ("reward", "reward_batch", "rb", "rb_batch", "rho_delayed", "rho_delayed_batch"):
-        if not callable(getattr(module, fn, None)):
+        if fn not in functions:
             raise PluginError(f"{p} lacks the function {fn}()")
     return {
         "problem": meta["PROBLEM"],
