@@ -145,6 +145,8 @@ def _num(x: float) -> str:
 
 def _down(x: float) -> str:
     """x > 0 rounded down to 3 significant digits, so that a bound printed from it holds."""
+    if not (x > TINY and math.isfinite(x)):
+        return f"{x:.3g}"
     step = 10.0 ** (math.floor(math.log10(x)) - 2)
     return f"{math.floor(x / step) * step:.3g}"
 
@@ -189,15 +191,19 @@ def _infinite(shape: RewardShape) -> StlcWarning | None:
 
 
 def _range(shape: RewardShape) -> StlcWarning | None:
-    width = shape.high - shape.low
+    width = shape.high - shape.low  # inf for bounds such as [-1e308, 1e308]
     if shape.beta * width <= LOG_MAX:
         return None
-    fix = f"use beta <= {_down(LOG_MAX / width)}"
+    half = shape.high / 2 - shape.low / 2  # finite where width overflowed
+    fix = f"use beta <= {_down((LOG_MAX / 2) / half)}"
+    product, width_text = f"{shape.beta * width:.4g}", f"{width:g}"
+    if math.isinf(width):
+        product = width_text = f"more than {sys.float_info.max:.4g}"
     if shape.problem == "2A":
         fix = f"declare tighter signal ranges, pass tighter --rho-bounds LOW HIGH, or {fix}"
     return StlcWarning(
-        f"{shape.prefix}: beta x (high - low) = {shape.beta:g} x {width:g} = "
-        f"{shape.beta * width:.4g} exceeds float64's exponent range (about {LOG_MAX:.2f}): "
+        f"{shape.prefix}: beta x (high - low) = {shape.beta:g} x {width_text} = "
+        f"{product} exceeds float64's exponent range (about {LOG_MAX:.2f}): "
         f"no normalisation keeps every reward of {shape.what} in [{shape.low:g}, "
         f"{shape.high:g}] finite and nonzero",
         fix,
