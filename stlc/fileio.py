@@ -20,17 +20,33 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+#: The longest file name kept in a temporary name (NAME_MAX is 255 on common file systems).
+_TMP_STEM = 200
+
+
 def _mode_for(target: Path) -> int:
-    """An existing file keeps its mode; a new one gets 0o666 minus the umask."""
+    """An existing file keeps its mode; a new one gets 0o666 minus the umask. An existing file
+    that is read-only (no write bit, or not writable by this user) is refused, not replaced."""
     try:
         info = target.lstat()
     except FileNotFoundError:
         umask = os.umask(0)
         os.umask(umask)
         return 0o666 & ~umask
+    except (OSError, ValueError) as exc:  # a name too long, a directory that cannot be searched
+        raise StlcError(f"cannot write {target}: {_why(exc)}") from None
     if not stat.S_ISREG(info.st_mode):
         raise StlcError(f"cannot write {target}: it exists and is not a regular file")
+    if not info.st_mode & 0o222 or not os.access(target, os.W_OK):
+        raise StlcError(
+            f"cannot write {target}: it exists and is read-only",
+            hint="make it writable (chmod u+w) to replace it, or write to another name",
+        )
     return stat.S_IMODE(info.st_mode)
+
+
+def _why(exc: OSError | ValueError) -> str:
+    return _reason(exc) if isinstance(exc, OSError) else str(exc)
 
 
 def write_atomic(path: str | Path, data: str | bytes | Callable[[BinaryIO], object]) -> Path:
@@ -42,11 +58,16 @@ def write_atomic(path: str | Path, data: str | bytes | Callable[[BinaryIO], obje
     target = Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
     directory = target.parent if str(target.parent) else Path(".")
-    if not directory.is_dir():
+    try:
+        is_dir = directory.is_dir()
+    except (OSError, ValueError) as exc:
+        raise StlcError(f"cannot write {target}: {_why(exc)}") from None
+    if not is_dir:
         raise StlcError(f"cannot write {target}: the directory {directory} does not exist")
     mode = _mode_for(target)
+    prefix = f".{target.name[:_TMP_STEM]}."
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+        fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=directory)
     except OSError as exc:
         raise StlcError(f"cannot write {target}: {_reason(exc)}") from None
     try:
@@ -75,8 +96,8 @@ def read_limited(path: str | Path, limit: int, what: str) -> bytes:
     try:
         with p.open("rb") as fh:
             data = fh.read(limit + 1)
-    except OSError as exc:
-        raise StlcError(f"cannot read {what} {p}: {_reason(exc)}") from None
+    except (OSError, ValueError) as exc:
+        raise StlcError(f"cannot read {what} {p}: {_why(exc)}") from None
     if len(data) > limit:
         raise StlcError(
             f"cannot read {what} {p}: it is larger than {limit} bytes",
@@ -92,8 +113,8 @@ def output_directory(path: Path) -> Path:
         path.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
         raise StlcError(f"cannot write {path}: it exists and is not a directory") from None
-    except OSError as exc:
-        raise StlcError(f"cannot write {path}: {_reason(exc)}") from None
+    except (OSError, ValueError) as exc:
+        raise StlcError(f"cannot write {path}: {_why(exc)}") from None
     if not os.access(path, os.W_OK | os.X_OK):
         raise StlcError(f"cannot write {path}: Permission denied")
     return path

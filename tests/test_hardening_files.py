@@ -10,6 +10,7 @@ import stlc
 from stlc.cli import main
 from stlc.compiler.emit import checksum
 from stlc.errors import StlcError
+from stlc.fileio import write_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
@@ -76,3 +77,43 @@ def test_plugin_metadata_is_read_from_literals_not_from_running_code(tmp_path, p
     with pytest.raises(StlcError, match=r"lacks the function reward\(\)"):
         stlc.load_plugin(forge(tmp_path, text))
     assert stlc.load_plugin(forge(tmp_path, plugin_body)).tau == 4
+
+
+# ---------------------------------------------------------------- output paths
+
+
+def test_a_name_too_long_is_an_error_not_a_traceback(capsys, tmp_path):
+    long = tmp_path / ("a" * 300 + ".py")
+    code, _, err = run(capsys, "compile", REACH, "--problem", "1A", "--delta", "2", "-o", long)
+    assert code == 1 and "cannot write" in err and "File name too long" in err
+    # A legal name of 250 characters is written: its temporary name is kept short.
+    legal = tmp_path / ("b" * 247 + ".py")
+    assert run(capsys, "compile", REACH, "--problem", "1A", "--delta", "2", "-o", legal)[0] == 0
+    assert legal.read_text().startswith('"""') and [p.name for p in tmp_path.iterdir()] == [
+        legal.name
+    ]
+
+
+def test_a_read_only_target_is_refused_and_kept(capsys, tmp_path):
+    target = tmp_path / "out.py"
+    target.write_text("mine")
+    target.chmod(0o444)
+    code, _, err = run(capsys, "compile", REACH, "--problem", "1A", "--delta", "2", "-o", target)
+    assert code == 1 and f"cannot write {target}: it exists and is read-only" in err
+    assert "chmod u+w" in err and target.read_text() == "mine"
+
+
+def test_a_directory_that_cannot_be_searched_is_an_error(tmp_path, monkeypatch):
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr("pathlib.Path.is_dir", refuse)  # what a mode 0o600 directory does
+    with pytest.raises(StlcError, match=r"cannot write .*out.py: Permission denied"):
+        write_atomic(tmp_path / "locked" / "out.py", "x")
+    monkeypatch.undo()
+    monkeypatch.setattr("pathlib.Path.lstat", refuse)
+    with pytest.raises(StlcError, match=r"cannot write .*out.py: Permission denied"):
+        write_atomic(tmp_path / "out.py", "x")
+    monkeypatch.undo()
+    with pytest.raises(StlcError, match="embedded null byte"):
+        write_atomic(f"{tmp_path}/a\0b", "x")
