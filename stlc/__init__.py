@@ -14,6 +14,7 @@ from stlc.semantics.api import (
     robustness,
     robustness_signal,
     satisfied,
+    satisfied_signal,
     temporal_robustness,
     temporal_robustness_signal,
 )
@@ -43,6 +44,7 @@ __all__ = [
     "robustness",
     "robustness_signal",
     "satisfied",
+    "satisfied_signal",
     "temporal_robustness",
     "temporal_robustness_signal",
     "to_text",

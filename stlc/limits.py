@@ -3,11 +3,13 @@
 Every allocation that grows with user input (world sizes, horizons, window codes, learning
 tables, episodes, rollouts, dynamic-programming layers, files read) is checked against one
 budget first, and refused with a message that names the estimate, the limit and how to raise
-it. The budget is STLC_MAX_MEMORY bytes (suffixes K, M, G; default 4G).
+it. The budget is STLC_MAX_MEMORY bytes (suffixes K, M, G, T, an optional B; default 4G): a
+finite size of at least one byte, else an StlcError.
 """
 
 from __future__ import annotations
 
+import math
 import os
 
 from stlc.errors import StlcError
@@ -30,17 +32,25 @@ _UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
 
 
 def memory_limit() -> int:
-    """The budget in bytes: STLC_MAX_MEMORY, else 4 GiB."""
-    text = os.environ.get("STLC_MAX_MEMORY", "").strip().upper().removesuffix("B")
-    if not text:
+    """The budget in bytes: STLC_MAX_MEMORY (a size such as 512M, 8G or 1.5G), else 4 GiB."""
+    raw = os.environ.get("STLC_MAX_MEMORY", "")
+    if not raw.strip():
         return DEFAULT_MEMORY
-    unit = text[-1] if text[-1] in _UNITS else ""
+    text = raw.strip().upper()
+    number = text.removesuffix("B")  # "B" alone is no size, not the default
+    unit = number[-1] if number and number[-1] in _UNITS else ""
+    digits = number[: len(number) - len(unit)]
     try:
-        value = float(text[: len(text) - len(unit)]) * _UNITS[unit]
+        value = float(digits) * _UNITS[unit]
     except ValueError:
-        raise StlcError(f"STLC_MAX_MEMORY must be a size such as 8G, got {text!r}") from None
-    if not value > 0:
-        raise StlcError(f"STLC_MAX_MEMORY must be positive, got {text!r}")
+        value = math.nan
+    if not digits or not math.isfinite(value):
+        raise StlcError(
+            f"STLC_MAX_MEMORY must be a size such as 512M or 8G, got {raw.strip()!r:.40}",
+            hint="a number of bytes with an optional suffix K, M, G or T (B is optional)",
+        )
+    if value < 1:
+        raise StlcError(f"STLC_MAX_MEMORY must be at least 1 byte, got {raw.strip()!r:.40}")
     return int(value)
 
 

@@ -235,7 +235,7 @@ def test_train_and_eval_on_mutated_configs_never_crash(scratch, trained, case, j
 
 @pytest.mark.parametrize("value", ["[]", '["authors"]', "{}"])
 @pytest.mark.parametrize("command", ["train", "eval"])
-def test_issue_9_9_a_protocol_of_a_wrong_kind_is_a_config_error(scratch, trained, value, command):
+def test_a_protocol_of_a_wrong_kind_is_a_config_error(scratch, trained, value, command):
     """The fuzz found `protocol = []` (any array or table) ending in TypeError: unhashable."""
     text = (ROOT / "specs" / "patrol-1A.toml").read_text()
     path = scratch / "specs" / "fuzz-protocol.toml"

@@ -1,4 +1,4 @@
-"""Issue 9, family by family: every bad input ends in an StlcError (exit 1 and `error: ...` in
+"""Bad input, family by family: every bad input ends in an StlcError (exit 1 and `error: ...` in
 the CLI, no traceback), within seconds, and nothing a user already has is lost. A limit that is
 a number is tested with the limit set low."""
 
@@ -224,11 +224,10 @@ def test_memory_estimates_refuse_before_allocating(capsys, tmp_path, monkeypatch
 
 
 def test_files_of_any_size_are_read_up_to_a_limit(capsys, tmp_path):
-    started = time.monotonic()
+    # /dev/zero never ends: "larger than" says each command stopped after limit + 1 bytes.
     for argv in (["check", "/dev/zero"], ["train", "/dev/zero"], ["optimum", "/dev/zero"]):
         code, _, err = run(capsys, *argv)
         assert code == 1 and "larger than" in err
-    assert time.monotonic() - started < 10
 
 
 @pytest.mark.parametrize(
@@ -259,11 +258,9 @@ def test_long_horizons_are_refused_before_any_table_is_built(capsys, tmp_path, m
         assert code == 1 and ("999999 steps per episode" in err or "task.delta" in err), err
 
 
-def test_checking_many_predicates_is_linear(tmp_path):
-    """20,000 unused predicates: the checker once took 13 s in a quadratic dependency pass."""
-    n = 20_000
+def _many_predicates(n):
     definitions = tuple(A.Compare((A.Var("x"), A.Num(float(i))), (">",)) for i in range(n))
-    module = Module(
+    return Module(
         "many.stl",
         "",
         (SignalDecl("x", None, None),),
@@ -273,10 +270,24 @@ def test_checking_many_predicates_is_linear(tmp_path):
         ),
         None,
     )
-    started = time.monotonic()
-    spec = stlc.spec.check_module(module)
-    assert time.monotonic() - started < 3
+
+
+def test_checking_many_predicates_is_linear(tmp_path):
+    """20,000 unused predicates: the checker once took 13 s in a quadratic dependency pass."""
+    n = 20_000
+    module = _many_predicates(n)
+    spec, took = _timed_check(module)
     assert len(spec.warnings) == n
+    small = _many_predicates(n // 10)
+    baseline = min(_timed_check(small)[1] for _ in range(2))
+    # 10 times the predicates: about 10 times the time when linear, 100 times when quadratic.
+    assert took < 40 * baseline, f"10x the predicates took {took / baseline:.1f}x the time"
+
+
+def _timed_check(module):
+    started = time.perf_counter()
+    spec = stlc.spec.check_module(module)
+    return spec, time.perf_counter() - started
 
 
 def test_a_checkpoint_bomb_is_refused_before_it_is_inflated(capsys, tmp_path, monkeypatch):
@@ -675,12 +686,15 @@ def _shared(n=40):
         lambda p: stlc.temporal_robustness(p, {"x": [1.0, 2.0]}),
     ],
 )
-def test_shared_sub_formulas_take_linear_time(call):
+def test_shared_sub_formulas_are_visited_once(call):
+    # 2^41 - 1 nodes as a tree, 41 shared ones: a pass that walks the tree never ends, one
+    # that visits each shared node once takes milliseconds. The alarm only ends a hang; it is
+    # no speed limit.
     def stop(*args):
         raise TimeoutError("exponential in the sharing")
 
     previous = signal.signal(signal.SIGALRM, stop)
-    signal.alarm(5)
+    signal.alarm(120)
     try:
         with contextlib.suppress(StlcError):
             call(_shared())

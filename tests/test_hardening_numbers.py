@@ -2,11 +2,21 @@
 or extreme bounds, huge Python integers, text and dates, and the memory limit's own syntax.
 Each ends in an StlcError or an exact StlcWarning, never a traceback or a silent coercion."""
 
+import math
+import re
 import warnings
+from decimal import Decimal
+from fractions import Fraction
 
+import numpy as np
+import pytest
+
+import stlc
 from stlc.cli import main
 from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.reward import compile_reward
+from stlc.errors import StlcError
+from stlc.limits import check_memory, memory_limit
 
 
 def run(capsys, *argv):
@@ -82,3 +92,142 @@ def test_a_collapse_of_finite_rewards_over_the_whole_range():
         "float64 reward over the whole range [-1, 1]: min_d rho = 0.999512 and 1 both give 1; "
         "beta = 1e-17 is too small to tell them apart (use a larger beta)"
     ]
+
+
+# ---------------------------------------------------------------- huge integers
+
+HUGE = 10**400
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: stlc.robustness("x > 0", {"x": [HUGE, 1]}), "too large for float64: an integer"),
+        (
+            lambda: stlc.satisfied_signal("x > 0", {"x": np.array([1, -HUGE], dtype=object)}),
+            "-10^400",
+        ),
+        (
+            lambda: stlc.robustness("x > 0", {"x": [1.0, 2.0]}, HUGE),
+            "t = an integer of about 10^400",
+        ),
+        (lambda: stlc.delayed_robustness("x > 0", {"x": [1.0]}, HUGE), "got an integer of about"),
+        (
+            lambda: compile_reward("signal x in [0,1]\nspec s := F[0,2) x > 0", "2A", 1, beta=HUGE),
+            "beta is too large",
+        ),
+        (
+            lambda: compile_reward("spec s := F[0,2) x > 0", "2A", 1, rho_bounds=(0, HUGE)),
+            "rho_bounds holds a number too large",
+        ),
+        (
+            lambda: compile_reward(
+                "spec s := F[0,2) x > 0", "2A", 1, signal_ranges={"x": (-HUGE, 0)}
+            ),
+            "too large for float64",
+        ),
+    ],
+)
+def test_huge_integers_are_errors_that_show_their_size(call, message):
+    with pytest.raises(StlcError, match=re.escape(message)) as info:
+        call()
+    assert len(str(info.value)) < 300  # never the 401 digits
+
+
+# ---------------------------------------------------------------- the memory limit's syntax
+
+
+@pytest.mark.parametrize(
+    "value, expected",
+    [
+        ("8G", 8 << 30),
+        ("8gb", 8 << 30),
+        ("512M", 512 << 20),
+        ("1.5K", 1536),
+        ("100B", 100),
+        (" 7 ", 7),
+    ],
+)
+def test_memory_sizes_are_read(monkeypatch, value, expected):
+    monkeypatch.setenv("STLC_MAX_MEMORY", value)
+    assert memory_limit() == expected
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("inf", "must be a size such as 512M or 8G, got 'inf'"),
+        ("1e400", "must be a size such as"),
+        ("nan", "must be a size such as"),
+        ("B", "must be a size such as 512M or 8G, got 'B'"),
+        ("KB", "must be a size such as"),
+        ("0.5", "must be at least 1 byte, got '0.5'"),
+        ("0", "must be at least 1 byte"),
+        ("-4G", "must be at least 1 byte"),
+    ],
+)
+def test_memory_sizes_that_are_no_size_are_refused(monkeypatch, value, message):
+    monkeypatch.setenv("STLC_MAX_MEMORY", value)
+    with pytest.raises(StlcError, match=re.escape(message)):
+        memory_limit()
+    with pytest.raises(StlcError, match=re.escape(message)):
+        check_memory("a table", 10)
+
+
+# ---------------------------------------------------------------- one rule for what is a number
+
+pd = pytest.importorskip("pandas")
+
+NOT_NUMBERS = {
+    "text in a list": ["0.7", 1],
+    "text in an object array": np.array(["0.7", 1.0], dtype=object),
+    "a pandas object column": pd.Series(["0.7", "1"], dtype=object),
+    "a pandas string column": pd.Series(["0.7", "1"], dtype="string"),
+    "a date in an object array": np.array([np.datetime64("2020-01-01"), 1], dtype=object),
+    "a duration in an object array": np.array([np.timedelta64(3, "s"), 1], dtype=object),
+    "datetime64": np.array(["2020-01-01", "2020-01-02"], dtype="datetime64[D]"),
+    "pandas dates": pd.Series(pd.to_datetime(["2020-01-01", "2020-01-02"])),
+    "Decimal": np.array([Decimal("0.7"), 1], dtype=object),
+    "complex": np.array([1j, 1.0], dtype=object),
+    "bytes": np.array([b"1", 1.0], dtype=object),
+}
+
+
+@pytest.mark.parametrize("name", sorted(NOT_NUMBERS))
+@pytest.mark.parametrize(
+    "function", [stlc.robustness, stlc.robustness_signal, stlc.temporal_robustness]
+)
+def test_values_that_are_not_numbers_are_refused_not_coerced(name, function):
+    with pytest.raises(StlcError, match="signal 'x' is not numeric"):
+        function("F[0,2) x > 0", {"x": NOT_NUMBERS[name]})
+    with pytest.raises(StlcError, match="signal 'x' is not numeric"):
+        function("F[0,2) x > 0", pd.DataFrame({"x": NOT_NUMBERS[name]}))
+
+
+def test_masked_entries_are_refused_and_unmasked_arrays_read():
+    masked = np.ma.masked_array([5.0, -1.0], mask=[True, False])
+    with pytest.raises(StlcError, match="signal 'x' has a masked value at sample 0"):
+        stlc.robustness("F[0,2) x > 0", {"x": masked})
+    assert stlc.robustness("F[0,2) x > 0", {"x": np.ma.masked_array([5.0, -1.0])}) == 5.0
+
+
+def test_real_numbers_of_every_kind_are_read():
+    for values in ([True, 2], [Fraction(1, 2), 2], np.array([np.int8(1), 2.5], dtype=object)):
+        assert stlc.robustness("x > 0", {"x": values}) > 0
+
+
+# ---------------------------------------------------------------- columns never read
+
+
+@pytest.mark.parametrize(
+    "formula, rho", [("true", math.inf), ("0 >= 0", 0.0), ("F[0,2) false", -math.inf)]
+)
+def test_a_formula_that_reads_no_signal_ignores_every_column(formula, rho):
+    dates = pd.to_datetime(["2020-01-01", "2020-01-02", "2020-01-03"])
+    frame = pd.DataFrame({"time": dates, "x": [1.0, 2.0, 3.0]})
+    structured = np.array([("a", 1.0), ("b", 2.0)], dtype=[("label", "U4"), ("x", "f8")])
+    for trace in (frame, structured, {"note": ["a", "b"], "x": [1.0, np.nan]}):
+        assert stlc.robustness(formula, trace) == rho
+        assert stlc.robustness_signal(formula, trace).shape == (len(trace),)
+    with pytest.raises(StlcError, match="no samples"):
+        stlc.robustness(formula, {"time": []})

@@ -1,7 +1,6 @@
 """Parser: golden parses for every construct, precedence, located errors, round trip, fuzz."""
 
 import contextlib
-import math
 import time
 
 import lark
@@ -169,16 +168,23 @@ def _spine(phi, kind):
 
 
 @pytest.mark.parametrize(("op", "kind"), [("&", A.And), ("|", A.Or), ("and", A.And)])
-def test_issue_13_6_long_flat_chains_are_one_level(op, kind):
-    text = f" {op} ".join(f"p{k}" for k in range(5000))
-    best = math.inf
-    for _ in range(2):  # the best of two runs, so that a busy machine does not fail the test
-        start = time.perf_counter()
-        phi = parse(text)
-        best = min(best, time.perf_counter() - start)
-    assert _spine(phi, kind) == 5000
+def test_long_flat_chains_are_one_level_and_parse_in_linear_time(op, kind):
+    def best_of_three(n):
+        text = f" {op} ".join(f"p{k}" for k in range(n))
+        times = []
+        for _ in range(3):
+            start = time.perf_counter()
+            phi = parse(text)
+            times.append(time.perf_counter() - start)
+        return phi, min(times)
+
+    small, baseline = best_of_three(625)
+    phi, large = best_of_three(5000)
+    assert _spine(small, kind) == 625 and _spine(phi, kind) == 5000
     assert phi.right == A.Atom("p4999")
-    assert best < 1.0, f"5000 operands took {best:.2f} s"
+    # 8 times the operands: about 8 times the time when linear, 64 times when quadratic. The
+    # ratio, not a time, is asserted, with a margin for a busy machine.
+    assert large < 30 * baseline, f"8x the operands took {large / baseline:.1f}x the time"
 
 
 DEEP = [
@@ -219,10 +225,10 @@ def test_depth_limit_is_exact_and_parentheses_add_nothing():
     assert info.value.location.line == 1
 
 
-# ---------------------------------------------------------------- interval bounds (issue 9.11)
+# ---------------------------------------------------------------- interval bounds
 
 
-def test_issue_9_11_interval_bounds_are_exact_integers():
+def test_interval_bounds_are_exact_integers():
     big = parse(f"F[0,{MAX_BOUND}) a").interval
     assert (big.start, big.end) == (0, MAX_BOUND)
     assert type(big.start) is int and type(big.end) is int
@@ -249,7 +255,7 @@ BOUND_ERRORS = [
 
 
 @pytest.mark.parametrize(("text", "column", "message", "hint"), BOUND_ERRORS)
-def test_issue_9_11_bad_interval_bounds_are_located(text, column, message, hint):
+def test_bad_interval_bounds_are_located(text, column, message, hint):
     with pytest.raises(SpecSyntaxError) as info:
         parse(text)
     assert message in info.value.message
@@ -257,7 +263,7 @@ def test_issue_9_11_bad_interval_bounds_are_located(text, column, message, hint)
     assert (info.value.location.line, info.value.location.column) == (1, column)
 
 
-def test_issue_9_11_the_bound_limit_is_the_module_constant(monkeypatch):
+def test_the_bound_limit_is_the_module_constant(monkeypatch):
     monkeypatch.setattr(parser, "MAX_BOUND", 10)
     assert parse("F[0,10] a").interval == A.Interval(0, 11)
     with pytest.raises(SpecSyntaxError, match=r"interval bound 11 is too large \(at most 10\)"):
@@ -291,7 +297,7 @@ MINUS_ERRORS = [
 
 
 @pytest.mark.parametrize(("text", "line", "column", "name"), MINUS_ERRORS)
-def test_issue_9_15_a_line_starting_with_minus_after_a_declaration(text, line, column, name):
+def test_a_line_starting_with_minus_after_a_declaration(text, line, column, name):
     with pytest.raises(SpecSyntaxError) as info:
         parse_module(text, "spec.stl")
     err = info.value
@@ -301,7 +307,7 @@ def test_issue_9_15_a_line_starting_with_minus_after_a_declaration(text, line, c
     assert err.format().splitlines()[2].index("^") == column - 1 + 4
 
 
-def test_issue_9_15_formulas_broken_across_lines_still_parse():
+def test_formulas_broken_across_lines_still_parse():
     fa, fb = A.Eventually(I03, a), A.Eventually(I03, b)
     m = parse_module("spec s := F[0,3) a\n    & F[0,3) b\n    | c")
     assert m.definitions[0].body == A.Or(A.And(fa, fb), c)

@@ -14,6 +14,7 @@ from typing import Any
 from stlc.compiler import degeneracy
 from stlc.compiler.runtime import reward_range
 from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean
+from stlc.semantics.forms import fits_float64, is_number, shown
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
 
@@ -143,11 +144,14 @@ def check_bounds(
         if names is not None:
             _check_name(name, what, names)
         try:
-            lo, hi = (float(v) for v in pair)
-            if isinstance(pair, str) or any(isinstance(v, bool | str) for v in pair):
+            if isinstance(pair, str) or any(isinstance(v, bool) or not is_number(v) for v in pair):
                 raise TypeError
+            lo, hi = (float(v) for v in pair)
         except (TypeError, ValueError):
-            raise StlcError(f"{label} needs (low, high) numbers, got {pair!r}") from None
+            raise StlcError(f"{label} needs (low, high) numbers, got {pair!r:.80}") from None
+        except OverflowError:
+            big = next(shown(v) for v in pair if not fits_float64(v))
+            raise StlcError(f"{label} holds a number too large for float64: {big}") from None
         if math.isnan(lo) or math.isnan(hi):
             raise StlcError(f"{label} needs numbers, got NaN in [{lo}, {hi}]")
         if not lo <= hi:

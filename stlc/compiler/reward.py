@@ -44,6 +44,7 @@ from stlc.compiler.bounds import (
     shift_offset,
 )
 from stlc.errors import ArgumentError, StlcError
+from stlc.semantics.forms import real, shown
 from stlc.semantics.robustness import evaluate
 from stlc.spec import Fragment, FragmentView, Spec, SpecFormula, load_spec, loads_spec
 from stlc.syntax.printer import to_text
@@ -284,7 +285,8 @@ def compile_reward(
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0 < beta < math.inf):
-        raise StlcError(f"beta must be a finite number > 0, got {beta!r}")
+        raise StlcError(f"beta must be a finite number > 0, got {shown(beta)}")
+    real(beta, "beta")  # an int beyond float64's range
     f, common = compiled_from(spec, delta, name)
     fragment = common["fragment"]
     ranges = {**f.signal_ranges(), **check_bounds(signal_ranges or {}, "signal_ranges", f.signals)}

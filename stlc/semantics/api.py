@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError
 from stlc.semantics import kernels as K
+from stlc.semantics.forms import shown
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.semantics.temporal import chi, theta_from_chi
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
@@ -68,7 +69,7 @@ def _check_time(phi: A.Formula, n: int, t: int) -> int:
     t = int(t)
     h = hrz(phi)
     if not 0 <= t < n:
-        raise TraceError(f"time t = {t} is outside the trace (samples 0..{n - 1})")
+        raise TraceError(f"time t = {shown(t)} is outside the trace (samples 0..{n - 1})")
     if t + h > n:
         raise TraceError(
             f"the trace is too short: '{short_text(phi)}' reads hrz = {h} samples from t = {t}, "

@@ -8,10 +8,18 @@
 - a 2-D array whose rows are samples and columns signals, with `signals=[names]`.
 
 pandas is never imported: frames and Series are recognised by what they offer (duck typing).
+
+One rule for what counts as a number, at every entry point (`numeric` for columns, `real` for
+single values): a `numbers.Real` (bool, int, float, Fraction, numpy integers and floats) whose
+value float64 can hold. Text (also "0.7", also inside an object array or a pandas string
+column), bytes, dates, times, Decimal, complex numbers and masked entries are refused, never
+coerced; an integer beyond float64's range is refused, never a bare OverflowError.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, Protocol, TypeAlias
 
@@ -19,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
-from stlc.errors import TraceError
+from stlc.errors import StlcError, TraceError
 
 
 class FrameLike(Protocol):
@@ -125,7 +133,7 @@ def _check_indexes(columns: Mapping[str, Any]) -> None:
             )
 
 
-def _shape(values: Any) -> tuple[int, ...]:
+def column_shape(values: Any) -> tuple[int, ...]:
     shape = getattr(values, "shape", None)  # arrays and Series, without converting them
     if isinstance(shape, tuple):
         return shape
@@ -142,7 +150,7 @@ def check_lengths(columns: Mapping[str, Any], batched: bool) -> None:
     """Every column has the same number of samples (the last axis of a batched trace)."""
     first: tuple[str, int] | None = None
     for name, values in columns.items():
-        shape = _shape(values)
+        shape = column_shape(values)
         if not shape:
             raise TraceError(f"signal '{name}' must be a 1-D array, got a single value")
         n = shape[-1] if batched else shape[0]
@@ -155,34 +163,89 @@ def check_lengths(columns: Mapping[str, Any], batched: bool) -> None:
             )
 
 
+def shown(value: object) -> str:
+    """`value` for an error message: an integer of hundreds of digits as its magnitude."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**16:
+        digits = int(abs(value).bit_length() * math.log10(2))
+        return f"an integer of about {'-' if value < 0 else ''}10^{digits}"
+    return f"{value!r:.60}"
+
+
+def _real_type(kind: type) -> bool:
+    # numpy registers timedelta64 as an integer type: a duration is not a sample value
+    return issubclass(kind, numbers.Real | np.bool_) and not issubclass(kind, np.timedelta64)
+
+
+def is_number(value: object) -> bool:
+    """The one rule: a real number (bool, int, float, Fraction, numpy numbers), not text."""
+    return _real_type(type(value))
+
+
+def fits_float64(value: Any) -> bool:
+    """Whether float(value) does not overflow."""
+    try:
+        float(value)
+    except OverflowError:
+        return False
+    return True
+
+
+def real(value: object, what: str, error: type[StlcError] = StlcError) -> float:
+    """A single value as a float, by the one rule; `what` names it in the error."""
+    if not is_number(value):
+        raise error(f"{what} must be a real number, got {type(value).__name__} {shown(value)}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        raise error(f"{what} is too large for float64: {shown(value)}") from None
+
+
 def numeric(name: str, values: Any) -> Array:
-    """One column as float64: numbers or booleans, never text, dates or complex numbers."""
+    """One column as float64 by the one rule: numbers or booleans, never text, dates, complex
+    numbers or masked entries."""
+    if isinstance(values, np.ma.MaskedArray):
+        mask = np.ma.getmaskarray(values)
+        if mask.any():
+            index = np.unravel_index(int(np.argmax(mask)), mask.shape)
+            raise TraceError(
+                f"signal '{name}' has a masked value at sample {index[-1]}",
+                hint="fill or drop the masked samples first (array.filled(v) or compressed())",
+            )
+        values = np.ma.getdata(values)
     if not isinstance(values, np.ndarray):
         to_numpy = getattr(values, "to_numpy", None)  # a pandas or polars Series
         values = to_numpy() if callable(to_numpy) else values
     try:
         arr = np.asarray(values)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise TraceError(f"signal '{name}' is not numeric") from None
     if arr.dtype.kind in "biuf":
         return arr.astype(np.float64, copy=False)
     if arr.dtype.kind == "O":
-        try:
-            return arr.astype(np.float64)
-        except (TypeError, ValueError):
-            bad = next((v for v in arr.ravel().tolist() if not _is_real(v)), None)
-            raise TraceError(f"signal '{name}' is not numeric: it holds {bad!r:.40}") from None
+        return _objects(name, arr)
     raise TraceError(f"signal '{name}' is not numeric: its dtype is {arr.dtype}")
 
 
-def _is_real(value: Any) -> bool:
-    if isinstance(value, str | bytes):
-        return False
+def _objects(name: str, arr: NDArray[Any]) -> Array:
+    """An object column (Python lists of mixed numbers, pandas object columns) by the rule."""
+    items = arr.ravel().tolist()
+    kinds = {type(v) for v in items}
+    bad_kinds = {k for k in kinds if not _real_type(k)}
+    if bad_kinds:
+        bad = next(v for v in items if type(v) in bad_kinds)
+        raise TraceError(
+            f"signal '{name}' is not numeric: it holds {shown(bad)}",
+            hint="convert it to numbers first (text is never read as a number)",
+        )
     try:
-        float(value)
+        return arr.astype(np.float64)
+    except OverflowError:
+        bad = next(v for v in items if not fits_float64(v))
+        raise TraceError(
+            f"signal '{name}' holds a value too large for float64: {shown(bad)}"
+        ) from None
     except (TypeError, ValueError):
-        return False
-    return True
+        raise TraceError(f"signal '{name}' is not numeric") from None
 
 
 def check_finite(name: str, arr: Array) -> None:

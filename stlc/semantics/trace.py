@@ -20,6 +20,7 @@ from stlc.semantics.forms import (
     TraceLike,
     check_finite,
     check_lengths,
+    column_shape,
     columns_of,
     numeric,
 )
@@ -42,10 +43,11 @@ def as_trace(
     """Validate a trace in any of its forms: float arrays of one shape, finite, >= 1 sample.
 
     `signals` names the columns of a 2-D array. With `needed` (the signals a formula reads)
-    only those are converted, checked and returned (the first column when none is needed: it
-    gives the length), though every column's length is checked. `what` names the input in
-    errors; `finite=False` and `allow_empty=True` leave those checks to the caller (the online
-    monitor checks values itself, sample by sample).
+    only those are converted, checked and returned, though every column's length is checked;
+    columns not needed are never read, so a formula that reads no signal (`true`, `0 >= 0`)
+    gets one column of zeros, named after the first, that only gives the length. `what` names
+    the input in errors; `finite=False` and `allow_empty=True` leave those checks to the
+    caller (the online monitor checks values itself, sample by sample).
     """
     columns = columns_of(trace, signals, batched, what)
     if not columns:
@@ -61,9 +63,11 @@ def as_trace(
                 f"the {what} has no signal '{name}' (it has: {', '.join(columns)})",
                 hint=did_you_mean(name, columns),
             )
+    if needed is not None and not wanted:
+        return _length_only(columns, batched, what, allow_empty)
     out: dict[str, NDArray[np.float64]] = {}
     shape: tuple[int, ...] | None = None
-    for name in wanted or list(columns)[:1]:
+    for name in wanted:
         arr = numeric(name, columns[name])
         if arr.ndim != 1 and not (batched and arr.ndim >= 1):
             raise TraceError(f"signal '{name}' must be a 1-D array, got shape {arr.shape}")
@@ -76,6 +80,19 @@ def as_trace(
             check_finite(name, arr)
         out[name] = arr
     return out
+
+
+def _length_only(
+    columns: Mapping[str, Any], batched: bool, what: str, allow_empty: bool
+) -> dict[str, NDArray[np.float64]]:
+    """For a formula that reads no signal: zeros of the trace's shape, no column converted."""
+    name, values = next(iter(columns.items()))
+    shape = column_shape(values)
+    if not batched:
+        shape = shape[:1]
+    if shape[-1] == 0 and not allow_empty:
+        raise TraceError(f"the {what} has no samples")
+    return {name: np.zeros(shape)}
 
 
 def trace_length(trace: Mapping[str, NDArray[np.float64]]) -> int:

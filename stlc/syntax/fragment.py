@@ -20,10 +20,17 @@ def check_delta(delta: object) -> int:
         raise ArgumentError(f"delta must be an integer >= 0, got {delta!r}")
     if not 0 <= delta <= MAX_DELTA:
         raise StlcError(
-            f"delta must be an integer in [0, {MAX_DELTA}], got {delta}",
+            f"delta must be an integer in [0, {MAX_DELTA}], got {_shown(delta)}",
             hint="delta counts samples of delay, as interval bounds do (stlc.limits.MAX_DELTA)",
         )
     return delta
+
+
+def _shown(n: int) -> str:
+    """An integer for a message, its magnitude when it has hundreds of digits."""
+    if abs(n) < 10**16:
+        return str(n)
+    return f"an integer of about {'-' if n < 0 else ''}10^{int(abs(n).bit_length() * 0.30103)}"
 
 
 @dataclass(frozen=True, slots=True)
