@@ -21,7 +21,7 @@ from stlc.cli import main
 from stlc.compiler.emit import checksum
 from stlc.errors import ArgumentError, ConfigError, StlcError
 from stlc.fileio import LOCK_NAME, write_atomic
-from stlc.learn.checkpoint import load_checkpoint, read_meta
+from stlc.learn.checkpoint import _seal, load_checkpoint, read_meta
 from stlc.semantics.api import as_formula, delayed_robustness_batch, delayed_robustness_signal
 from stlc.syntax import ast as A
 from stlc.syntax.parser import Definition, Module, SignalDecl
@@ -331,10 +331,9 @@ def test_crafted_checkpoint_metadata_and_evaluation_reads(capsys, tmp_path, monk
     assert run(capsys, "train", cfg, "--episodes", "3", "--out", out)[0] == 0
     with np.load(out / "checkpoint.npz") as data:
         arrays = {k: data[k] for k in data.files}
-    meta = json.loads(str(arrays["meta"][()]))
-    np.savez(
-        tmp_path / "state.npz", **{**arrays, "meta": np.array(json.dumps({**meta, "state": "x"}))}
-    )
+    meta = {**json.loads(str(arrays["meta"][()])), "state": "x"}
+    meta["seal"] = _seal(meta)  # a consistent edit: the check behind the seal is tested
+    np.savez(tmp_path / "state.npz", **{**arrays, "meta": np.array(json.dumps(meta))})
     code, _, err = run(capsys, "eval", cfg, tmp_path / "state.npz")
     assert code == 1 and "'state' must be one of" in err and "state.npz" in err
     read = []

@@ -2,8 +2,11 @@
 cannot be written, checkpoints and configs that are not what they claim. Every bad input ends in
 an StlcError (exit 1 and `error: ...` in the CLI), within seconds, and nothing is lost."""
 
+import json
+import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import stlc
@@ -117,3 +120,87 @@ def test_a_directory_that_cannot_be_searched_is_an_error(tmp_path, monkeypatch):
     monkeypatch.undo()
     with pytest.raises(StlcError, match="embedded null byte"):
         write_atomic(f"{tmp_path}/a\0b", "x")
+
+
+# ---------------------------------------------------------------- training runs and checkpoints
+
+
+def reach_config(tmp_path):
+    (tmp_path / "reach.stl").write_text((SPECS / "reach.stl").read_text())
+    path = tmp_path / "exp.toml"
+    path.write_text((SPECS / "reach-1A.toml").read_text())
+    return path
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A config and the run directory of 3 episodes of it."""
+    tmp = tmp_path_factory.mktemp("trained")
+    cfg, out = reach_config(tmp), tmp / "run"
+    assert main(["train", str(cfg), "--episodes", "3", "--out", str(out)]) == 0
+    return cfg, out
+
+
+def test_resume_without_a_checkpoint_is_refused(capsys, tmp_path):
+    cfg, out = reach_config(tmp_path), tmp_path / "run"
+    code, _, err = run(capsys, "train", cfg, "--episodes", "3", "--out", out, "--resume")
+    assert code == 1 and f"--resume: {out} holds no checkpoint.npz to continue" in err
+    assert not (out / "eval.json").exists()
+
+
+def test_resume_true_without_a_checkpoint_file_is_refused(tmp_path):
+    from stlc.experiments.config import load_config
+    from stlc.experiments.run import prepare, run_experiment
+
+    experiment = prepare(load_config(reach_config(tmp_path)), "tau", None, 3)
+    with pytest.raises(StlcError, match=r"no checkpoint .* to continue"):
+        run_experiment(experiment, 0, checkpoint=tmp_path / "none.npz", resume=True)
+
+
+def test_a_checkpoint_that_is_a_fifo_is_refused_without_blocking(capsys, tmp_path, trained):
+    cfg, _ = trained
+    fifo = tmp_path / "fifo.npz"
+    os.mkfifo(fifo)
+    code, _, err = run(capsys, "eval", cfg, fifo)
+    assert code == 1 and "is not a regular file" in err
+
+
+def rewritten(tmp_path, source, edit, reseal):
+    """A copy of checkpoint `source` whose metadata `edit` changed, the seal recomputed or not."""
+    from stlc.learn.checkpoint import _seal
+
+    with np.load(source) as archive:
+        arrays = {name: archive[name] for name in archive.files}
+    meta = json.loads(str(arrays.pop("meta")[()]))
+    edit(meta)
+    if reseal:
+        meta["seal"] = _seal(meta)
+    target = tmp_path / "edited.npz"
+    np.savez(target, meta=np.array(json.dumps(meta)), **arrays)
+    return target
+
+
+def _state(value):
+    def edit(meta):
+        meta["rng"]["state"]["state"] = value
+
+    return edit
+
+
+def test_the_generator_state_is_sealed_and_checked(capsys, tmp_path, trained):
+    cfg, out = trained
+    source = out / "checkpoint.npz"
+    edited = rewritten(tmp_path, source, _state(12345), reseal=False)
+    code, _, err = run(capsys, "eval", cfg, edited)
+    assert code == 1 and "the seal of its metadata" in err
+    for value, reseal in ((2**200, True), (-1, True), ("x", True)):
+        edited = rewritten(tmp_path, source, _state(value), reseal)
+        code, _, err = run(capsys, "eval", cfg, edited)
+        assert code == 1 and "the random generator state is malformed" in err, err
+
+    def other_generator(meta):
+        meta["rng"]["bit_generator"] = "MT19937"
+
+    code, _, err = run(capsys, "eval", cfg, rewritten(tmp_path, source, other_generator, True))
+    assert code == 1 and "not PCG64" in err
+    assert run(capsys, "eval", cfg, source)[0] == 0

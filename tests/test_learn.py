@@ -257,11 +257,18 @@ def test_corrupt_and_mismatched_checkpoints(tmp_path):
         load_checkpoint(tmp_path / "none.npz", 9, mdp.fingerprint())
 
 
+def _seal(meta):
+    from stlc.learn.checkpoint import _seal as seal
+
+    return seal(meta)
+
+
 def _crafted(tmp_path, source, **changes):
     with np.load(source) as data:
         arrays = {k: data[k] for k in data.files}
     meta = json.loads(str(arrays["meta"][()]))
     meta.update(changes.pop("meta", {}))
+    meta["seal"] = _seal(meta)  # a consistent edit: the checks behind the seal are tested
     arrays["meta"] = np.array(json.dumps(meta))
     arrays.update(changes)
     path = tmp_path / "crafted.npz"

@@ -53,6 +53,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
         emit(args, asdict(plan), train_plan_text(plan))
         return 0
     with run_directory(out, resume=args.resume, force=args.force):
+        if args.resume and not (out / "checkpoint.npz").exists():
+            raise StlcError(
+                f"--resume: {out} holds no checkpoint.npz to continue",
+                hint="train without --resume to start at episode 0, or pass the --out of the "
+                "run to continue",
+            )
         print(train_plan_text(plan), file=sys.stderr)
         result = run_experiment(
             experiment, seed, checkpoint=out / "checkpoint.npz", resume=args.resume

@@ -12,8 +12,10 @@ silently different answer. Only the arrays needed are read: evaluation skips the
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import stat
 import zipfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -29,7 +31,7 @@ from stlc.fileio import write_atomic
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
 from stlc.limits import check_memory, memory_limit
 
-FORMAT = 3
+FORMAT = 4  # 4: the metadata carries a seal (a sha256 over it, the generator state included)
 ARRAYS = ("keys", "q", "acted", "visits", "returns", "satisfied")
 
 
@@ -67,12 +69,22 @@ def save_checkpoint(
         "schedule": [float(x) for x in state.schedule],
         "rng": state.rng,
     }
+    meta["seal"] = _seal(meta)
     arrays = {name: getattr(state, name) for name in ARRAYS}
 
     def write(fh: BinaryIO) -> None:  # uncompressed: Q values barely compress, and fast
         np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
 
     write_atomic(path, write)
+
+
+def _seal(meta: dict[str, Any]) -> str:
+    """A sha256 over the metadata but the seal itself: the tables are covered by the MDP's
+    fingerprint, the generator state, schedule and counters by this. It detects damage and
+    edits, not forgery."""
+    body = {k: v for k, v in meta.items() if k != "seal"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return "sha256:" + hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def read_meta(path: str | Path) -> dict[str, Any]:
@@ -158,6 +170,7 @@ def _read(
 ) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
     """The validated metadata and the arrays `names`: each array's header (dtype and shape) is
     read and checked, and the memory of them all estimated, before any of them is inflated."""
+    _regular(p)
     try:
         with zipfile.ZipFile(p) as archive:
             files = _Archive.of(p, archive)
@@ -181,6 +194,18 @@ def _read(
     except Exception as exc:  # zip, npy and JSON errors alike: the file is not a checkpoint
         raise ConfigError(f"checkpoint {p} is corrupt or not an stlc checkpoint ({exc})") from None
     return meta, arrays
+
+
+def _regular(p: Path) -> None:
+    """A checkpoint is a regular file: a FIFO or a device would block or never end."""
+    try:
+        info = p.stat()
+    except FileNotFoundError:
+        raise ConfigError(f"checkpoint {p} does not exist") from None
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"cannot read checkpoint {p}: {exc}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise ConfigError(f"checkpoint {p} is not a regular file (a FIFO, device or directory)")
 
 
 @dataclass(frozen=True)
@@ -262,6 +287,12 @@ def _check_meta(p: Path, meta: Any) -> dict[str, Any]:
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         found = meta.get("format") if isinstance(meta, dict) else None
         raise ConfigError(f"checkpoint {p} has format {found!r}, expected {FORMAT}")
+    if meta.get("seal") != _seal(meta):
+        raise ConfigError(
+            f"checkpoint {p} is corrupt or was edited: the seal of its metadata (the generator "
+            "state, the schedule and the counters) does not match",
+            hint="train again, or resume from an intact copy",
+        )
     kinds: dict[str, Any] = {
         "fingerprint": str,
         "state": str,
@@ -317,8 +348,10 @@ def _validate(
         raise ConfigError(f"checkpoint {p}: 'visits' must hold counts (integers >= 0)")
     rng = np.random.default_rng()
     try:
+        if meta["rng"].get("bit_generator") != type(rng.bit_generator).__name__:
+            raise ValueError(f"a {meta['rng'].get('bit_generator')!r:.40} state, not PCG64")
         rng.bit_generator.state = meta["rng"]
-    except (TypeError, ValueError, KeyError) as exc:
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
         raise ConfigError(
             f"checkpoint {p}: the random generator state is malformed ({exc})"
         ) from None

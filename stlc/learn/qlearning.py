@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from stlc._arrays import Array, IntArray
+from stlc.errors import ConfigError
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
 from stlc.learn.kernels import rehash
@@ -175,7 +176,9 @@ def train(
     returns = np.zeros(config.episodes)
     satisfied = np.zeros(config.episodes, dtype=bool)
     done, fingerprint = 0, mdp.fingerprint()
-    if resume and checkpoint is not None and Path(checkpoint).exists():
+    if resume and checkpoint is not None and not Path(checkpoint).exists():
+        raise ConfigError(f"resume=True, but there is no checkpoint {checkpoint} to continue")
+    if resume and checkpoint is not None:
         state = load_checkpoint(checkpoint, mdp.world.n_actions, fingerprint, config, seed, curve)
         table = QTable.from_rows(state.keys, state.q, state.acted, state.visits)
         rng.bit_generator.state = state.rng
