@@ -9,8 +9,10 @@ finite size of at least one byte, else an StlcError.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
+import re
 
 from stlc.errors import StlcError
 
@@ -24,6 +26,10 @@ MAX_TRACE_BYTES = 2 << 30
 #: The largest formula, counted as a tree (after inlining predicates, or of an AST built by
 #: hand that shares sub-formulas): every pass that reads a formula as a tree is linear in it.
 MAX_NODES = 100_000
+#: The most tokens (names, numbers, operators; comments not counted) a spec text may have,
+#: counted before it is parsed: a formula of MAX_NODES nodes is written in fewer, and parsing
+#: takes time and memory in proportion to them.
+MAX_TOKENS = 2 * MAX_NODES
 #: The largest delay bound delta: a time bound, as the interval bounds of a formula are
 #: (stlc.syntax.parser.MAX_BOUND). An experiment's delta is at most MAX_STEPS.
 MAX_DELTA = 10**9
@@ -87,3 +93,18 @@ def check_rollouts(n: int, steps: int, n_signals: int) -> None:
     that `stlc train` refuses a run before it trains, not after."""
     need = n * (steps + 1) * 8 * (2 + 6 * n_signals)
     check_memory(f"{n} rollouts", need, "evaluate with fewer rollouts")
+
+
+_TOKEN = re.compile(r"#[^\n]*|[A-Za-z_0-9.]+|[^\sA-Za-z_0-9.#]")
+
+
+def check_tokens(text: str, where: str) -> None:
+    """Refuse spec text of more than MAX_TOKENS tokens before the parser sees it; the count
+    stops at the limit, so a text of any size is refused in time linear in the limit."""
+    tokens = (m for m in _TOKEN.finditer(text) if m.group()[0] != "#")
+    if next(itertools.islice(tokens, MAX_TOKENS, None), None) is not None:
+        raise StlcError(
+            f"{where} has more than {MAX_TOKENS} tokens ({len(text)} characters): too large "
+            "to parse (stlc.limits.MAX_TOKENS)",
+            hint="split the spec, or name repeated parts with pred definitions",
+        )

@@ -33,7 +33,7 @@ from stlc.limits import MAX_CONFIG_BYTES, MAX_STEPS, check_steps
 from stlc.spec import SpecFormula, load_spec
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import COMPASS, SLIP_MODELS, slip_from_config
-from stlc.worlds.world import World, world_from_graph
+from stlc.worlds.world import World, check_world_size, world_from_graph
 
 SECTIONS = ("world", "task", "learning", "evaluation", "paper")
 PAPER_KEYS = ("q_entries", "pr_sat", "pr_robust", "mean_rho", "mean_theta")
@@ -235,6 +235,7 @@ def build_world(config: ExperimentConfig) -> World:
                 raise ConfigError(f"{where}.edges[{i}].{end}: unknown node {e[end]!r}")
         g.add_edge(e["from"], e["to"], action=e["action"])
     actions = w["actions"]
+    check_world_size(len(w["nodes"]), len(actions))  # before the slip matrix is built
     return world_from_graph(g, w["start"], actions, slip_from_config(slip_kind, p, actions))
 
 

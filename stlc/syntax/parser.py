@@ -31,6 +31,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from lark.visitors import Transformer_NonRecursive, VisitError, v_args
 
 from stlc.errors import Location, SpecSyntaxError, require
+from stlc.limits import check_tokens
 from stlc.syntax import ast as A
 from stlc.syntax.grammar import grammar_text
 
@@ -82,6 +83,7 @@ def _lark() -> lark.Lark:
 def parse_module(text: str, filename: str = "<string>") -> Module:
     """Parse a whole spec file (declarations, named formulas or one bare formula)."""
     require(text, str, "text"), require(filename, str, "filename")
+    check_tokens(text, filename)  # before lark, whose time and memory grow with the tokens
     try:
         tree = _lark().parse(text)
     except UnexpectedInput as exc:

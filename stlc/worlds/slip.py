@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import ConfigError
+from stlc.limits import check_memory
 
 COMPASS = ("N", "NE", "E", "SE", "S", "SW", "W", "NW", "stay")
 PAPER_SLIP_PROBABILITY = 0.5 * math.erfc(0.91 / math.sqrt(2.0))  # 1 - Phi(0.91)
@@ -49,7 +50,21 @@ class SlipModel:
             raise ConfigError(f"slip model '{self.name}': each row must be a distribution")
 
 
+#: Bytes per entry of a dense slip matrix while it is built and checked (it and two temporaries).
+MATRIX_BYTES = 3 * 8
+
+
+def check_slip_size(n_actions: int) -> None:
+    """Refuse a dense n_actions x n_actions slip matrix that would not fit, before it exists."""
+    check_memory(
+        f"a slip matrix of {n_actions} x {n_actions} actions",
+        n_actions * n_actions * MATRIX_BYTES,
+        "use fewer actions",
+    )
+
+
 def no_slip(actions: Sequence[str] = COMPASS) -> SlipModel:
+    check_slip_size(len(actions))
     return SlipModel("none", tuple(actions), np.eye(len(actions)))
 
 
@@ -58,6 +73,7 @@ def uniform_slip(p: float, actions: Sequence[str] = COMPASS) -> SlipModel:
     if not 0 <= p <= 1:
         raise ConfigError(f"slip probability must be in [0, 1], got {p}")
     n = len(actions)
+    check_slip_size(n)
     return SlipModel(f"uniform({p:g})", tuple(actions), (1 - p) * np.eye(n) + p / n)
 
 
