@@ -87,11 +87,24 @@ def check_steps(what: str, steps: int) -> None:
         )
 
 
-def check_rollouts(n: int, steps: int, n_signals: int) -> None:
-    """Refuse `n` evaluation rollouts of `steps` steps over `n_signals` signals when their paths
-    and, in the metrics, a few float copies of their traces would not fit: the one estimate, so
-    that `stlc train` refuses a run before it trains, not after."""
-    need = n * (steps + 1) * 8 * (2 + 6 * n_signals)
+#: Float copies per sample of a rollout that the metrics make besides those of its signals and
+#: formula nodes (measured with tracemalloc on the bundled configs; the estimate is within 10 %).
+ROLLOUT_COPIES = 22
+
+
+def rollouts_bytes(n: int, steps: int, n_signals: int, formula_nodes: int = 0) -> int:
+    """The bytes of `n` rollouts of `steps` steps and of their metrics: the paths, the traces,
+    and a few float arrays of the trace's shape per node of the formula (the batch semantics
+    keep each node's signal, and theta's passes several)."""
+    copies = ROLLOUT_COPIES + 2 * n_signals + 6 * formula_nodes
+    return n * (steps + 1) * 8 * copies
+
+
+def check_rollouts(n: int, steps: int, n_signals: int, formula_nodes: int = 0) -> None:
+    """Refuse `n` evaluation rollouts of `steps` steps over `n_signals` signals, scored by a
+    formula of `formula_nodes` nodes, when they would not fit: the one estimate, so that
+    `stlc train` refuses a run before it trains, not after."""
+    need = rollouts_bytes(n, steps, n_signals, formula_nodes)
     check_memory(f"{n} rollouts", need, "evaluate with fewer rollouts")
 
 

@@ -207,10 +207,11 @@ def test_memory_estimates_refuse_before_allocating(capsys, tmp_path, monkeypatch
     grid = config(tmp_path, "big.toml", s=("size = 6", "size = 1000"))
     code, _, err = run(capsys, "train", grid, "--episodes", "3", "--out", tmp_path / "a")
     assert code == 1 and "more than the limit of 2.0 MiB" in err and "STLC_MAX_MEMORY" in err
+    monkeypatch.setenv("STLC_MAX_MEMORY", "7M")  # room for the 1000 rollouts, not the curve
     code, _, err = run(
-        capsys, "train", config(tmp_path), "--episodes", "300000", "--out", tmp_path / "b"
+        capsys, "train", config(tmp_path), "--episodes", "900000", "--out", tmp_path / "b"
     )
-    assert code == 1 and "learning curve of 300000 episodes" in err
+    assert code == 1 and "learning curve of 900000 episodes" in err
     monkeypatch.setenv("STLC_MAX_MEMORY", "100M")
     rollouts = config(tmp_path, "roll.toml", r=("rollouts = 1000", "rollouts = 1000000"))
 
@@ -644,7 +645,7 @@ def test_evaluation_rollouts_are_estimated_by_the_one_estimate(monkeypatch):
     seen = []
     monkeypatch.setattr("stlc.learn.evaluate.check_rollouts", lambda *a: seen.append(a))
     assert rollouts(mdp, table, learning, 3, 0).shape == (3, mdp.steps(learning) + 1)
-    assert seen == [(3, mdp.steps(learning), 2)]
+    assert seen == [(3, mdp.steps(learning), 2, 10)]  # patrol: 10 nodes
     monkeypatch.undo()
     monkeypatch.setenv("STLC_MAX_MEMORY", "1M")
     with pytest.raises(StlcError, match="1000000 rollouts would need about") as info:

@@ -71,3 +71,56 @@ def test_a_huge_spec_is_refused_before_it_is_parsed(capsys, tmp_path, monkeypatc
     assert code == 1 and "has more than 50 tokens" in err and "MAX_TOKENS" in err
     with pytest.raises(StlcError, match="more than 50 tokens"):
         stlc.syntax.parser.parse(" & ".join(["x > 0"] * 20))
+
+
+# ---------------------------------------------------------------- estimates against allocations
+
+
+def _peak(call):
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        call()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.parametrize("name", ["reach-1A", "corridor"])
+def test_the_rollouts_estimate_is_within_a_factor_2_of_the_allocation(name):
+    from stlc.experiments.config import load_config
+    from stlc.experiments.run import prepare
+    from stlc.learn.evaluate import rollouts, trajectory_metrics
+    from stlc.learn.qlearning import QTable
+    from stlc.limits import rollouts_bytes
+    from stlc.syntax.ast import size_and_depth
+
+    config = load_config(SPECS / f"{name}.toml")
+    mdp = prepare(config, config.state, None, 3).mdp
+    learning, world = prepare(config, config.state, None, 3).learning, mdp.world
+    table = QTable.empty(world.n_actions)
+
+    def evaluate(n):
+        paths = rollouts(mdp, table, learning, n, 0)
+        trajectory_metrics(world, mdp.formula, mdp.delta, paths[:, : mdp.last + 1])
+
+    evaluate(5)  # compiled kernels and caches are not what grows with n
+    real = _peak(lambda: evaluate(1500)) - _peak(lambda: evaluate(500))
+    nodes = size_and_depth(mdp.formula.expanded)[0]
+    estimate = rollouts_bytes(1000, mdp.steps(learning), len(world.signals), nodes)
+    assert real / 2 <= estimate <= 2 * real, (estimate, real)
+
+
+def test_the_world_and_slip_estimates_are_within_a_factor_2_of_their_allocation():
+    from stlc.worlds.grid import grid_world
+    from stlc.worlds.slip import MATRIX_BYTES
+    from stlc.worlds.world import GRAPH_BYTES_PER_NODE
+
+    grid_world(3, (1, 1))
+    real = _peak(lambda: grid_world(30, (1, 1)))  # the graph and the dense build tables
+    nodes, actions = 30 * 30, 9
+    estimate = nodes * GRAPH_BYTES_PER_NODE + nodes * actions * actions * 24
+    assert real / 2 <= estimate <= 2 * real, (estimate, real)
+    matrix = uniform_slip(0.1, [f"a{i}" for i in range(50)]).matrix
+    assert matrix.nbytes <= 50 * 50 * MATRIX_BYTES <= 2 * 3 * matrix.nbytes

@@ -40,6 +40,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from stlc.fileio import run_directory, write_atomic
     from stlc.limits import check_rollouts
     from stlc.report import json_text, run_report, train_plan_text
+    from stlc.syntax.ast import size_and_depth
 
     config = load_config(args.config)
     state = args.state or config.state
@@ -47,7 +48,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
     experiment = prepare(config, state, args.protocol, args.episodes)
     mdp = experiment.mdp  # the rollouts after training are refused now, not after it
-    check_rollouts(config.rollouts, mdp.steps(experiment.learning), len(mdp.world.signals))
+    nodes = size_and_depth(mdp.formula.expanded)[0]
+    check_rollouts(config.rollouts, mdp.steps(experiment.learning), len(mdp.world.signals), nodes)
     plan = train_plan(experiment)
     if args.dry_run:
         emit(args, asdict(plan), train_plan_text(plan))

@@ -38,6 +38,7 @@ from stlc.semantics.api import (
     temporal_robustness_batch,
 )
 from stlc.spec import SpecFormula
+from stlc.syntax.ast import size_and_depth
 from stlc.worlds.world import World
 
 
@@ -87,7 +88,8 @@ def rollouts(
     steps = mdp.steps(config)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise StlcError(f"the number of rollouts must be an integer >= 1, got {n!r}")
-    check_rollouts(n, steps, len(mdp.world.signals))  # the paths and the metrics' traces
+    nodes = size_and_depth(mdp.formula.expanded)[0]
+    check_rollouts(n, steps, len(mdp.world.signals), nodes)  # the paths and the metrics' work
     paths = np.zeros((n, steps + 1), dtype=np.int64)
     succ, cum, lookup, act = _model(mdp)
     K.rollouts(ip, succ, cum, lookup, act, *_policy(table), paths, np.random.default_rng(seed))
