@@ -146,9 +146,8 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
         emit(args, *plans_report(plans))
         return 0
 
-    def report(p: Plan) -> None:
-        if not args.json:
-            print(plan_text(p), file=sys.stderr)
+    def report(p: Plan) -> None:  # on stderr, also with --json: stdout holds only the JSON
+        print(plan_text(p), file=sys.stderr)
 
     best = optimum(world, f, config.delta, progress, report)
     emit(args, *optimum_report(config, best))
