@@ -24,3 +24,34 @@ def test_satisfied_signal_is_public():
         True,
         False,
     ]
+
+
+def _row(config, task="corridor"):
+    keys = ("q_entries", "pr_sat", "pr_robust", "mean_rho", "mean_theta_first_change")
+    return {
+        "problem": "1A",
+        "task": task,
+        "config": config,
+        "delta": 1,
+        "state": "tau",
+        "protocol": "authors",
+        **dict.fromkeys(keys, 0.5),
+        "spread": dict.fromkeys((*keys, "exact_value"), 0.1),
+        "paper_beside": {},
+        "exact_value": 0.4,
+        "optimum_pr_robust": 0.5,
+        "optimum_rho_delta": 0.1,
+        "value_over_optimum": 0.8,
+        "theta_cap": 9,
+    }
+
+
+def test_two_configs_with_one_task_name_get_distinct_row_labels():
+    from stlc.report import ablation_report, reproduce_report
+
+    rows = [_row("a/exp"), _row("b/exp"), _row("reach", "reach")]
+    lines = reproduce_report({"rows": rows, "seeds": 2}).splitlines()[2:5]
+    assert [line.split()[1] for line in lines] == ["a/exp", "b/exp", "reach"]
+    ablations = [{**r, "protocol": "authors, no decay"} for r in rows]
+    table = ablation_report({"rows": rows, "ablations": ablations, "seeds": 2}).splitlines()
+    assert [line.split()[1] for line in table[2:]] == ["a/exp", "b/exp", "reach"]

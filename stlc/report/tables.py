@@ -23,23 +23,37 @@ def _cell(row: dict[str, Any], key: str, digits: int) -> str:
     return f"{text} ({beside['paper']:g}{shown})"
 
 
+def _task_names(rows: list[dict[str, Any]]) -> list[str]:
+    """Each row's task, or its config's label where two configs share a task name (two files
+    exp.toml in two directories), so that no two rows of different configs look the same."""
+    configs: dict[tuple[str, str], set[str]] = {}
+    for r in rows:
+        configs.setdefault((r["problem"], r["task"]), set()).add(r.get("config", r["task"]))
+    return [
+        r["task"] if len(configs[(r["problem"], r["task"])]) == 1 else r.get("config", r["task"])
+        for r in rows
+    ]
+
+
 def reproduce_report(result: dict[str, Any]) -> str:
     """The rows as a text table: ours mean±sd (paper, z) | exact value, optimum and ratio."""
     rows = result["rows"]
+    names = _task_names(rows)
+    tw = max([6, *(len(n) for n in names)])
     cells = [[_cell(r, key, digits) for _, key, digits in _COLUMNS] for r in rows]
     widths = [
         max([len(title), *(len(c[i]) for c in cells)]) for i, (title, _, _) in enumerate(_COLUMNS)
     ]
-    head = f"{'prob':4} {'task':6} δ {'state':7} {'protocol':10} " + " ".join(
+    head = f"{'prob':4} {'task':{tw}} δ {'state':7} {'protocol':10} " + " ".join(
         f"{title:>{w}}" for (title, _, _), w in zip(_COLUMNS, widths, strict=True)
     )
     head += f" {'exact':>7} {'optimum':>7} {'ratio':>6}"
     lines = [head, "-" * len(head)]
-    for r, c in zip(rows, cells, strict=True):
+    for r, c, name in zip(rows, cells, names, strict=True):
         target = r["optimum_pr_robust"] if r["problem"] == "1A" else r["optimum_rho_delta"]
         ratio = "-" if r["value_over_optimum"] is None else f"{r['value_over_optimum']:.3f}"
         lines.append(
-            f"{r['problem']:4} {r['task']:6} {r['delta']} {r['state']:7} {r['protocol']:10} "
+            f"{r['problem']:4} {name:{tw}} {r['delta']} {r['state']:7} {r['protocol']:10} "
             + " ".join(f"{x:>{w}}" for x, w in zip(c, widths, strict=True))
             + f" {r['exact_value']:7.3f} {target:7.3f} {ratio:>6}"
         )
@@ -60,13 +74,20 @@ def reproduce_report(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _key(row: dict[str, Any]) -> tuple[str, str]:
+    """A row's experiment: its problem and config (two configs may share a task name)."""
+    return row["problem"], row.get("config", row["task"])
+
+
 def ablation_report(result: dict[str, Any]) -> str:
     """The authors' protocol with one choice changed at a time: the exact value of the
     learned policies per row, mean±sd over the seeds, beside the protocol itself."""
-    base = {(r["problem"], r["task"]): r for r in result["rows"] if r["protocol"] == "authors"}
+    authors = [r for r in result["rows"] if r["protocol"] == "authors"]
+    shown_as = dict(zip((_key(r) for r in authors), _task_names(authors), strict=True))
+    base = {_key(r): r for r in authors}
     variants: dict[str, dict[tuple[str, str], dict[str, Any]]] = {}
     for r in result["ablations"]:
-        variants.setdefault(r["protocol"].split(", ", 1)[1], {})[(r["problem"], r["task"])] = r
+        variants.setdefault(r["protocol"].split(", ", 1)[1], {})[_key(r)] = r
     names = ["authors", *variants]
     width = max(14, *(len(n) for n in names))
     lines = [
@@ -82,6 +103,8 @@ def ablation_report(result: dict[str, Any]) -> str:
         ]
         target = row["optimum_pr_robust"] if row["problem"] == "1A" else row["optimum_rho_delta"]
         lines.append(
-            f"{key[0]:4} {key[1]:6} " + " ".join(f"{x:>{width}}" for x in shown) + f" {target:8.3f}"
+            f"{key[0]:4} {shown_as[key]:6} "
+            + " ".join(f"{x:>{width}}" for x in shown)
+            + f" {target:8.3f}"
         )
     return "\n".join(lines)

@@ -82,8 +82,7 @@ def _lark() -> lark.Lark:
 
 def parse_module(text: str, filename: str = "<string>") -> Module:
     """Parse a whole spec file (declarations, named formulas or one bare formula)."""
-    require(text, str, "text"), require(filename, str, "filename")
-    check_tokens(text, filename)  # before lark, whose time and memory grow with the tokens
+    require(text, str, "text"), require(filename, str, "filename"), check_tokens(text, filename)
     try:
         tree = _lark().parse(text)
     except UnexpectedInput as exc:
