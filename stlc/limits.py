@@ -111,9 +111,9 @@ def check_rollouts(n: int, steps: int, n_signals: int, formula_nodes: int = 0) -
 _TOKEN = re.compile(r"#[^\n]*|[A-Za-z_0-9.]+|[^\sA-Za-z_0-9.#]")
 
 
-def check_tokens(text: str, where: str) -> None:
-    """Refuse spec text of more than MAX_TOKENS tokens before the parser sees it; the count
-    stops at the limit, so a text of any size is refused in time linear in the limit."""
+def check_tokens(text: str, where: str) -> str:
+    """`text`, if it has at most MAX_TOKENS tokens: checked before the parser sees it; the
+    count stops at the limit, so a text of any size is refused in time linear in the limit."""
     tokens = (m for m in _TOKEN.finditer(text) if m.group()[0] != "#")
     if next(itertools.islice(tokens, MAX_TOKENS, None), None) is not None:
         raise StlcError(
@@ -121,3 +121,4 @@ def check_tokens(text: str, where: str) -> None:
             "to parse (stlc.limits.MAX_TOKENS)",
             hint="split the spec, or name repeated parts with pred definitions",
         )
+    return text
