@@ -204,3 +204,21 @@ def test_the_generator_state_is_sealed_and_checked(capsys, tmp_path, trained):
     code, _, err = run(capsys, "eval", cfg, rewritten(tmp_path, source, other_generator, True))
     assert code == 1 and "not PCG64" in err
     assert run(capsys, "eval", cfg, source)[0] == 0
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("/etc/passwd", "task.spec must name a .stl spec file, got '/etc/passwd'"),
+        ("../outside.stl", "task.spec must be a path inside the config's directory"),
+        ("/tmp/anywhere.stl", "task.spec must be a path inside the config's directory"),
+    ],
+)
+def test_a_config_spec_outside_its_directory_is_refused_unread(capsys, tmp_path, spec, message):
+    (tmp_path / "outside.stl").write_text("secret line\n")
+    inner = tmp_path / "inner"
+    inner.mkdir()
+    text = (SPECS / "reach-1A.toml").read_text().replace('spec = "reach.stl"', f'spec = "{spec}"')
+    (inner / "exp.toml").write_text(text)
+    code, _, err = run(capsys, "optimum", inner / "exp.toml")
+    assert code == 1 and message in err and "secret" not in err and "root:" not in err

@@ -139,7 +139,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
     config = ExperimentConfig(
         path=p,
         world=data["world"],
-        spec_path=p.parent / spec,
+        spec_path=_spec_path(p, spec),
         spec_name=name,
         problem=problem,
         delta=delta,
@@ -212,6 +212,25 @@ def _check_world(config: ExperimentConfig) -> None:
             if not isinstance(e, dict) or set(e) != {"from", "to", "action"}:
                 raise ConfigError(f"{section.where}.edges[{i}]: expected from, to and action")
     section.done()
+
+
+def _spec_path(config: Path, spec: str) -> Path:
+    """The config's spec file: a `.stl` file in the config's directory or below it, so that a
+    config cannot make stlc read (and quote in its errors) a file elsewhere."""
+    where = f"{config}: task.spec"
+    if not spec.endswith(".stl"):
+        raise ConfigError(f"{where} must name a .stl spec file, got {spec!r:.80}")
+    path = config.parent / spec
+    try:
+        inside = path.resolve().is_relative_to(config.parent.resolve())
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise ConfigError(f"{where}: cannot resolve {spec!r:.80} ({exc})") from None
+    if Path(spec).is_absolute() or not inside:
+        raise ConfigError(
+            f"{where} must be a path inside the config's directory, got {spec!r:.80}",
+            hint="put the spec beside the config (or below it) and name it relatively",
+        )
+    return path
 
 
 def _actions(v: Any) -> bool:
