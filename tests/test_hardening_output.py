@@ -55,3 +55,30 @@ def test_two_configs_with_one_task_name_get_distinct_row_labels():
     ablations = [{**r, "protocol": "authors, no decay"} for r in rows]
     table = ablation_report({"rows": rows, "ablations": ablations, "seeds": 2}).splitlines()
     assert [line.split()[1] for line in table[2:]] == ["a/exp", "b/exp", "reach"]
+
+
+def test_the_monitor_plot_draws_extreme_values_and_refuses_too_many_formulas(
+    capsys, tmp_path, monkeypatch
+):
+    import stlc.monitor.plot
+
+    (tmp_path / "big.csv").write_text("x\n1e308\n-1.7e308\n1.7976931348623157e308\n")
+    (tmp_path / "big.stl").write_text("signal x\nspec s := x > 0\nspec t := G[0,2) true\n")
+    titles = []
+    real = stlc.monitor.plot.save
+
+    def save(fig, path):
+        titles.extend(ax.get_title() for ax in fig.axes)
+        return real(fig, path)
+
+    monkeypatch.setattr(stlc.monitor.plot, "save", save)
+    argv = ["monitor", tmp_path / "big.stl", tmp_path / "big.csv", "--plot", tmp_path / "p.png"]
+    assert main([str(a) for a in argv]) == 0
+    assert (tmp_path / "p.png").stat().st_size > 0
+    assert any("theta- = +inf everywhere, not drawn" in t for t in titles)
+    monkeypatch.setattr(stlc.monitor.plot, "MAX_PLOT_FORMULAS", 1)
+    (tmp_path / "p.png").unlink()
+    assert main([str(a) for a in argv]) == 1
+    err = capsys.readouterr().err
+    assert "--plot draws at most 1 formulas, and 2 were scored" in err and "--spec" in err
+    assert not (tmp_path / "p.png").exists()
