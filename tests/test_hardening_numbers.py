@@ -231,3 +231,15 @@ def test_a_formula_that_reads_no_signal_ignores_every_column(formula, rho):
         assert stlc.robustness_signal(formula, trace).shape == (len(trace),)
     with pytest.raises(StlcError, match="no samples"):
         stlc.robustness(formula, {"time": []})
+
+
+def test_a_nan_in_a_csv_column_no_formula_reads_is_ignored(capsys, tmp_path):
+    (tmp_path / "t.csv").write_text("x,y\n1,nan\n2,3\n")
+    (tmp_path / "s.stl").write_text("signal x\nspec s := F[0,2) x > 0\n")
+    assert stlc.load_csv(tmp_path / "t.csv", signals=["x"])["x"].tolist() == [1.0, 2.0]
+    assert run(capsys, "monitor", tmp_path / "s.stl", tmp_path / "t.csv")[0] == 0
+    with pytest.raises(StlcError, match="column 'y' is nan"):
+        stlc.load_csv(tmp_path / "t.csv")  # no formula given: every column is read
+    (tmp_path / "u.csv").write_text("x,y\nnan,1\n")
+    code, _, err = run(capsys, "monitor", tmp_path / "s.stl", tmp_path / "u.csv")
+    assert code == 1 and "column 'x' is nan" in err

@@ -69,6 +69,7 @@ class Header:
 
     names: tuple[str, ...]
     keep: tuple[int, ...]  # indices of the signal columns (a time column is dropped)
+    read: tuple[int, ...] | None = None  # the columns the formulas read (None: all are)
 
     @classmethod
     def parse(cls, cells: list[str], source: str, line: int, signals: Iterable[str]) -> Header:
@@ -87,7 +88,7 @@ class Header:
                 )
         used = set(signals)
         keep = tuple(j for j, h in enumerate(names) if h in used or h.lower() not in TIME_COLUMNS)
-        return cls(names, keep)
+        return cls(names, keep, tuple(j for j in keep if names[j] in used) if used else None)
 
     def values(self, cells: list[str], source: str, line: int) -> list[float]:
         """The signal columns of a data row as floats, every one checked."""
@@ -103,7 +104,7 @@ class Header:
                 raise TraceError(
                     f"{source}:{line}: column '{self.names[j]}' is not a number: {_clean(cell)!r}"
                 ) from None
-            if not math.isfinite(value):
+            if not math.isfinite(value) and (self.read is None or j in self.read):
                 raise TraceError(
                     f"{source}:{line}: column '{self.names[j]}' is {_clean(cell)} (NaN or infinite)"
                 )
