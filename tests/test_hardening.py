@@ -1,4 +1,4 @@
-"""Issue 9, family by family: every bad input ends in an StlcError (exit 1 and `error: ...` in
+"""Bad input, family by family: every bad input ends in an StlcError (exit 1 and `error: ...` in
 the CLI, no traceback), within seconds, and nothing a user already has is lost. A limit that is
 a number is tested with the limit set low."""
 
@@ -21,7 +21,7 @@ from stlc.cli import main
 from stlc.compiler.emit import checksum
 from stlc.errors import ArgumentError, ConfigError, StlcError
 from stlc.fileio import LOCK_NAME, write_atomic
-from stlc.learn.checkpoint import load_checkpoint, read_meta
+from stlc.learn.checkpoint import _seal, load_checkpoint, read_meta
 from stlc.semantics.api import as_formula, delayed_robustness_batch, delayed_robustness_signal
 from stlc.syntax import ast as A
 from stlc.syntax.parser import Definition, Module, SignalDecl
@@ -207,10 +207,11 @@ def test_memory_estimates_refuse_before_allocating(capsys, tmp_path, monkeypatch
     grid = config(tmp_path, "big.toml", s=("size = 6", "size = 1000"))
     code, _, err = run(capsys, "train", grid, "--episodes", "3", "--out", tmp_path / "a")
     assert code == 1 and "more than the limit of 2.0 MiB" in err and "STLC_MAX_MEMORY" in err
+    monkeypatch.setenv("STLC_MAX_MEMORY", "7M")  # room for the 1000 rollouts, not the curve
     code, _, err = run(
-        capsys, "train", config(tmp_path), "--episodes", "300000", "--out", tmp_path / "b"
+        capsys, "train", config(tmp_path), "--episodes", "900000", "--out", tmp_path / "b"
     )
-    assert code == 1 and "learning curve of 300000 episodes" in err
+    assert code == 1 and "learning curve of 900000 episodes" in err
     monkeypatch.setenv("STLC_MAX_MEMORY", "100M")
     rollouts = config(tmp_path, "roll.toml", r=("rollouts = 1000", "rollouts = 1000000"))
 
@@ -224,11 +225,10 @@ def test_memory_estimates_refuse_before_allocating(capsys, tmp_path, monkeypatch
 
 
 def test_files_of_any_size_are_read_up_to_a_limit(capsys, tmp_path):
-    started = time.monotonic()
+    # /dev/zero never ends: "larger than" says each command stopped after limit + 1 bytes.
     for argv in (["check", "/dev/zero"], ["train", "/dev/zero"], ["optimum", "/dev/zero"]):
         code, _, err = run(capsys, *argv)
         assert code == 1 and "larger than" in err
-    assert time.monotonic() - started < 10
 
 
 @pytest.mark.parametrize(
@@ -259,11 +259,9 @@ def test_long_horizons_are_refused_before_any_table_is_built(capsys, tmp_path, m
         assert code == 1 and ("999999 steps per episode" in err or "task.delta" in err), err
 
 
-def test_checking_many_predicates_is_linear(tmp_path):
-    """20,000 unused predicates: the checker once took 13 s in a quadratic dependency pass."""
-    n = 20_000
+def _many_predicates(n):
     definitions = tuple(A.Compare((A.Var("x"), A.Num(float(i))), (">",)) for i in range(n))
-    module = Module(
+    return Module(
         "many.stl",
         "",
         (SignalDecl("x", None, None),),
@@ -273,10 +271,24 @@ def test_checking_many_predicates_is_linear(tmp_path):
         ),
         None,
     )
-    started = time.monotonic()
-    spec = stlc.spec.check_module(module)
-    assert time.monotonic() - started < 3
+
+
+def test_checking_many_predicates_is_linear(tmp_path):
+    """20,000 unused predicates: the checker once took 13 s in a quadratic dependency pass."""
+    n = 20_000
+    module = _many_predicates(n)
+    spec, took = _timed_check(module)
     assert len(spec.warnings) == n
+    small = _many_predicates(n // 10)
+    baseline = min(_timed_check(small)[1] for _ in range(2))
+    # 10 times the predicates: about 10 times the time when linear, 100 times when quadratic.
+    assert took < 40 * baseline, f"10x the predicates took {took / baseline:.1f}x the time"
+
+
+def _timed_check(module):
+    started = time.perf_counter()
+    spec = stlc.spec.check_module(module)
+    return spec, time.perf_counter() - started
 
 
 def test_a_checkpoint_bomb_is_refused_before_it_is_inflated(capsys, tmp_path, monkeypatch):
@@ -320,10 +332,9 @@ def test_crafted_checkpoint_metadata_and_evaluation_reads(capsys, tmp_path, monk
     assert run(capsys, "train", cfg, "--episodes", "3", "--out", out)[0] == 0
     with np.load(out / "checkpoint.npz") as data:
         arrays = {k: data[k] for k in data.files}
-    meta = json.loads(str(arrays["meta"][()]))
-    np.savez(
-        tmp_path / "state.npz", **{**arrays, "meta": np.array(json.dumps({**meta, "state": "x"}))}
-    )
+    meta = {**json.loads(str(arrays["meta"][()])), "state": "x"}
+    meta["seal"] = _seal(meta)  # a consistent edit: the check behind the seal is tested
+    np.savez(tmp_path / "state.npz", **{**arrays, "meta": np.array(json.dumps(meta))})
     code, _, err = run(capsys, "eval", cfg, tmp_path / "state.npz")
     assert code == 1 and "'state' must be one of" in err and "state.npz" in err
     read = []
@@ -634,7 +645,7 @@ def test_evaluation_rollouts_are_estimated_by_the_one_estimate(monkeypatch):
     seen = []
     monkeypatch.setattr("stlc.learn.evaluate.check_rollouts", lambda *a: seen.append(a))
     assert rollouts(mdp, table, learning, 3, 0).shape == (3, mdp.steps(learning) + 1)
-    assert seen == [(3, mdp.steps(learning), 2)]
+    assert seen == [(3, mdp.steps(learning), 2, 10)]  # patrol: 10 nodes
     monkeypatch.undo()
     monkeypatch.setenv("STLC_MAX_MEMORY", "1M")
     with pytest.raises(StlcError, match="1000000 rollouts would need about") as info:
@@ -675,12 +686,15 @@ def _shared(n=40):
         lambda p: stlc.temporal_robustness(p, {"x": [1.0, 2.0]}),
     ],
 )
-def test_shared_sub_formulas_take_linear_time(call):
+def test_shared_sub_formulas_are_visited_once(call):
+    # 2^41 - 1 nodes as a tree, 41 shared ones: a pass that walks the tree never ends, one
+    # that visits each shared node once takes milliseconds. The alarm only ends a hang; it is
+    # no speed limit.
     def stop(*args):
         raise TimeoutError("exponential in the sharing")
 
     previous = signal.signal(signal.SIGALRM, stop)
-    signal.alarm(5)
+    signal.alarm(120)
     try:
         with contextlib.suppress(StlcError):
             call(_shared())

@@ -40,6 +40,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from stlc.fileio import run_directory, write_atomic
     from stlc.limits import check_rollouts
     from stlc.report import json_text, run_report, train_plan_text
+    from stlc.syntax.ast import size_and_depth
 
     config = load_config(args.config)
     state = args.state or config.state
@@ -47,12 +48,19 @@ def _cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
     experiment = prepare(config, state, args.protocol, args.episodes)
     mdp = experiment.mdp  # the rollouts after training are refused now, not after it
-    check_rollouts(config.rollouts, mdp.steps(experiment.learning), len(mdp.world.signals))
+    nodes = size_and_depth(mdp.formula.expanded)[0]
+    check_rollouts(config.rollouts, mdp.steps(experiment.learning), len(mdp.world.signals), nodes)
     plan = train_plan(experiment)
     if args.dry_run:
         emit(args, asdict(plan), train_plan_text(plan))
         return 0
     with run_directory(out, resume=args.resume, force=args.force):
+        if args.resume and not (out / "checkpoint.npz").exists():
+            raise StlcError(
+                f"--resume: {out} holds no checkpoint.npz to continue",
+                hint="train without --resume to start at episode 0, or pass the --out of the "
+                "run to continue",
+            )
         print(train_plan_text(plan), file=sys.stderr)
         result = run_experiment(
             experiment, seed, checkpoint=out / "checkpoint.npz", resume=args.resume
@@ -138,9 +146,8 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
         emit(args, *plans_report(plans))
         return 0
 
-    def report(p: Plan) -> None:
-        if not args.json:
-            print(plan_text(p), file=sys.stderr)
+    def report(p: Plan) -> None:  # on stderr, also with --json: stdout holds only the JSON
+        print(plan_text(p), file=sys.stderr)
 
     best = optimum(world, f, config.delta, progress, report)
     emit(args, *optimum_report(config, best))

@@ -37,7 +37,7 @@ from stlc.worlds.cfer import SIZES as CFER_SIZES
 from stlc.worlds.cfer import cfer_world
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import COMPASS, SLIP_MODELS, slip_from_config
-from stlc.worlds.world import World, world_from_graph
+from stlc.worlds.world import World, check_world_size, world_from_graph
 
 SECTIONS = ("world", "task", "learning", "evaluation", "paper")
 PAPER_KEYS = ("q_entries", "pr_sat", "pr_robust", "mean_rho", "mean_theta")
@@ -143,7 +143,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
     config = ExperimentConfig(
         path=p,
         world=data["world"],
-        spec_path=p.parent / spec,
+        spec_path=_spec_path(p, spec),
         spec_name=name,
         problem=problem,
         delta=delta,
@@ -225,6 +225,25 @@ def _check_world(config: ExperimentConfig) -> None:
     section.done()
 
 
+def _spec_path(config: Path, spec: str) -> Path:
+    """The config's spec file: a `.stl` file in the config's directory or below it, so that a
+    config cannot make stlc read (and quote in its errors) a file elsewhere."""
+    where = f"{config}: task.spec"
+    if not spec.endswith(".stl"):
+        raise ConfigError(f"{where} must name a .stl spec file, got {spec!r:.80}")
+    path = config.parent / spec
+    try:
+        inside = path.resolve().is_relative_to(config.parent.resolve())
+    except (OSError, ValueError, RuntimeError) as exc:
+        raise ConfigError(f"{where}: cannot resolve {spec!r:.80} ({exc})") from None
+    if Path(spec).is_absolute() or not inside:
+        raise ConfigError(
+            f"{where} must be a path inside the config's directory, got {spec!r:.80}",
+            hint="put the spec beside the config (or below it) and name it relatively",
+        )
+    return path
+
+
 def _actions(v: Any) -> bool:
     return isinstance(v, list) and bool(v) and all(map(_str, v)) and len(set(v)) == len(v)
 
@@ -248,6 +267,7 @@ def build_world(config: ExperimentConfig) -> World:
                 raise ConfigError(f"{where}.edges[{i}].{end}: unknown node {e[end]!r}")
         g.add_edge(e["from"], e["to"], action=e["action"])
     actions = w["actions"]
+    check_world_size(len(w["nodes"]), len(actions))  # before the slip matrix is built
     return world_from_graph(g, w["start"], actions, slip_from_config(slip_kind, p, actions))
 
 
