@@ -136,7 +136,8 @@ def test_check_env_passes_for_the_baselines(problem, observe):
 def test_step_rewards_are_the_compiled_reward_of_the_window(env_id, problem):
     case = CASE_STUDIES[env_id]
     env = wrap(env_id, problem=problem)
-    reward = compile_reward(case.spec, problem, case.delta, rho_bounds=case.rho_bounds)
+    reward = compile_reward(case.spec, problem, case.delta, "auto", rho_bounds=case.rho_bounds)
+    assert env.beta == reward.beta
     rng = np.random.default_rng(1)
     for episode in range(5):
         samples, rewards, info = rollout(env, episode, rng)
@@ -354,7 +355,8 @@ def test_missing_signals_and_unbounded_rewards_are_refused():
     ok = TemporalRobustReward(
         gym.make("stlc/PointReach-v0"), "F[0,3) (x > 1)", problem="2A", rho_bounds=(-6, 5)
     )
-    assert ok.reward_fn is not None and ok.reward_fn.reward_range() == (math.exp(-550), 1.0)
+    assert ok.beta == 7.93  # beta='auto': 87.3 / (5 - -6), rounded down to 3 digits
+    assert ok.reward_fn is not None and ok.reward_fn.reward_range() == (math.exp(-7.93 * 11), 1.0)
 
 
 def test_run_time_label_errors_name_the_signal_and_the_step():

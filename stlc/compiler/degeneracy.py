@@ -266,3 +266,84 @@ def collected() -> Iterator[list[StlcWarning]]:
                     others.append(w)
     for w in others:
         warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+# ---- float32: where the consumer stores rewards in float32 (SB3's buffers, the gym wrapper)
+
+#: ln of float32's smallest normal and largest finite number: a reward exp(u) is a normal,
+#: finite float32 exactly when LOG_TINY32 <= u <= LOG_MAX32.
+LOG_TINY32 = math.log(float(np.finfo(np.float32).tiny))
+LOG_MAX32 = math.log(float(np.finfo(np.float32).max))
+TINY32 = float(np.finfo(np.float32).tiny)
+Bounds2 = tuple[float, float]
+
+
+def exponent_range(problem: str, outer: str, low: float, high: float, offset: float) -> Bounds2:
+    """[umin, umax] of the exponent u = s (x - c) of the reward's magnitude exp(beta u), over
+    x in [low, high] (x = rb in {0, 1} for 1A): s = 1 for F, -1 for G."""
+    if problem == "1A":
+        low, high = 0.0, 1.0
+    sign = 1.0 if outer == "F" else -1.0
+    ends = (sign * (low - offset), sign * (high - offset))
+    return min(ends), max(ends)
+
+
+def auto_beta(problem: str, outer: str, low: float, high: float, offset: float) -> float:
+    """The largest beta, rounded down to 3 significant digits, for which every step reward over
+    [low, high] is a normal, finite float32: beta * umax <= ln(float32 max) and
+    beta * umin >= ln(float32 smallest normal), for the exponent range of `exponent_range`.
+    Under the 'shift' normalisation that is beta = 87.3 / (high - low) (1A: high - low = 1).
+    With a single value (low = high) every beta gives one reward: beta = 1."""
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise StlcError(
+            f"beta='auto' needs finite bounds of {'rb' if problem == '1A' else 'min_d rho'}, "
+            f"got [{low:g}, {high:g}]",
+            hint=BOUNDS_HINT + ", or give a number for beta",
+        )
+    umin, umax = exponent_range(problem, outer, low, high, offset)
+    limits = [LOG_MAX32 / umax] if umax > 0 else []
+    limits += [LOG_TINY32 / umin] if umin < 0 else []
+    if not limits:
+        return 1.0
+    beta = min(limits)
+    step = 10.0 ** (math.floor(math.log10(beta)) - 2)
+    return float(f"{math.floor(beta / step) * step:.3g}")
+
+
+def findings32(shape: RewardShape) -> list[StlcWarning]:
+    """Every way `shape`'s rewards degenerate once stored as float32 (a learner's buffers):
+    rewards that overflow to inf, nonzero rewards that underflow to 0 or to a subnormal, and
+    distinct float64 rewards of the grid (see `_grid`) that become one float32. Empty for
+    unbounded shapes: `findings` already reports those."""
+    if not (math.isfinite(shape.low) and math.isfinite(shape.high)):
+        return []
+    xs = _grid(shape)
+    r64 = shape.rewards(xs)
+    with np.errstate(over="ignore", under="ignore"):
+        r32 = r64.astype(np.float32)
+    out = []
+    over = np.isfinite(r64) & ~np.isfinite(r32)
+    if over.any():
+        k = int(np.argmax(over))
+        out.append(f"{shape.what} = {xs[k]:.6g} gives {r64[k]:.6g}, which is inf in float32")
+    tiny = (r64 != 0) & (np.abs(r32) < TINY32)
+    if tiny.any():
+        k = int(np.argmax(tiny))
+        out.append(
+            f"{shape.what} = {xs[k]:.6g} gives {r64[k]:.6g}, below float32's smallest normal "
+            f"{TINY32:.3g} (stored as {float(r32[k]):.3g})"
+        )
+    same = (r32[:-1] == r32[1:]) & (r64[:-1] != r64[1:]) & np.isfinite(r32[:-1])
+    if same.any() and not tiny.any():
+        k = int(np.argmax(same))
+        out.append(
+            f"{shape.what} = {xs[k]:.6g} and {xs[k + 1]:.6g} give distinct float64 rewards "
+            f"but the same float32 reward {float(r32[k]):.6g}"
+        )
+    if not out:
+        return []
+    fix = "use beta='auto'"
+    if shape.normalization == "none":
+        fix = "use normalize='shift' and beta='auto'"
+    message = f"{shape.prefix}: rewards degenerate in float32 (a learner's buffers): "
+    return [StlcWarning(message + "; ".join(out), fix)]

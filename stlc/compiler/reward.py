@@ -13,7 +13,10 @@ With c = 0 ("none") this is the paper's reward verbatim. With beta = 50 it overf
 (e^(50 rho)) and loses the signal for G, so the default normalisation "shift" takes c = hi for F
 and c = lo for G: a positive scale factor (e^(-beta c)) on every step, which leaves the optimal
 policy of the finite-horizon objective unchanged and keeps every reward in [-1, 1], finite and
-distinguishable as long as beta * (hi - lo) < ~700. The bounds come from `rho_bounds` (given)
+distinguishable as long as beta * (hi - lo) < ~700. `beta="auto"` takes the largest beta for
+which every reward over [lo, hi] is a normal, finite float32 (what a deep-RL learner's buffers
+hold): under "shift" beta = 87.3 / (hi - lo), rounded down to 3 digits (1A: hi - lo = 1). The
+bounds come from `rho_bounds` (given)
 or from signal ranges by interval arithmetic (compiler.bounds). Without finite bounds "auto"
 refuses 2A rather than fall back to the raw rewards, and rewards that degenerate in float64
 are reported as warnings (compiler.degeneracy).
@@ -228,6 +231,14 @@ class Reward(RewardHeader, SingleWindow):
 SpecLike = Spec | SpecFormula | str | Path
 
 
+def check_beta(beta: object) -> None:
+    """beta is "auto" or a finite number > 0."""
+    if beta == "auto" and isinstance(beta, str):
+        return
+    if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0 < beta < math.inf):
+        raise StlcError(f"beta must be a finite number > 0 or 'auto', got {beta!r}")
+
+
 def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
     """The named (or only) formula of a spec given as Spec, SpecFormula, text or path."""
     if isinstance(spec, SpecFormula):
@@ -267,7 +278,7 @@ def compile_reward(
     spec: SpecLike,
     problem: str,
     delta: int,
-    beta: float = 50.0,
+    beta: float | str = 50.0,
     name: str | None = None,
     normalize: str = "auto",
     rho_bounds: Bounds | None = None,
@@ -279,12 +290,13 @@ def compile_reward(
     `rho_bounds` gives the bounds of phi's rho directly. `normalize` is 'shift', 'none' (the
     paper's raw rewards) or 'auto' (shift; for 2A with unbounded rho an StlcError, never a
     silent 'none'). Rewards that degenerate in float64 (infinite, or distinct rb / rho mapping
-    to one float) raise a `StlcWarning` (stlc.compiler.degeneracy). See the module docstring.
+    to one float) raise a `StlcWarning` (stlc.compiler.degeneracy). `beta="auto"` picks the
+    largest beta whose rewards over the bounds are normal, finite float32 numbers
+    (`degeneracy.auto_beta`); the chosen value is the Reward's `beta`.
     """
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
-    if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0 < beta < math.inf):
-        raise StlcError(f"beta must be a finite number > 0, got {beta!r}")
+    check_beta(beta)
     f, common = compiled_from(spec, delta, name)
     fragment = common["fragment"]
     ranges = {**f.signal_ranges(), **check_bounds(signal_ranges or {}, "signal_ranges", f.signals)}
@@ -295,6 +307,9 @@ def compile_reward(
         lo, hi = argument_bounds(f, problem, ranges)
         unranged = tuple(s for s in f.signals if s not in ranges)
     norm = normalization_for(lo, hi, normalize, f.name, unranged)
+    offset = shift_offset(fragment.outer, norm, lo, hi)
+    if beta == "auto":
+        beta = degeneracy.auto_beta(problem, fragment.outer, lo, hi, offset)
     reward = Reward(
         problem=problem,
         **common,
@@ -302,7 +317,7 @@ def compile_reward(
         rho_low=lo,
         rho_high=hi,
         normalization=norm,
-        offset=shift_offset(fragment.outer, norm, lo, hi),
+        offset=offset,
     )
     degeneracy.warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
     return reward

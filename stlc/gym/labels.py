@@ -8,7 +8,9 @@ the spec's signals. Three kinds, chosen by the wrapper's `labels=` argument:
     callable(obs, info)       a mapping signal -> value, or a sequence in the spec's order
 
 Everything that can be checked without stepping the env is checked at construction; a value
-that is missing or not finite at run time is a `TraceError` that names the signal and the step.
+that is missing, not finite or beyond float32's range (about 3.4e38, the observation's type) at
+run time is a `TraceError` that names the signal and the step. The bounds the observation and the
+rewards use are the source's (a Box's) intersected with the spec's declared ranges.
 """
 
 from __future__ import annotations
@@ -23,6 +25,9 @@ from gymnasium import spaces
 
 from stlc._arrays import Array
 from stlc.errors import ConfigError, TraceError, did_you_mean
+
+#: The largest label magnitude: the observation is float32, and robustness stays finite.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 LabelFn = Callable[[Any, dict[str, Any]], Any]
 LabelsArg = LabelFn | Mapping[str, int] | None
@@ -63,6 +68,14 @@ class LabelSource:
         if bad.any():
             j = int(np.argmax(bad))
             raise TraceError(f"step {step}: signal '{self.signals[j]}' has the value {x[j]}")
+        big = np.abs(x) > FLOAT32_MAX
+        if big.any():
+            j = int(np.argmax(big))
+            raise TraceError(
+                f"step {step}: signal '{self.signals[j]}' has the value {x[j]:.6g}, outside "
+                f"float32's range (|value| <= {FLOAT32_MAX:.6g}), which the observation holds",
+                hint="rescale the signal (and its declared range) to smaller units",
+            )
         return x
 
 
@@ -168,9 +181,20 @@ def label_source(
 
 
 def signal_bounds(source: LabelSource, ranges: Mapping[str, tuple[float, float]]) -> Array:
-    """Bounds of each signal in the observation: the source's, else the spec's declared range."""
+    """Bounds of each signal: the intersection of what the source guarantees (a Box's bounds,
+    or none) and the range the spec declares (or none). Both are promises about the values, so
+    both hold: each bound is the tighter of the two, whichever side is finite. An empty
+    intersection is an error."""
     out = source.bounds.copy()
     for j, s in enumerate(source.signals):
-        if not np.all(np.isfinite(out[j])) and s in ranges:
-            out[j] = ranges[s]
+        if s not in ranges:
+            continue
+        lo, hi = ranges[s]
+        out[j] = (max(out[j, 0], lo), min(out[j, 1], hi))
+        if out[j, 0] > out[j, 1]:
+            raise ConfigError(
+                f"signal '{s}' is declared in [{lo:g}, {hi:g}], but the observation bounds it "
+                f"to [{source.bounds[j, 0]:g}, {source.bounds[j, 1]:g}]: the ranges do not meet",
+                hint="fix the declared range, or the labels= mapping",
+            )
     return out

@@ -5,7 +5,10 @@ wrapper reads one sample of the spec's signals per step (see `stlc.gym.labels`),
 tau-window of the last samples (padded with s0 at reset, as the paper does) and pays
 
     problem="1A" / "2A"   the compiled step reward of the window, exactly
-                          `compile_reward(spec, problem, delta, beta).reward(window)`
+                          `compile_reward(spec, problem, delta, beta=wrapper.beta,
+                          rho_bounds=..., signal_ranges=wrapper.signal_ranges).reward(window)`
+                          (beta="auto", the default, picks the largest float32-safe beta);
+                          with shaping="rho" plus gamma * P(w') - P(w), P = min_d rho clipped
     problem="rho"         0 on every step, rho(Phi) of the whole trajectory on the last one
                           (STLGym's sparse reward)
     problem="rho-dense"   rho(phi) of the newest h samples, every step
@@ -13,14 +16,22 @@ tau-window of the last samples (padded with s0 at reset, as the paper does) and 
                           Problem 2's rho_delta(Phi) (for 2A) on the last step, plus the
                           potential-based shaping gamma * P(s') - P(s) of `stlc.learn.mdp`
 
+and then multiplies the reward by `reward_scale` and adds `episode_offset` on the first step
+(neither changes which policies are optimal). Potentials are 0 after the last step, so the
+shaping of an episode sums (discounted by gamma) to -P(s_0), the same for every policy.
+
 Episodes end after T steps (`horizon=` overrides), reported as `terminated` by default: the
 task is over and its return is complete, so a learner must not bootstrap past it (SB3 does on
 `truncated`, and the value estimate then swamps the tiny rewards of 2A). `end="truncated"`
-reports a time limit instead. If the env ends the episode before the formula's T + 1 samples
-are in, the trace is completed by holding its last sample (the end-of-trace policy, Remark 1).
+reports a time limit instead. If the env ends the episode before that (a pole falls), the
+trace is completed by holding its last sample (the end-of-trace policy, Remark 1), and the
+last step also pays the windows of that completion up to the horizon: the episode's return is
+the return of the completed trace, so ending early is never a way out of negative rewards.
 On the last step `info["stl"]` holds the offline verdicts of the episode's label trace:
 "satisfied", "robustness" (rho), "theta" (theta- of Definition 2, +-inf when unbounded) and
-"delayed_robustness" (rho_delta).
+"delayed_robustness" (rho_delta); `info["beta"]` is the step reward's beta on every step.
+Copies (copy.deepcopy, pickle) behave exactly like the original: the product state is rebuilt
+from the episode's samples.
 """
 
 from __future__ import annotations
@@ -36,19 +47,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
+from stlc.compiler import degeneracy
 from stlc.compiler.bounds import Bounds
 from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, ProductTracker, compile_exact
 from stlc.compiler.reward import Reward, compile_reward, spec_formula
-from stlc.errors import ArgumentError, ConfigError, StlcError
+from stlc.errors import ArgumentError, StlcError
+from stlc.gym import options as O
 from stlc.gym.labels import LabelsArg, label_source, signal_bounds
 from stlc.gym.observe import OBSERVE, Layout
 from stlc.semantics.api import delayed_robustness, robustness, satisfied, temporal_robustness
 from stlc.spec import Spec, SpecFormula, check_delta
 
-PROBLEMS = ("1A", "2A", "rho", "rho-dense")
-OBJECTIVES = ("auto", "step", "exact")
-ENDS = ("terminated", "truncated")
+PROBLEMS, OBJECTIVES, SHAPINGS = O.PROBLEMS, O.OBJECTIVES, O.SHAPINGS
 Obs = NDArray[np.float32]
 
 
@@ -60,17 +71,6 @@ def _formula(spec: Spec | SpecFormula | str | Path, name: str | None) -> SpecFor
     return f
 
 
-def _short(value: object, width: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= width else text[: width - 3] + "..."
-
-
-def _choice(what: str, value: object, options: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in options:
-        raise ConfigError(f"{what} must be one of {', '.join(options)}, got {value!r}")
-    return value
-
-
 class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordConstructorArgs):
     """Temporally-robust STL rewards and an STL-aware observation around any env.
 
@@ -78,11 +78,15 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
     `labels` maps (obs, info) to the signals: None reads info["labels"], a mapping
     {signal: index} reads a Box observation, a callable returns the values. `observe` is
     "tau", "tau+time" or "product" (`stlc.gym.observe`); `objective` "auto" means "exact"
-    for the product state with problem 1A/2A and "step" otherwise. `rho_bounds` bounds
-    rho(phi) where the signal ranges (declared, or a Box's) do not, or too loosely: 2A and
-    the product state need finite bounds. `shaping_gamma` is the gamma of the exact
-    objective's shaping (the learner's discount gives exact policy invariance); `end` is how
-    the end of the task is reported ("terminated" or "truncated").
+    for the product state with problem 1A/2A and "step" otherwise. `beta` is a number or
+    "auto" (the largest beta whose rewards are normal float32 numbers, see
+    `stlc.compiler.degeneracy.auto_beta`). `rho_bounds` bounds rho(phi) where the signal
+    ranges (declared and the Box's, intersected) do not, or too loosely: 2A and the product
+    state need finite bounds. `shaping="rho"` adds gamma * P(w') - P(w) to 1A/2A step rewards,
+    P = min_d rho of the window clipped to rho's bounds; `shaping_gamma` is that gamma and the
+    exact objective's (the learner's discount gives exact policy invariance). Every reward is
+    multiplied by `reward_scale` > 0, and `episode_offset` is added once, on the first step.
+    `end` is how the end of the task is reported ("terminated" or "truncated").
     """
 
     def __init__(
@@ -92,19 +96,22 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         labels: LabelsArg = None,
         problem: str = "1A",
         delta: int = 1,
-        beta: float = 50.0,
+        beta: float | str = "auto",
         observe: str = "tau",
         *,
         objective: str = "auto",
         horizon: int | None = None,
         rho_bounds: Bounds | None = None,
         name: str | None = None,
+        shaping: str = "none",
         shaping_gamma: float = 1.0,
+        reward_scale: float = 1.0,
+        episode_offset: float = 0.0,
         end: str = "terminated",
     ) -> None:
         if not isinstance(env, gym.Env):
             raise ArgumentError(
-                f"env must be a gymnasium.Env, got {type(env).__name__} {_short(env)}",
+                f"env must be a gymnasium.Env, got {type(env).__name__} {O.short(env)}",
                 hint="e.g. TemporalRobustReward(gymnasium.make('stlc/GridReach-v0'), spec)",
             )
         gym.utils.RecordConstructorArgs.__init__(  # a Spec is immutable, and no deepcopy of
@@ -120,31 +127,40 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             horizon=horizon,
             rho_bounds=rho_bounds,
             name=name,
+            shaping=shaping,
             shaping_gamma=shaping_gamma,
+            reward_scale=reward_scale,
+            episode_offset=episode_offset,
             end=end,
         )
         gym.Wrapper.__init__(self, env)
-        self.problem = _choice("problem", problem, PROBLEMS)
-        self.observe = _choice("observe", observe, OBSERVE)
-        self.objective = self._objective(_choice("objective", objective, OBJECTIVES))
-        self.end = _choice("end", end, ENDS)
-        if isinstance(delta, bool) or not isinstance(delta, int) or delta < 0:
-            raise ConfigError(f"delta must be an integer >= 0, got {delta!r}")
+        self.problem = O.choice("problem", problem, PROBLEMS)
+        self.observe = O.choice("observe", observe, OBSERVE)
+        self.objective = O.objective_of(objective, self.problem, self.observe)
+        self.end = O.choice("end", end, O.ENDS)
+        self.delta = O.delta_of(delta)
         check_delta(delta)  # and at most stlc.limits.MAX_DELTA
-        if isinstance(shaping_gamma, bool) or not isinstance(shaping_gamma, int | float):
-            raise ConfigError(f"shaping_gamma must be in [0, 1], got {shaping_gamma!r}")
-        if not 0 <= shaping_gamma <= 1:
-            raise ConfigError(f"shaping_gamma must be in [0, 1], got {shaping_gamma!r}")
-        self.shaping_gamma = float(shaping_gamma)
+        O.beta_of(beta)
+        self.shaping = O.shaping_of(shaping, self.problem, self.objective)
+        self.shaping_gamma = O.number("shaping_gamma", shaping_gamma, 0.0, 1.0)
+        self.reward_scale = O.number("reward_scale", reward_scale, 0.0, math.inf, open_low=True)
+        self.episode_offset = O.number("episode_offset", episode_offset, -math.inf, math.inf)
         self.formula = _formula(spec, name)
-        self.delta = delta
+        O.check_wrapper_memory(self.formula, self.delta, self.observe)
         self.tau = self.formula.tau(delta)
         self.signals = self.formula.signals
         self.last = self.formula.hrz - 1  # T: the formula reads samples 0..T
-        self.horizon = self._horizon(horizon)
+        self.horizon = O.horizon_of(horizon, self.last, self.observe)
         self._source = label_source(labels, env, self.signals)
         bounds = signal_bounds(self._source, self.formula.signal_ranges())
-        self._compile(beta, rho_bounds, bounds)
+        #: The finite signal ranges the rewards are compiled with: the declared ranges and the
+        #: Box's, intersected (`stlc.gym.labels.signal_bounds`).
+        self.signal_ranges = {
+            s: (float(lo), float(hi))
+            for s, (lo, hi) in zip(self.signals, bounds, strict=True)
+            if math.isfinite(lo) and math.isfinite(hi)
+        }
+        self._compile(beta, rho_bounds)
         hrz_inner = self.formula.require_fragment().hrz_inner
         self._layout = Layout(
             self.observe,
@@ -165,29 +181,26 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
 
     # ---- construction
 
-    def _compile(self, beta: float, rho_bounds: Bounds | None, bounds: Array) -> None:
-        """The step reward, rho's bounds and the exact objective; `bounds` are the signals'
-        ranges (declared, or a Box observation's) for interval arithmetic."""
-        ranges = {
-            s: (float(lo), float(hi))
-            for s, (lo, hi) in zip(self.signals, bounds, strict=True)
-            if math.isfinite(lo) and math.isfinite(hi)
-        }
+    def _compile(self, beta: float | str, rho_bounds: Bounds | None) -> None:
+        """The step reward, rho's bounds and the exact objective, over `self.signal_ranges`."""
         with warnings.catch_warnings():  # read for rho alone: its 2A reward is never paid
             warnings.simplefilter("ignore", StlcWarning)
             self._rho = compile_reward(
                 self.formula,
                 "2A",
                 self.delta,
-                beta,
+                1.0,
                 normalize="none",
                 rho_bounds=rho_bounds,
-                signal_ranges=ranges,
+                signal_ranges=self.signal_ranges,
             )
         self.rho_bounds = (self._rho.rho_low, self._rho.rho_high)
         self.reward_fn: Reward | None = None
+        #: The beta of the step reward paid (chosen when beta="auto"); None if none is paid.
+        self.beta: float | None = None
         if self.problem in ("1A", "2A") and self.objective == "step":
-            self.reward_fn = self._step_reward(beta, rho_bounds, ranges)
+            self.reward_fn = self._step_reward(beta, rho_bounds)
+            self.beta = self.reward_fn.beta
         self.exact: ExactObjective | None = None
         self._value_bounds = (-1.0, 1.0)
         if self.observe == "product":
@@ -196,30 +209,6 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             )
             if self.exact.problem == "2":
                 self._value_bounds = self._finite_rho_bounds("observe='product'")
-
-    def _objective(self, objective: str) -> str:
-        exact_ok = self.observe == "product" and self.problem in ("1A", "2A")
-        if objective == "auto":
-            return "exact" if exact_ok else "step"
-        if objective == "exact" and not exact_ok:
-            raise ConfigError(
-                "objective='exact' pays Problem 1 (problem='1A') or 2 (problem='2A') over the "
-                f"product state; it needs observe='product' and problem 1A or 2A, got "
-                f"observe={self.observe!r}, problem={self.problem!r}"
-            )
-        return objective
-
-    def _horizon(self, horizon: int | None) -> int:
-        if horizon is None:
-            return self.last
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-            raise ConfigError(f"horizon must be an integer >= 1, got {horizon!r}")
-        if self.observe == "product" and horizon > self.last:
-            raise ConfigError(
-                f"observe='product' tracks the formula's {self.last + 1} samples, so horizon "
-                f"must be <= hrz(Phi) - 1 = {self.last}, got {horizon}"
-            )
-        return horizon
 
     def _finite_rho_bounds(self, what: str) -> tuple[float, float]:
         lo, hi = self.rho_bounds
@@ -232,27 +221,48 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             )
         return (lo, hi)
 
-    def _step_reward(
-        self, beta: float, rho_bounds: Bounds | None, ranges: dict[str, Bounds]
-    ) -> Reward:
+    def _step_reward(self, beta: float | str, rho_bounds: Bounds | None) -> Reward:
         if self.problem == "2A":
-            self._finite_rho_bounds(f"problem='2A' with beta={beta:g} (exp(beta * rho))")
+            text = beta if isinstance(beta, str) else f"{beta:g}"
+            self._finite_rho_bounds(f"problem='2A' with beta={text} (exp(beta * rho))")
         reward = compile_reward(
             self.formula,
             self.problem,
             self.delta,
             beta,
             rho_bounds=rho_bounds,
-            signal_ranges=ranges,
+            signal_ranges=self.signal_ranges,
         )
         low, high = reward.reward_range()
         if not (math.isfinite(low) and math.isfinite(high)):
             raise StlcError(
-                f"problem={self.problem!r} with beta={beta:g} gives step rewards in "
+                f"problem={self.problem!r} with beta={reward.beta:g} gives step rewards in "
                 f"[{low}, {high}], which are not finite",
                 hint="lower beta, or tighten the signal ranges / rho_bounds",
             )
+        degeneracy.warn(degeneracy.findings32(reward.shape()), stacklevel=4)
         return reward
+
+    # ---- copies: the product state is rebuilt from the episode's samples
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_monitor"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if self.exact is not None and self._trace:
+            self._monitor = self._replay(self._trace, self._done)
+
+    def _replay(self, trace: list[Array], done: bool) -> ProductTracker:
+        assert self.exact is not None
+        tracker = ProductTracker(self.exact)
+        for x in trace:
+            tracker.push(x)
+        while done and tracker.k < self.last:
+            tracker.push(trace[-1])
+        return tracker
 
     # ---- episode
 
@@ -265,11 +275,11 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         self._trace = [s0]
         self._k, self._done = 0, False
         self._monitor = None
+        self._potential = 0.0
         if self.exact is not None:
-            self._monitor = ProductTracker(self.exact)
-            self._monitor.push(s0)
-            self._potential = self._potential_of(done=False)
-        return self._observation(obs), info
+            self._monitor = self._replay(self._trace, False)
+        self._potential = self._potential_of(done=False)
+        return self._observation(obs), self._info(info)
 
     def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         if self._window is None:
@@ -280,7 +290,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         self._k += 1
         x = self._source.read(obs, info, self._k)
         self._trace.append(x)
-        self._window = np.concatenate([self._window[1:], x[None, :]], axis=0)
+        self._window = _shifted(self._window, x)
         terminated, truncated = bool(terminated), bool(truncated)
         if self._k >= self.horizon and not terminated:  # the task is over
             terminated, truncated = self.end == "terminated", self.end == "truncated"
@@ -291,32 +301,69 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
                 self._monitor.push(x)
         verdicts = self.verdicts() if done else None
         reward = self._reward(done, verdicts)
+        info = self._info(info)
         if verdicts is not None:
             info = {**info, "stl": verdicts}
             self._done = True
         return self._observation(obs), reward, terminated, truncated, info
 
+    def _info(self, info: dict[str, Any]) -> dict[str, Any]:
+        return info if self.beta is None else {**info, "beta": self.beta}
+
     def _reward(self, done: bool, verdicts: dict[str, Any] | None) -> float:
+        """The reward of this step: the objective's, plus the shaping, scaled, plus the
+        episode's offset on its first step."""
+        potential = self._potential_of(done)
+        shaped = self.shaping_gamma * potential - self._potential
+        self._potential = potential
+        assert self._window is not None
         if self.objective == "exact":
-            potential = self._potential_of(done)
-            r = self.shaping_gamma * potential - self._potential
-            self._potential = potential
+            r = shaped
             if done:
                 assert self._monitor is not None
                 r += self._monitor.value()
-            return float(r)
-        assert self._window is not None
+        elif self.problem == "rho":
+            r = float(verdicts["robustness"]) if verdicts is not None else 0.0
+        else:
+            r = self._window_reward(self._window) + (self.shaping == "rho") * shaped
+            if done and self._k < self.horizon:  # an early end: pay the held completion
+                r += self._completion(self._window, self.horizon - self._k)
+        return float(self.reward_scale * r + (self.episode_offset if self._k == 1 else 0.0))
+
+    def _window_reward(self, window: Array) -> float:
         if self.reward_fn is not None:
-            return self.reward_fn.reward(self._window)
-        if self.problem == "rho-dense":
-            return float(self._rho.rho_by_delay(self._window[None])[0, 0])
-        return float(verdicts["robustness"]) if verdicts is not None else 0.0
+            return self.reward_fn.reward(window)
+        return float(self._rho.rho_by_delay(window[None])[0, 0])  # rho-dense
+
+    def _completion(self, window: Array, steps: int) -> float:
+        """The rewards of the `steps` windows that follow `window` when its newest sample is
+        held; after tau of them the window is constant, and so is its reward."""
+        total, x = 0.0, window[-1]
+        for _ in range(min(steps, self.tau)):
+            window = _shifted(window, x)
+            total += self._window_reward(window)
+        if steps > self.tau:
+            total += (steps - self.tau) * self._window_reward(window)
+        return total
 
     def _potential_of(self, done: bool) -> float:
-        """P(s): the mean over d of M_d clipped to phi's range; 0 once the episode is over."""
-        if done or self._monitor is None or self._monitor.m is None:
+        """P(s), 0 once the episode is over: for the exact objective the mean over d of M_d
+        clipped to phi's range; for shaping='rho' min_d rho of the window clipped to rho's
+        bounds; else 0."""
+        if done:
             return 0.0
-        return float(np.mean(np.clip(self._monitor.m, *self._value_bounds)))
+        if self.objective == "exact":
+            if self._monitor is None or self._monitor.m is None:
+                return 0.0
+            return float(np.mean(np.clip(self._monitor.m, *self._value_bounds)))
+        if self.shaping == "rho":
+            return self.potential(self._window)
+        return 0.0
+
+    def potential(self, window: Any) -> float:
+        """The potential of shaping='rho': min_d rho(phi) of a tau-window, clipped to the bounds
+        of rho (`rho_bounds`)."""
+        return float(np.clip(self._rho.rho_delayed(window), *self.rho_bounds))
 
     def _observation(self, obs: Any) -> Obs:
         assert self._window is not None
@@ -343,3 +390,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             "theta": temporal_robustness(f, trace),
             "delayed_robustness": delayed_robustness(f, trace, self.delta),
         }
+
+
+def _shifted(window: Array, x: Array) -> Array:
+    """The window after the sample x: the oldest sample out, x in as the newest."""
+    return np.concatenate([window[1:], x[None, :]], axis=0)
