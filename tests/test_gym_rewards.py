@@ -1,0 +1,275 @@
+"""Rewards deep RL can learn: beta='auto', float32 warnings, scaling and shaping that keep the
+optimal policies (an exact dynamic program over the tau-window MDP of a tiny grid)."""
+
+import functools
+import math
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from stlc.compiler import degeneracy
+from stlc.compiler.degeneracy import LOG_TINY32, TINY32, StlcWarning
+from stlc.compiler.exact import ProductTracker, compile_exact
+from stlc.compiler.reward import compile_reward
+from stlc.errors import ConfigError, StlcError
+from stlc.gym import CASE_STUDIES, TemporalRobustReward
+from stlc.gym.world_env import WorldEnv
+from stlc.worlds.grid import grid_world
+from stlc.worlds.slip import uniform_slip
+
+REACH = CASE_STUDIES["stlc/PointReach-v0"]
+PATROL = CASE_STUDIES["stlc/GridPatrol-v0"]
+
+
+def wrap(env_id: str, **kwargs: Any) -> TemporalRobustReward:
+    case = CASE_STUDIES[env_id]
+    kwargs.setdefault("delta", case.delta)
+    kwargs.setdefault("rho_bounds", case.rho_bounds)
+    return TemporalRobustReward(gym.make(env_id), case.spec, **kwargs)
+
+
+def episode(env: gym.Env, seed: int, actions: list[Any] | None = None) -> tuple[list, list]:
+    """One episode from `seed` (random actions seeded by it, or `actions`): rewards, infos."""
+    _, info = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    rewards, infos, done, k = [], [info], False, 0
+    while not done:
+        a = actions[k] if actions is not None else env.action_space.sample()
+        _, r, terminated, truncated, info = env.step(a)
+        rewards.append(float(r))
+        infos.append(info)
+        done, k = terminated or truncated, k + 1
+    return rewards, infos
+
+
+# ---------------------------------------------------------------- beta = "auto"
+
+
+def down3(x: float) -> float:
+    """x rounded down to 3 significant digits."""
+    step = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return float(f"{math.floor(x / step) * step:.3g}")
+
+
+def next_beta(beta: float) -> float:
+    """The next 3-significant-digit value above beta."""
+    step = 10.0 ** (math.floor(math.log10(beta)) - 2)
+    return (round(beta / step) + 1) * step
+
+
+@pytest.mark.parametrize("spec", ["F[0,3) x > 1", "G[0,3) x > 1"])
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+@pytest.mark.parametrize("bounds", [(-3.0, 1.5), (-0.001, 0.002), (-400.0, 600.0)])
+def test_auto_beta_is_the_largest_beta_whose_float32_rewards_are_normal(spec, problem, bounds):
+    text = f"signal x in [0, 1]\nspec s := {spec}"
+    r = compile_reward(text, problem, 1, "auto", rho_bounds=bounds)
+    width = 1.0 if problem == "1A" else bounds[1] - bounds[0]
+    assert r.beta == down3(-LOG_TINY32 / width)
+    lo, hi = (0.0, 1.0) if problem == "1A" else bounds
+    xs = np.array([0.0, 1.0]) if problem == "1A" else np.linspace(lo, hi, 4097)
+    r32 = r.reward_of(xs).astype(np.float32)
+    assert np.all(np.isfinite(r32)) and np.all(np.abs(r32) >= TINY32)
+    assert np.all(np.diff(r32) > 0)  # distinct, in the order of the argument
+    assert degeneracy.findings32(r.shape()) == []
+    larger = compile_reward(text, problem, 1, next_beta(r.beta), rho_bounds=bounds)
+    assert np.min(np.abs(larger.reward_of(np.array([lo, hi])))) < TINY32
+    assert degeneracy.findings32(larger.shape()) != []
+
+
+def test_auto_beta_under_normalize_none_keeps_both_ends_in_float32():
+    r = compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto", "s", "none", (-2.0, 4.0))
+    # exp(beta * x) for x in [-2, 4]: beta * 4 <= ln(float32 max) = 88.72 is the binding end
+    assert r.beta == 22.1
+    ends = r.reward_of(np.array([-2.0, 4.0])).astype(np.float32)
+    assert np.all(np.isfinite(ends)) and ends[0] >= TINY32
+
+
+def test_auto_beta_needs_finite_bounds_and_other_betas_are_refused():
+    with pytest.raises(StlcError, match=r"needs finite bounds|unbounded"):
+        compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto")
+    for bad in ("fast", 0, -1.0, math.inf, True):
+        with pytest.raises(StlcError, match="beta must be a finite number > 0 or 'auto'"):
+            compile_reward("spec s := F[0,3) x > 1", "1A", 1, bad)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="beta must be"):
+        wrap("stlc/PointReach-v0", beta="fast")
+
+
+def test_the_wrapper_defaults_to_auto_beta_and_reports_it_in_info():
+    env = wrap("stlc/PointReach-v0", problem="2A")
+    assert env.beta == 19.4 == env.reward_fn.beta  # 87.34 / (1.5 - -3)
+    _rewards, infos = episode(env, 0)
+    assert all(info["beta"] == 19.4 for info in infos)
+    assert "beta" not in wrap("stlc/PointReach-v0", problem="rho").reset(seed=0)[1]
+
+
+def test_float32_degeneracy_is_warned_where_the_wrapper_consumes_the_rewards():
+    with pytest.warns(StlcWarning, match="degenerate in float32.*below float32's smallest"):
+        env = wrap("stlc/PointReach-v0", problem="2A", beta=50.0)
+    assert env.beta == 50.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StlcWarning)
+        wrap("stlc/PointReach-v0", problem="2A")
+        compile_reward(REACH.spec, "2A", 2, 50.0, rho_bounds=REACH.rho_bounds)  # float64: fine
+
+
+def test_float32_findings_name_overflow_and_collapse():
+    shape = degeneracy.RewardShape("s", "2A", "F", 100.0, 0.0, 1.0, 0.0, "none")
+    (found,) = degeneracy.findings32(shape)
+    assert "which is inf in float32" in found.message
+    tight = degeneracy.RewardShape("s", "2A", "F", 1e-9, 0.0, 1.0, 1.0, "shift")
+    (found,) = degeneracy.findings32(tight)
+    assert "the same float32 reward" in found.message
+    assert degeneracy.findings32(degeneracy.RewardShape("s", "1A", "F", 5, 0, 1, 1, "shift")) == []
+
+
+# ---------------------------------------------------------------- scaling
+
+
+def test_a_scale_multiplies_every_reward_and_the_offset_is_paid_once_on_the_first_step():
+    plain = wrap("stlc/PointPatrol-v0", problem="1A")
+    scaled = wrap("stlc/PointPatrol-v0", problem="1A", reward_scale=2.5, episode_offset=13.0)
+    for seed in range(3):
+        r, _ = episode(plain, seed)
+        s, _ = episode(scaled, seed)
+        expected = [2.5 * x for x in r]
+        expected[0] += 13.0
+        assert s == pytest.approx(expected, rel=1e-12, abs=0)
+    for bad in ({"reward_scale": 0.0}, {"reward_scale": -1}, {"episode_offset": math.nan}):
+        with pytest.raises(ConfigError, match=r"reward_scale must be|episode_offset must be"):
+            wrap("stlc/PointPatrol-v0", **bad)
+
+
+# ---------------------------------------------------------------- shaping telescopes
+
+
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+@pytest.mark.parametrize("env_id", ["stlc/PointReach-v0", "stlc/GridPatrol-v0"])
+def test_rho_shaping_is_gamma_p_next_minus_p_and_telescopes_to_minus_p0(problem, env_id):
+    gamma = 0.9
+    plain = wrap(env_id, problem=problem)
+    shaped = wrap(env_id, problem=problem, shaping="rho", shaping_gamma=gamma)
+    p0 = None
+    for seed in range(4):
+        r, _ = episode(plain, seed)
+        s, _ = episode(shaped, seed)
+        window0 = np.repeat(shaped._trace[0][None], shaped.tau, axis=0)
+        p0 = shaped.potential(window0)
+        assert p0 != 0
+        windows = [
+            np.concatenate([np.repeat(shaped._trace[:1], shaped.tau - 1, axis=0), shaped._trace])[
+                k : k + shaped.tau
+            ]
+            for k in range(len(shaped._trace))
+        ]
+        p = [shaped.potential(w) for w in windows[:-1]] + [0.0]  # 0 after the last step
+        shaping = np.array(s) - np.array(r)
+        assert shaping == pytest.approx([gamma * p[k + 1] - p[k] for k in range(len(r))], abs=1e-9)
+        discounted = sum(gamma**k * f for k, f in enumerate(shaping))
+        assert discounted == pytest.approx(-p0, abs=1e-9)
+
+
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+@pytest.mark.parametrize("env_id", ["stlc/PointReach-v0", "stlc/GridPatrol-v0"])
+def test_the_exact_objectives_shaping_telescopes_under_discounting(problem, env_id):
+    gamma = 0.8
+    env = wrap(env_id, problem=problem, observe="product", shaping_gamma=gamma)
+    case = CASE_STUDIES[env_id]
+    tracker = ProductTracker(compile_exact(case.spec, "1" if problem == "1A" else "2", case.delta))
+    for seed in range(4):
+        r, infos = episode(env, seed)
+        stl = infos[-1]["stl"]
+        value = stl["delayed_robustness"] if problem == "2A" else float(stl["theta"] >= case.delta)
+        if seed == 0:
+            tracker.push(env._trace[0])
+            bounds = case.rho_bounds if problem == "2A" else (-1.0, 1.0)
+            p0 = float(np.mean(np.clip(tracker.m, *bounds)))
+        discounted = sum(gamma**k * x for k, x in enumerate(r)) - gamma ** (len(r) - 1) * value
+        assert discounted == pytest.approx(-p0, abs=1e-9)
+
+
+def test_rho_shaping_is_refused_where_it_does_not_apply():
+    with pytest.raises(ConfigError, match="shaping='rho' shapes the step rewards"):
+        wrap("stlc/PointReach-v0", problem="rho", shaping="rho")
+    with pytest.raises(ConfigError, match="shaping must be one of none, rho"):
+        wrap("stlc/PointReach-v0", shaping="potential")
+
+
+# ---------------------------------------------------------------- policy invariance (exact DP)
+
+TINY = "signal x in [0, 3], y in [0, 3]\nspec s := F[0,4) G[0,2) (x > 2 & y > 1)"
+
+
+@functools.cache
+def tiny_world():
+    return grid_world(3, (0, 0), uniform_slip(0.2))
+
+
+def q_tables(env: TemporalRobustReward, gamma: float, shaped: bool) -> dict:
+    """Backward induction over (t, window of tau nodes): Q[t][window] = Q-values per action,
+    with the wrapper's step reward and (if `shaped`) its potential."""
+    world = tiny_world()
+    labels = world.labels[:, [world.signals.index(s) for s in env.signals]]
+    tau, steps = env.tau, env.horizon
+
+    def potential(w: tuple[int, ...], t: int) -> float:
+        return 0.0 if (not shaped or t == steps) else env.potential(labels[list(w)])
+
+    q: dict[int, dict[tuple[int, ...], np.ndarray]] = {}
+    value: dict[tuple[int, ...], float] = {}
+    layers = [{(world.start,) * tau}]
+    for _ in range(steps):
+        layers.append(
+            {
+                (*w[1:], int(n))
+                for w in layers[-1]
+                for n in world.successors[w[-1]].ravel()
+                if n >= 0
+            }
+        )
+    for t in range(steps - 1, -1, -1):
+        q[t], new_value = {}, {}
+        for w in layers[t]:
+            qa = np.zeros(world.n_actions)
+            for a in range(world.n_actions):
+                for n, p in zip(
+                    world.successors[w[-1], a], world.probabilities[w[-1], a], strict=True
+                ):
+                    if n < 0 or p == 0:
+                        continue
+                    w2 = (*w[1:], int(n))
+                    r = env.reward_fn.reward(labels[list(w2)])
+                    f = gamma * potential(w2, t + 1) - potential(w, t)
+                    qa[a] += p * (r + f + gamma * value.get(w2, 0.0))
+            q[t][w] = qa
+            new_value[w] = float(qa.max())
+        value = new_value
+    return q
+
+
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+@pytest.mark.parametrize("gamma", [1.0, 0.9])
+def test_rho_shaping_keeps_the_optimal_policy_of_the_tau_window_mdp(problem, gamma):
+    env = TemporalRobustReward(
+        WorldEnv(tiny_world(), 4),
+        TINY,
+        problem=problem,
+        delta=1,
+        shaping="rho",
+        shaping_gamma=gamma,
+        rho_bounds=(-3.0, 1.0),
+    )
+    plain, shaped = q_tables(env, gamma, False), q_tables(env, gamma, True)
+    world = tiny_world()
+    labels = world.labels[:, [world.signals.index(s) for s in env.signals]]
+    distinct = 0
+    for t in plain:
+        for w, qa in plain[t].items():
+            best = set(np.flatnonzero(qa >= qa.max() - 1e-9))
+            qs = shaped[t][w]
+            assert best == set(np.flatnonzero(qs >= qs.max() - 1e-9))
+            assert qs == pytest.approx(qa - env.potential(labels[list(w)]), abs=1e-9)
+            distinct += len(best) < world.n_actions
+    assert distinct > 0  # the optimal policy is not trivially "anything"
