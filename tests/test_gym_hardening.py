@@ -122,13 +122,13 @@ def test_a_copied_product_wrapper_pays_the_originals_rewards_and_tracks_m():
 
 def test_a_huge_delta_is_refused_by_the_memory_budget_before_anything_is_allocated(monkeypatch):
     with pytest.raises(
-        StlcError, match="TemporalRobustReward with delta = 1000000000 .* would need"
+        StlcError, match=r"TemporalRobustReward with delta = 1000000000 .* would need"
     ):
         wrap("stlc/PointReach-v0", delta=10**9)
     with pytest.raises(StlcError, match="would need"):
         wrap("stlc/PointReach-v0", delta=10**9, observe="product")
     monkeypatch.setenv("STLC_MAX_MEMORY", "64K")
-    with pytest.raises(StlcError, match="delta = 5000 .*more than the limit of 64.0 KiB"):
+    with pytest.raises(StlcError, match=r"delta = 5000 .*more than the limit of 64.0 KiB"):
         wrap("stlc/PointReach-v0", delta=5000)
     wrap("stlc/PointReach-v0", delta=2)
 
@@ -142,7 +142,7 @@ def test_labels_beyond_float32_are_refused_with_the_signal_and_step(value):
     env.reset(seed=0)
     env.step(np.zeros(2, dtype=np.float32))
     with pytest.raises(
-        TraceError, match="step 2: signal 'x' has the value .*outside float32's range"
+        TraceError, match=r"step 2: signal 'x' has the value .*outside float32's range"
     ):
         env.step(np.zeros(2, dtype=np.float32))
 

@@ -2,7 +2,9 @@
 
 `import stlc.gym` registers `stlc/GridReach-v0`, `stlc/GridPatrol-v0` (the paper's grids with
 the authors' slip) and `stlc/PointReach-v0`, `stlc/PointPatrol-v0` (a continuous point robot in
-the same squares); every one publishes its signals in `info["labels"]`.
+the same squares), and two tasks where delays matter, `stlc/GridCharge-v0`,
+`stlc/GridTightPatrol-v0` and their point versions (`stlc.gym.envs`); every one publishes its
+signals in `info["labels"]`. `ActionDelay(env, d)` makes every action arrive d steps late.
 `TemporalRobustReward(env, spec, ...)` turns any env into one that pays Problem 1A/2A (or plain
 robustness) rewards and observes the tau-window or the exact product state:
 
@@ -14,9 +16,10 @@ robustness) rewards and observes the tau-window or the exact product state:
     )
 """
 
+from stlc.gym.delay import ActionDelay
 from stlc.gym.envs import CASE_STUDIES, ENV_IDS, CaseStudy, grid_env, point_env, register_envs
 from stlc.gym.point import PointEnv
-from stlc.gym.wrapper import OBJECTIVES, PROBLEMS, TemporalRobustReward
+from stlc.gym.wrapper import OBJECTIVES, PROBLEMS, SHAPINGS, TemporalRobustReward
 
 register_envs()
 
@@ -25,6 +28,8 @@ __all__ = [
     "ENV_IDS",
     "OBJECTIVES",
     "PROBLEMS",
+    "SHAPINGS",
+    "ActionDelay",
     "CaseStudy",
     "PointEnv",
     "TemporalRobustReward",

@@ -5,7 +5,14 @@
     stlc/PointReach-v0   PointEnv in [0, 6]^2 from (1.5, 1.5), the same spec and delta
     stlc/PointPatrol-v0  PointEnv in [0, 4]^2 from (2.5, 2.5), the same spec and delta
 
-Each episode has T = hrz(Phi) - 1 actions (12 for reach, 13 for patrol), the length of the
+and two tasks where delays matter (the best satisfying policy is not delay-robust):
+
+    stlc/GridCharge-v0       grid_world(5, (0, 0)), specs/charge.stl, delta = 2
+    stlc/GridTightPatrol-v0  grid_world(4, (3, 1)), specs/tight-patrol.stl, delta = 1
+    stlc/PointCharge-v0, stlc/PointTightPatrol-v0   their point-robot versions
+
+Each episode has T = hrz(Phi) - 1 actions (12 for reach, 13 for patrol, 7 for charge, 12 for
+the tight patrol), the length of the
 trace the formula reads. The grids are `stlc.gym.world_env.WorldEnv` (observation: the node
 index, a `Discrete`); every env puts its signals x and y in `info["labels"]`.
 `CASE_STUDIES[env_id]` gives the spec path, delta and the exact range of rho(phi) over the
@@ -63,6 +70,11 @@ TASKS = {
     # rho(F[0,3) A & F[0,3) B) is at most 0.5 (both centres visited) and at least -3 (y = 0).
     "reach": CaseStudy("reach", 6, (1, 1), "reach.stl", 2, 12, (-3.0, 1.5)),
     "patrol": CaseStudy("patrol", 4, (2, 2), "patrol.stl", 1, 13, (-3.0, 0.5)),
+    # Tasks where delays matter (docs/deep-rl.md): the best satisfying policy is not robust.
+    # rho(G[0,2) Charger) is at most 0.5 (the charger's centre) and at least -4 (at (0, 0));
+    # the tight patrol's phi has the patrol's range.
+    "charge": CaseStudy("charge", 5, (0, 0), "charge.stl", 2, 7, (-4.0, 0.5)),
+    "tight-patrol": CaseStudy("tight-patrol", 4, (3, 1), "tight-patrol.stl", 1, 12, (-3.0, 0.5)),
 }
 
 ENV_IDS = {
@@ -70,6 +82,10 @@ ENV_IDS = {
     "stlc/GridPatrol-v0": ("grid", "patrol"),
     "stlc/PointReach-v0": ("point", "reach"),
     "stlc/PointPatrol-v0": ("point", "patrol"),
+    "stlc/GridCharge-v0": ("grid", "charge"),
+    "stlc/GridTightPatrol-v0": ("grid", "tight-patrol"),
+    "stlc/PointCharge-v0": ("point", "charge"),
+    "stlc/PointTightPatrol-v0": ("point", "tight-patrol"),
 }
 
 CASE_STUDIES = {env_id: TASKS[task] for env_id, (_, task) in ENV_IDS.items()}
@@ -82,7 +98,7 @@ def _task(task: str) -> CaseStudy:
 
 
 def grid_env(task: str, slip: SlipModel | None = None, horizon: int | None = None) -> WorldEnv:
-    """The paper's grid of `task` ("reach" or "patrol") with the authors' slip by default."""
+    """The grid of `task` (a key of TASKS) with the authors' slip by default."""
     case = _task(task)
     if slip is not None and not isinstance(slip, SlipModel):
         raise ArgumentError(
@@ -106,7 +122,7 @@ def point_env(
 
 
 def register_envs() -> None:
-    """Register the four env ids with Gymnasium (idempotent)."""
+    """Register the env ids of ENV_IDS with Gymnasium (idempotent)."""
     for env_id, (kind, task) in ENV_IDS.items():
         if env_id in gym.registry:
             continue

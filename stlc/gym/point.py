@@ -58,6 +58,7 @@ class PointEnv(gym.Env[Obs, Obs]):
         self.start = np.array([x0, y0])
         self.observation_space = spaces.Box(0.0, self.size, shape=(2,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.noop = np.zeros(2, dtype=np.float32)  # zero velocity (what ActionDelay waits with)
         self._pos = self.start.copy()
         self._t = 0
 

@@ -35,6 +35,11 @@ class WorldEnv(gym.Env[np.int64, np.int64]):
         self._node = world.start
         self._t = 0
 
+    @property
+    def noop(self) -> int | None:
+        """The action "stay", if the world has it (what `ActionDelay` executes while waiting)."""
+        return self.world.actions.index("stay") if "stay" in self.world.actions else None
+
     def _info(self) -> dict[str, Any]:
         labels = dict(zip(self.world.signals, self.world.labels[self._node].tolist(), strict=True))
         return {"labels": labels, "node": self.world.nodes[self._node], "t": self._t}
