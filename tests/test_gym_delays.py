@@ -1,15 +1,17 @@
 """Tasks where delays matter (their exact DP gap), and ActionDelay, which makes delays real."""
 
 import copy
+import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
+from gymnasium.utils.env_checker import check_env
 
 from stlc.compiler.reward import compile_reward
 from stlc.errors import ConfigError
-from stlc.gym import CASE_STUDIES, ActionDelay, TemporalRobustReward, grid_env
+from stlc.gym import CASE_STUDIES, CLASSIC_CONTROL, ActionDelay, TemporalRobustReward, grid_env
 from stlc.learn.optimum import optimum
 from stlc.semantics.api import satisfied, temporal_robustness
 from stlc.worlds.grid import grid_world
@@ -122,3 +124,26 @@ def test_action_delay_refuses_bad_delays_and_unknown_noops():
     with pytest.raises(ConfigError, match="pass noop=ACTION"):
         ActionDelay(NoStay(), 1)
     assert ActionDelay(NoStay(), 1, noop=0).noop == 0
+
+
+# ---------------------------------------------------------------- classic control
+
+
+@pytest.mark.parametrize("env_id", list(CLASSIC_CONTROL))
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+def test_classic_control_tasks_pay_exactly_the_specs_compiled_reward(env_id, problem):
+    task = CLASSIC_CONTROL[env_id]
+    env = TemporalRobustReward(
+        gym.make(env_id), task.spec, labels=task.label_index, problem=problem, delta=task.delta
+    )
+    assert env.reward_fn == compile_reward(task.spec, problem, task.delta, "auto")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(env, skip_render_check=True)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    done, steps = False, 0
+    while not done:
+        *_, terminated, truncated, info = env.step(env.action_space.sample())
+        done, steps = terminated or truncated, steps + 1
+    assert "stl" in info and steps <= env.horizon

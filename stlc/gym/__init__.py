@@ -17,7 +17,16 @@ robustness) rewards and observes the tau-window or the exact product state:
 """
 
 from stlc.gym.delay import ActionDelay
-from stlc.gym.envs import CASE_STUDIES, ENV_IDS, CaseStudy, grid_env, point_env, register_envs
+from stlc.gym.envs import (
+    CASE_STUDIES,
+    CLASSIC_CONTROL,
+    ENV_IDS,
+    CaseStudy,
+    ClassicTask,
+    grid_env,
+    point_env,
+    register_envs,
+)
 from stlc.gym.point import PointEnv
 from stlc.gym.wrapper import OBJECTIVES, PROBLEMS, SHAPINGS, TemporalRobustReward
 
@@ -25,12 +34,14 @@ register_envs()
 
 __all__ = [
     "CASE_STUDIES",
+    "CLASSIC_CONTROL",
     "ENV_IDS",
     "OBJECTIVES",
     "PROBLEMS",
     "SHAPINGS",
     "ActionDelay",
     "CaseStudy",
+    "ClassicTask",
     "PointEnv",
     "TemporalRobustReward",
     "grid_env",

@@ -15,10 +15,12 @@ Each episode has T = hrz(Phi) - 1 actions (12 for reach, 13 for patrol, 7 for ch
 the tight patrol), the length of the
 trace the formula reads. The grids are `stlc.gym.world_env.WorldEnv` (observation: the node
 index, a `Discrete`); every env puts its signals x and y in `info["labels"]`.
-`CASE_STUDIES[env_id]` gives the spec path, delta and the exact range of rho(phi) over the
-square that go with an env id; pass the range as `rho_bounds=` to `TemporalRobustReward`: the
-spec's declared signal ranges give looser bounds (interval arithmetic), and a loose upper bound
-scales every F reward of Problem 2A down by exp(-beta * slack).
+`CLASSIC_CONTROL` gives the STL tasks of CartPole-v1 and MountainCarContinuous-v0 (spec file,
+label indices, delta). `CASE_STUDIES[env_id]` gives the spec path, delta and the exact range
+of rho(phi) over the square that go with an env id; pass the range as `rho_bounds=` to
+`TemporalRobustReward`: the spec's declared signal ranges give looser bounds (interval
+arithmetic), and a loose upper bound scales every F reward of Problem 2A down by
+exp(-beta * slack).
 """
 
 from __future__ import annotations
@@ -89,6 +91,31 @@ ENV_IDS = {
 }
 
 CASE_STUDIES = {env_id: TASKS[task] for env_id, (_, task) in ENV_IDS.items()}
+
+
+@dataclass(frozen=True)
+class ClassicTask:
+    """An STL task for one of Gymnasium's classic-control envs: the spec, which observation
+    entry each signal is (the wrapper's `labels=`) and delta."""
+
+    spec_file: str
+    labels: tuple[tuple[str, int], ...]
+    delta: int
+
+    @property
+    def spec(self) -> Path:
+        return specs_dir() / self.spec_file
+
+    @property
+    def label_index(self) -> dict[str, int]:
+        return dict(self.labels)
+
+
+#: TemporalRobustReward(gym.make(env_id), task.spec, labels=task.label_index, delta=task.delta)
+CLASSIC_CONTROL = {
+    "CartPole-v1": ClassicTask("cartpole.stl", (("x", 0), ("theta", 2)), 2),
+    "MountainCarContinuous-v0": ClassicTask("mountaincar.stl", (("position", 0),), 2),
+}
 
 
 def _task(task: str) -> CaseStudy:
