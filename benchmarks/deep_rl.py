@@ -1,20 +1,29 @@
-"""Deep RL with STL rewards on the point robot: do temporally-robust rewards buy robustness?
+"""Deep RL with STL rewards: do temporally-robust rewards buy policies that survive delays?
 
-    python benchmarks/deep_rl.py [--envs reach,patrol] [--rewards rho,rho-dense,1A,2A,2A@5,product]
-                                 [--seeds 3] [--steps N] [--episodes 1000] [--algo ppo|sac]
+    python benchmarks/deep_rl.py [--quick] [--envs reach,patrol,charge,tight-patrol,cartpole,
+                                 mountaincar] [--rewards rho,rho-dense,1A,2A,product]
+                                 [--seeds 5] [--steps N] [--episodes 200] [--json]
 
-Trains Stable-Baselines3 (PPO by default) on `stlc/PointReach-v0` and `stlc/PointPatrol-v0`
-wrapped in `stlc.gym.TemporalRobustReward`, once per reward and seed, and evaluates each
-deterministic policy over `--episodes` fresh episodes. One row per (env, reward), mean ± std
-over seeds, of Pr(sat), Pr(theta- >= delta), mean rho, mean theta- (Definition 2, capped at
-T + hrz(phi) as in `stlc reproduce`), mean rho_delta, and the wall time per seed (train, eval).
+Trains Stable-Baselines3 PPO on each env wrapped in `stlc.gym.TemporalRobustReward`, once per
+reward and seed, and evaluates each deterministic policy on `--episodes` fresh episodes, first
+as trained and then with every action held back by d = 1..delta steps (`stlc.gym.ActionDelay`).
+One row per (env, reward), over seeds: the IQM (interquartile mean) with a 95 % bootstrap
+interval (scipy, percentile method, seeded) and the median of
 
-Rewards: `rho` (rho of the trajectory at the end, STLGym's sparse mode), `rho-dense` (rho of
-phi's newest window every step), `1A`, `2A` (the paper's, on the tau-window, beta = 50 unless
-written `2A@5`), `product` (the exact product state with Problem 2's rho_delta as terminal
-reward plus potential-based shaping), `product1` (the same with Problem 1). 2A rows use the
-case study's exact range of rho (`CASE_STUDIES[...].rho_bounds`) for the normalisation.
-Needs the rl extra: pip install '.[rl]'. Runs on one CPU thread.
+    Pr(sat)       the trace satisfies Phi                  (no delay)
+    Pr(θ≥δ)       theta-(Phi) >= delta: robust to delays    (no delay)
+    sat|d=k       Pr(sat) when every action arrives k steps late
+    ρ_δ           mean delayed robustness rho_delta         (no delay)
+
+Envs: the point robot's reach and patrol (the paper's tasks), charge and tight-patrol (tasks
+where delays matter: their grid versions' exact optimum has max Pr[sat] - max Pr[theta- >=
+delta] >= 0.15, docs/deep-rl.md), and CartPole-v1 / MountainCarContinuous-v0 with the specs
+in specs/. Rewards: `rho` (STLGym's sparse robustness), `rho-dense` (rho of phi's newest
+window every step), `1A`, `2A` (the paper's, beta="auto"; `2A@50` picks beta), `1A+shape`,
+`2A+shape` (with shaping="rho"), `product` (the exact product state, Problem 2) and
+`product1` (Problem 1). The case studies pass their exact rho range as `rho_bounds`.
+`--quick` is a small setting (2 envs, 3 rewards, 2 seeds, 10k steps) that finishes in under
+10 minutes on a loaded 2-core machine. Needs the rl extra: pip install '.[rl]'.
 """
 
 from __future__ import annotations
@@ -29,12 +38,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from scipy import stats
 
-from stlc.gym import CASE_STUDIES, TemporalRobustReward
+from stlc.gym import CASE_STUDIES, CLASSIC_CONTROL, ActionDelay, TemporalRobustReward
 
 try:
     import torch
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3 import PPO
     from stable_baselines3.common.base_class import BaseAlgorithm
     from stable_baselines3.common.vec_env import DummyVecEnv
 except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -42,17 +52,111 @@ except ImportError as exc:  # pragma: no cover - depends on the environment
         f"{exc}: this benchmark needs Stable-Baselines3: pip install '.[rl]'"
     ) from None
 
-ENV_IDS = {"reach": "stlc/PointReach-v0", "patrol": "stlc/PointPatrol-v0"}
-STEPS = {"reach": 50_000, "patrol": 200_000}
+ENV_IDS = {
+    "reach": "stlc/PointReach-v0",
+    "patrol": "stlc/PointPatrol-v0",
+    "charge": "stlc/PointCharge-v0",
+    "tight-patrol": "stlc/PointTightPatrol-v0",
+    "cartpole": "CartPole-v1",
+    "mountaincar": "MountainCarContinuous-v0",
+}
+STEPS = {"reach": 40_000, "patrol": 200_000, "charge": 40_000, "tight-patrol": 200_000}
+CLASSIC_STEPS = 100_000
 REWARDS: dict[str, dict[str, str]] = {
-    "rho": {"problem": "rho", "observe": "tau"},
-    "rho-dense": {"problem": "rho-dense", "observe": "tau"},
-    "1A": {"problem": "1A", "observe": "tau"},
-    "2A": {"problem": "2A", "observe": "tau"},
+    "rho": {"problem": "rho"},
+    "rho-dense": {"problem": "rho-dense"},
+    "1A": {"problem": "1A"},
+    "2A": {"problem": "2A"},
+    "1A+shape": {"problem": "1A", "shaping": "rho"},
+    "2A+shape": {"problem": "2A", "shaping": "rho"},
     "product": {"problem": "2A", "observe": "product"},
     "product1": {"problem": "1A", "observe": "product"},
 }
-METRICS = ("pr_sat", "pr_robust", "mean_rho", "mean_theta", "mean_rho_delta")
+QUICK = {"envs": "reach,charge", "rewards": "rho-dense,1A,2A", "seeds": 2, "steps": 10_000}
+
+
+def parse_reward(token: str) -> tuple[str, float | str]:
+    """'2A@50' -> ('2A', 50.0); '1A' -> ('1A', 'auto')."""
+    name, _, beta = token.partition("@")
+    if name not in REWARDS:
+        raise SystemExit(f"unknown reward {name!r} (known: {', '.join(REWARDS)})")
+    return name, float(beta) if beta else "auto"
+
+
+def task_args(task: str) -> tuple[Any, dict[str, Any]]:
+    """The spec and the wrapper's task arguments (labels, delta, rho_bounds) of an env."""
+    env_id = ENV_IDS[task]
+    if env_id in CLASSIC_CONTROL:
+        c = CLASSIC_CONTROL[env_id]
+        return c.spec, {"labels": c.label_index, "delta": c.delta}
+    case = CASE_STUDIES[env_id]
+    return case.spec, {"delta": case.delta, "rho_bounds": case.rho_bounds}
+
+
+def env_maker(task: str, token: str, gamma: float, delay: int = 0) -> Callable[[], gym.Env]:
+    name, beta = parse_reward(token)
+    spec, kwargs = task_args(task)
+
+    def make() -> gym.Env[Any, Any]:
+        env = gym.make(ENV_IDS[task])
+        if delay:  # CartPole has no no-op: it waits pushing left
+            env = ActionDelay(env, delay, noop=0 if task == "cartpole" else None)
+        return TemporalRobustReward(
+            env, spec, beta=beta, shaping_gamma=gamma, **kwargs, **REWARDS[name]
+        )
+
+    return make
+
+
+def train(args: argparse.Namespace, make: Callable[[], gym.Env], steps: int, seed: int) -> Any:
+    venv = DummyVecEnv([make] * args.n_envs)
+    venv.seed(seed)
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=args.n_steps,
+        batch_size=args.batch_size,
+        n_epochs=args.n_epochs,
+        learning_rate=args.lr,
+        gamma=args.gamma,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+    model.learn(steps)
+    return model
+
+
+def rollouts(model: BaseAlgorithm, make: Callable[[], gym.Env], episodes: int, seed: int) -> list:
+    """info["stl"] of `episodes` deterministic episodes, in a batch of envs."""
+    n = min(25, episodes)
+    venv = DummyVecEnv([make] * n)
+    venv.seed(seed)
+    verdicts: list[dict[str, Any]] = []
+    obs = venv.reset()
+    while len(verdicts) < episodes:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, dones, infos = venv.step(action)
+        verdicts += [info["stl"] for done, info in zip(dones, infos, strict=True) if done]
+    return verdicts[:episodes]
+
+
+def evaluate(model: Any, task: str, token: str, args: argparse.Namespace, seed: int) -> dict:
+    delta = task_args(task)[1]["delta"]
+    v = rollouts(model, env_maker(task, token, args.gamma), args.episodes, seed)
+    out = {
+        "pr_sat": float(np.mean([x["satisfied"] for x in v])),
+        "pr_robust": float(np.mean([x["theta"] >= delta for x in v])),
+        "mean_rho_delta": float(np.mean([x["delayed_robustness"] for x in v])),
+    }
+    for d in range(1, delta + 1):
+        vd = rollouts(model, env_maker(task, token, args.gamma, d), args.episodes, seed)
+        out[f"sat_d{d}"] = float(np.mean([x["satisfied"] for x in vd]))
+    return out
+
+
+def iqm(values: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.asarray(stats.trim_mean(values, 0.25, axis=axis))
 
 
 @dataclass
@@ -60,161 +164,90 @@ class Row:
     task: str
     reward: str
     steps: int
+    beta: float | None = None
     results: list[dict[str, float]] = field(default_factory=list)
 
-    def stat(self, key: str) -> tuple[float, float]:
-        values = np.array([r[key] for r in self.results])
-        return float(values.mean()), float(values.std())
-
-
-def parse_reward(token: str) -> tuple[str, float]:
-    """'2A@5' -> ('2A', 5.0); '1A' -> ('1A', 50.0)."""
-    name, _, beta = token.partition("@")
-    if name not in REWARDS:
-        raise SystemExit(f"unknown reward {name!r} (known: {', '.join(REWARDS)})")
-    return name, float(beta) if beta else 50.0
-
-
-def env_maker(
-    task: str, token: str, gamma: float, **env_kwargs: Any
-) -> Callable[[], gym.Env[Any, Any]]:
-    name, beta = parse_reward(token)
-    env_id = ENV_IDS[task]
-    case = CASE_STUDIES[env_id]
-
-    def make() -> gym.Env[Any, Any]:
-        return TemporalRobustReward(
-            gym.make(env_id, **env_kwargs),
-            case.spec,
-            delta=case.delta,
-            beta=beta,
-            rho_bounds=case.rho_bounds,
-            shaping_gamma=gamma,
-            **REWARDS[name],
-        )
-
-    return make
-
-
-def train(
-    args: argparse.Namespace, make: Callable[[], gym.Env[Any, Any]], steps: int, seed: int
-) -> BaseAlgorithm:
-    venv = DummyVecEnv([make] * args.n_envs)
-    venv.seed(seed)
-    model: BaseAlgorithm
-    if args.algo == "sac":
-        model = SAC("MlpPolicy", venv, gamma=args.gamma, seed=seed, device="cpu", verbose=0)
-    else:
-        model = PPO(
-            "MlpPolicy",
-            venv,
-            n_steps=args.n_steps,
-            batch_size=args.batch_size,
-            n_epochs=args.n_epochs,
-            learning_rate=args.lr,
-            gamma=args.gamma,
-            ent_coef=args.ent_coef,
-            seed=seed,
-            device="cpu",
-            verbose=0,
-        )
-    model.learn(steps)
-    return model
-
-
-def evaluate(
-    model: BaseAlgorithm, make: Callable[[], gym.Env[Any, Any]], episodes: int, seed: int
-) -> dict[str, float]:
-    """Roll the deterministic policy in a batch of envs until `episodes` have ended."""
-    n = min(50, episodes)
-    venv = DummyVecEnv([make] * n)
-    venv.seed(seed)
-    wrapper = venv.envs[0]
-    assert isinstance(wrapper, TemporalRobustReward)
-    f, delta = wrapper.formula, wrapper.delta
-    cap = f.hrz - 1 + f.require_fragment().hrz_inner
-    verdicts: list[dict[str, Any]] = []
-    obs = venv.reset()
-    while len(verdicts) < episodes:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, dones, infos = venv.step(action)
-        verdicts += [info["stl"] for done, info in zip(dones, infos, strict=True) if done]
-    v = verdicts[:episodes]
-    theta = np.array([x["theta"] for x in v])
-    return {
-        "pr_sat": float(np.mean([x["satisfied"] for x in v])),
-        "pr_robust": float(np.mean(theta >= delta)),
-        "mean_rho": float(np.mean([x["robustness"] for x in v])),
-        "mean_theta": float(np.mean(np.sign(theta) * np.minimum(np.abs(theta), cap))),
-        "mean_rho_delta": float(np.mean([x["delayed_robustness"] for x in v])),
-    }
+    def summary(self, key: str) -> dict[str, float]:
+        """IQM, its 95 % bootstrap interval (NaN with fewer than 3 seeds) and the median."""
+        x = np.array([r[key] for r in self.results])
+        lo = hi = float("nan")
+        if len(x) >= 3 and np.ptp(x) > 0:
+            ci = stats.bootstrap(
+                (x,),
+                iqm,
+                n_resamples=2000,
+                confidence_level=0.95,
+                method="percentile",
+                rng=np.random.default_rng(0),
+            ).confidence_interval
+            lo, hi = float(ci.low), float(ci.high)
+        elif len(x) >= 3:
+            lo = hi = float(x[0])
+        return {"iqm": float(iqm(x)), "low": lo, "high": hi, "median": float(np.median(x))}
 
 
 def run_row(args: argparse.Namespace, task: str, token: str) -> Row:
-    steps = args.steps or STEPS[task]
-    row = Row(task, token, steps)
+    steps = args.steps or STEPS.get(task, CLASSIC_STEPS)
     make = env_maker(task, token, args.gamma)
+    row = Row(task, token, steps, getattr(make(), "beta", None))
     for seed in range(args.seeds):
         start = time.perf_counter()
         model = train(args, make, steps, seed)
         mid = time.perf_counter()
-        result = evaluate(model, make, args.episodes, seed=10_000 + 1000 * seed)
-        end = time.perf_counter()
-        row.results.append({**result, "train_s": mid - start, "eval_s": end - mid})
-        print(
-            f"  {task:6s} {token:9s} seed {seed}: "
-            + ", ".join(f"{k} {row.results[-1][k]:.3f}" for k in (*METRICS, "train_s")),
-            file=sys.stderr,
-            flush=True,
-        )
+        result = evaluate(model, task, token, args, seed=10_000 + 1000 * seed)
+        row.results.append({**result, "train_s": mid - start, "eval_s": time.perf_counter() - mid})
+        shown = ", ".join(f"{k} {v:.3f}" for k, v in row.results[-1].items())
+        print(f"  {task} {token} seed {seed}: {shown}", file=sys.stderr, flush=True)
     return row
 
 
-HEAD = (
-    f"{'env':6s} {'reward':9s} {'obs':7s} {'steps':>7s} {'Pr(sat)':>12s} {'Pr(θ≥δ)':>12s} "
-    f"{'mean ρ':>13s} {'mean θ':>12s} {'mean ρ_δ':>13s} {'train s':>8s} {'eval s':>7s}"
-)
+def cell(s: dict[str, float]) -> str:
+    if np.isnan(s["low"]):
+        return f"{s['iqm']:.2f}"
+    return f"{s['iqm']:.2f} [{s['low']:.2f},{s['high']:.2f}]"
 
 
-def row_line(r: Row) -> str:
-    """One table row: mean±std over seeds; times are the mean per seed."""
-    cells = []
-    for key, width, digits in zip(METRICS, (12, 12, 13, 12, 13), (3, 3, 3, 2, 3), strict=True):
-        m, s = r.stat(key)
-        cells.append(f"{m:.{digits}f}±{s:.{digits}f}".rjust(width))
-    obs = REWARDS[parse_reward(r.reward)[0]]["observe"]
-    return (
-        f"{r.task:6s} {r.reward:9s} {obs:7s} {r.steps:7d} {' '.join(cells)} "
-        f"{r.stat('train_s')[0]:8.1f} {r.stat('eval_s')[0]:7.1f}"
-    )
-
-
-def footer(args: argparse.Namespace) -> str:
-    return (
-        f"{args.algo.upper()}, mean±std over {args.seeds} seeds of {args.episodes} deterministic "
-        "episodes each; θ = θ- of Definition 2 capped at T + hrz(φ); times are per seed."
-    )
+def table(rows: list[Row]) -> str:
+    keys = ["pr_sat", "pr_robust"]
+    delays = sorted({k for r in rows for k in r.results[0] if k.startswith("sat_d")})
+    head = ["env", "reward", "beta", "steps", "Pr(sat)", "Pr(θ≥δ)"]
+    head += [f"sat|d={k[5:]}" for k in delays] + ["ρ_δ", "train s"]
+    lines = []
+    for r in rows:
+        cells = [r.task, r.reward, "-" if r.beta is None else f"{r.beta:g}", str(r.steps)]
+        cells += [cell(r.summary(k)) for k in keys]
+        cells += [cell(r.summary(k)) if k in r.results[0] else "-" for k in delays]
+        cells += [f"{r.summary('mean_rho_delta')['iqm']:.3f}"]
+        cells += [f"{np.mean([x['train_s'] for x in r.results]):.0f}"]
+        lines.append(cells)
+    widths = [max(len(x) for x in col) for col in zip(head, *lines, strict=True)]
+    fmt = "  ".join(f"{{:{'<' if i < 2 else '>'}{w}}}" for i, w in enumerate(widths))
+    out = [fmt.format(*head), "-" * (sum(widths) + 2 * len(widths) - 2)]
+    return "\n".join(out + [fmt.format(*c) for c in lines])
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--envs", default="reach,patrol", help="comma-separated: reach, patrol")
-    p.add_argument("--rewards", default="rho,rho-dense,1A,2A,2A@5,product")
-    p.add_argument("--seeds", type=int, default=3)
+    p = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="a small setting: under 10 minutes")
     p.add_argument(
-        "--steps", type=int, default=0, help="training steps (default: reach 50k, patrol 200k)"
+        "--envs", default=",".join(ENV_IDS), help=f"comma-separated: {', '.join(ENV_IDS)}"
     )
-    p.add_argument("--episodes", type=int, default=1000, help="evaluation episodes per policy")
-    p.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    p.add_argument("--rewards", default="rho,rho-dense,1A,2A,product")
+    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--steps", type=int, default=0, help="training steps (default: per env)")
+    p.add_argument("--episodes", type=int, default=200, help="evaluation episodes per delay")
     p.add_argument("--n-envs", type=int, default=8)
     p.add_argument("--n-steps", type=int, default=256, help="PPO rollout length per env")
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("--n-epochs", type=int, default=10)
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--gamma", type=float, default=0.99)
-    p.add_argument("--ent-coef", type=float, default=0.0)
     p.add_argument("--json", action="store_true", help="also print the rows as one JSON object")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.quick:
+        args.envs, args.rewards = QUICK["envs"], QUICK["rewards"]
+        args.seeds, args.steps, args.episodes = QUICK["seeds"], QUICK["steps"], 100
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -228,14 +261,18 @@ def main(argv: list[str] | None = None) -> int:
     for token in tokens:
         parse_reward(token)
     start = time.perf_counter()
-    print(f"{HEAD}\n{'-' * len(HEAD)}", flush=True)
     rows = []
     for task in tasks:
-        for token in tokens:  # each row is printed as soon as its seeds are done
+        for token in tokens:
             rows.append(run_row(args, task, token))
-            print(row_line(rows[-1]), flush=True)
+            print(table(rows[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
     wall = time.perf_counter() - start
-    print(f"\n{footer(args)}\nwall time {wall:.0f} s")
+    print(table(rows))
+    print(
+        f"\nPPO, {args.seeds} seeds per row, {args.episodes} deterministic episodes per delay; "
+        "cells: IQM over seeds [95 % bootstrap interval, from 3 seeds]; ρ_δ: IQM of the mean."
+        f"\nwall time {wall:.0f} s"
+    )
     if args.json:
         print(json.dumps({"wall_s": wall, "rows": [r.__dict__ for r in rows]}))
     return 0
