@@ -3,10 +3,13 @@
 The point robot of `stlc/PointPatrol-v0` must visit A and B within every 3 samples
 (specs/patrol.stl). The wrapper observes the exact product state and pays Problem 2's
 rho_delta (delta = 1) with potential-based shaping; PPO from Stable-Baselines3 learns a policy,
-and the offline semantics score 200 fresh episodes.
+and the offline semantics score 200 fresh episodes, as trained and with every action arriving
+one step late (`stlc.gym.ActionDelay`). With `--observe tau` and problem 1A/2A the step
+rewards use beta="auto"; `--shaping rho` adds the potential-based shaping of rho.
 
     pip install '.[rl]'
     python examples/sb3_patrol.py [--steps 200000] [--problem 1A|2A|rho|rho-dense] [--observe tau]
+                                  [--shaping rho]
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--problem", default="2A")
     p.add_argument("--observe", default="product")
+    p.add_argument("--shaping", default="none")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     try:
@@ -42,9 +46,13 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     torch.set_num_threads(1)
     case = stlc.gym.CASE_STUDIES[ENV_ID]  # delta = 1 and the exact range of rho on the square
 
-    def make() -> TemporalRobustReward:
+    def make(delay: int = 0) -> TemporalRobustReward:
         env = gym.make(ENV_ID)
+        if delay:
+            env = stlc.gym.ActionDelay(env, delay)
         options = {"delta": case.delta, "rho_bounds": case.rho_bounds, "shaping_gamma": 0.99}
+        if args.shaping != "none":
+            options["shaping"] = args.shaping
         return TemporalRobustReward(
             env, SPEC, problem=args.problem, observe=args.observe, **options
         )
@@ -54,15 +62,20 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, seed=args.seed, device="cpu")
     model.learn(args.steps)
 
-    env, verdicts = make(), []
-    for episode in range(args.episodes):
-        obs, _ = env.reset(seed=10_000 + episode)
-        done = False
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-        verdicts.append(info["stl"])
+    def scores(env: TemporalRobustReward) -> list[dict[str, float]]:
+        verdicts = []
+        for episode in range(args.episodes):
+            obs, _ = env.reset(seed=10_000 + episode)
+            done = False
+            while not done:
+                action, _ = model.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+            verdicts.append(info["stl"])
+        return verdicts
+
+    verdicts = scores(make())
+    late = scores(make(delay=case.delta))
     theta = np.array([v["theta"] for v in verdicts])
     table = {
         "Pr(sat)": float(np.mean([v["satisfied"] for v in verdicts])),
@@ -70,6 +83,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         "mean rho": float(np.mean([v["robustness"] for v in verdicts])),
         "mean theta (capped at 16)": float(np.mean(np.clip(theta, -16, 16))),
         "mean rho_delta": float(np.mean([v["delayed_robustness"] for v in verdicts])),
+        f"Pr(sat), actions {case.delta} late": float(np.mean([v["satisfied"] for v in late])),
     }
     print(f"PPO, {args.steps} steps, problem {args.problem}, observe {args.observe}:")
     for name, value in table.items():

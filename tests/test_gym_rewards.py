@@ -273,3 +273,14 @@ def test_rho_shaping_keeps_the_optimal_policy_of_the_tau_window_mdp(problem, gam
             assert qs == pytest.approx(qa - env.potential(labels[list(w)]), abs=1e-9)
             distinct += len(best) < world.n_actions
     assert distinct > 0  # the optimal policy is not trivially "anything"
+
+
+def test_stlc_compile_takes_beta_auto(tmp_path, capsys):
+    from stlc.cli import main
+
+    out = str(tmp_path / "reach2a.py")
+    args = ["compile", "specs/reach.stl", "--problem", "2A", "--delta", "2", "-o", out]
+    assert main([*args, "--beta", "auto"]) == 0
+    assert "beta = 14.5" in capsys.readouterr().out  # 87.3 / (3 - -3): the declared ranges
+    assert main([*args, "--beta", "fast"]) == 2
+    assert "expected a finite number > 0 or auto, got 'fast'" in capsys.readouterr().err

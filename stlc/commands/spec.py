@@ -82,12 +82,26 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
+def _beta(text: str) -> float | str:
+    try:
+        return "auto" if text == "auto" else positive_float(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number > 0 or auto, got {text!r}"
+        ) from None
+
+
 def add_compile(sub: Any) -> None:
     p = sub.add_parser("compile", help="emit the reward of Problem 1A or 2A as a plug-in module")
     p.add_argument("file", help="spec file (.stl)")
     p.add_argument("--problem", required=True, choices=["1A", "2A"], help="the paper's problem")
     p.add_argument("--delta", required=True, type=nonneg_int, help="delay bound delta")
-    p.add_argument("--beta", type=positive_float, default=50.0, help="beta (default 50)")
+    p.add_argument(
+        "--beta",
+        type=_beta,
+        default=50.0,
+        help="beta (default 50), or auto: the largest beta whose rewards are normal float32",
+    )
     p.add_argument("--spec", help="the formula to compile (when the file has several)")
     p.add_argument(
         "--normalize",
