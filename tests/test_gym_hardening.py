@@ -15,7 +15,7 @@ from gymnasium.wrappers import TimeLimit
 
 from stlc.compiler.reward import compile_reward
 from stlc.errors import ConfigError, StlcError, TraceError
-from stlc.gym import CASE_STUDIES, TemporalRobustReward
+from stlc.gym import CASE_STUDIES, ActionDelay, TemporalRobustReward
 from stlc.gym.labels import IndexLabels, signal_bounds
 from stlc.gym.world_env import TauHistory, WorldEnv
 from stlc.worlds.grid import grid_world
@@ -53,6 +53,12 @@ class Line(gym.Env):
 # ---------------------------------------------------------------- copies
 
 
+def wrap_delayed() -> TemporalRobustReward:
+    case = CASE_STUDIES["stlc/GridCharge-v0"]
+    env = ActionDelay(gym.make("stlc/GridCharge-v0"), 1)
+    return TemporalRobustReward(env, case.spec, problem="2A", delta=2, observe="product")
+
+
 def stateful_objects() -> list[tuple[str, Any]]:
     world = grid_world(4, (2, 2))
     reward = compile_reward(CASE_STUDIES["stlc/GridPatrol-v0"].spec, "1A", 1)
@@ -60,6 +66,8 @@ def stateful_objects() -> list[tuple[str, Any]]:
         ("PointEnv", gym.make("stlc/PointReach-v0")),
         ("WorldEnv", WorldEnv(world, 13)),
         ("TauHistory", TauHistory(WorldEnv(world, 13), reward)),
+        ("ActionDelay", ActionDelay(gym.make("stlc/PointCharge-v0"), 2)),
+        ("ActionDelay in the wrapper", wrap_delayed()),
     ]
     for env_id in ("stlc/GridPatrol-v0", "stlc/PointReach-v0"):
         for problem, observe in itertools.product(("1A", "2A", "rho", "rho-dense"), OBSERVES):

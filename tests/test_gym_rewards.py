@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from stlc.compiler import degeneracy
-from stlc.compiler.degeneracy import LOG_TINY32, TINY32, StlcWarning
+from stlc.compiler.degeneracy import EPS32, TINY32, StlcWarning
 from stlc.compiler.exact import ProductTracker, compile_exact
 from stlc.compiler.reward import compile_reward
 from stlc.errors import ConfigError, StlcError
@@ -63,26 +63,32 @@ def next_beta(beta: float) -> float:
 @pytest.mark.parametrize("spec", ["F[0,3) x > 1", "G[0,3) x > 1"])
 @pytest.mark.parametrize("problem", ["1A", "2A"])
 @pytest.mark.parametrize("bounds", [(-3.0, 1.5), (-0.001, 0.002), (-400.0, 600.0)])
-def test_auto_beta_is_the_largest_beta_whose_float32_rewards_are_normal(spec, problem, bounds):
+def test_auto_beta_is_the_largest_beta_whose_float32_rewards_stay_distinct(spec, problem, bounds):
     text = f"signal x in [0, 1]\nspec s := {spec}"
     r = compile_reward(text, problem, 1, "auto", rho_bounds=bounds)
+    steps = 2  # T = H + h - 2 rewards per episode
     width = 1.0 if problem == "1A" else bounds[1] - bounds[0]
-    assert r.beta == down3(-LOG_TINY32 / width)
+    assert r.beta == down3(-math.log(EPS32 * steps) / width)  # 15.25 / width
     lo, hi = (0.0, 1.0) if problem == "1A" else bounds
     xs = np.array([0.0, 1.0]) if problem == "1A" else np.linspace(lo, hi, 4097)
     r32 = r.reward_of(xs).astype(np.float32)
     assert np.all(np.isfinite(r32)) and np.all(np.abs(r32) >= TINY32)
     assert np.all(np.diff(r32) > 0)  # distinct, in the order of the argument
-    assert degeneracy.findings32(r.shape()) == []
+    top = np.max(np.abs(r32))
+    sums = np.float32(steps - 1) * np.float32(np.sign(r32[0]) * top) + r32  # a return of T
+    assert len(set(sums.tolist())) > 1 and sums[0] != sums[-1]
+    assert np.min(np.abs(r32)) >= EPS32 * steps * top  # the smallest still counts in it
+    assert degeneracy.findings32(r.shape(), steps) == []
     larger = compile_reward(text, problem, 1, next_beta(r.beta), rho_bounds=bounds)
-    assert np.min(np.abs(larger.reward_of(np.array([lo, hi])))) < TINY32
-    assert degeneracy.findings32(larger.shape()) != []
+    ends = np.abs(larger.reward_of(np.array([lo, hi])))
+    assert np.min(ends) < EPS32 * steps * np.max(ends)
+    assert degeneracy.findings32(larger.shape(), steps) != []
 
 
 def test_auto_beta_under_normalize_none_keeps_both_ends_in_float32():
     r = compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto", "s", "none", (-2.0, 4.0))
-    # exp(beta * x) for x in [-2, 4]: beta * 4 <= ln(float32 max) = 88.72 is the binding end
-    assert r.beta == 22.1
+    # exp(beta * x) for x in [-2, 4]: beta * 6 <= ln(1 / (eps32 * 2)) = 15.25 binds
+    assert r.beta == 2.54
     ends = r.reward_of(np.array([-2.0, 4.0])).astype(np.float32)
     assert np.all(np.isfinite(ends)) and ends[0] >= TINY32
 
@@ -99,9 +105,9 @@ def test_auto_beta_needs_finite_bounds_and_other_betas_are_refused():
 
 def test_the_wrapper_defaults_to_auto_beta_and_reports_it_in_info():
     env = wrap("stlc/PointReach-v0", problem="2A")
-    assert env.beta == 19.4 == env.reward_fn.beta  # 87.34 / (1.5 - -3)
+    assert env.beta == 2.99 == env.reward_fn.beta  # (15.94 - ln 12) / (1.5 - -3)
     _rewards, infos = episode(env, 0)
-    assert all(info["beta"] == 19.4 for info in infos)
+    assert all(info["beta"] == 2.99 for info in infos)
     assert "beta" not in wrap("stlc/PointReach-v0", problem="rho").reset(seed=0)[1]
 
 
@@ -109,6 +115,8 @@ def test_float32_degeneracy_is_warned_where_the_wrapper_consumes_the_rewards():
     with pytest.warns(StlcWarning, match="degenerate in float32.*below float32's smallest"):
         env = wrap("stlc/PointReach-v0", problem="2A", beta=50.0)
     assert env.beta == 50.0
+    with pytest.warns(StlcWarning, match="too small to change a float32 return of 12 rewards"):
+        wrap("stlc/PointReach-v0", problem="2A", beta=19.4)  # normal float32s, lost in sums
     with warnings.catch_warnings():
         warnings.simplefilter("error", StlcWarning)
         wrap("stlc/PointReach-v0", problem="2A")
@@ -281,6 +289,6 @@ def test_stlc_compile_takes_beta_auto(tmp_path, capsys):
     out = str(tmp_path / "reach2a.py")
     args = ["compile", "specs/reach.stl", "--problem", "2A", "--delta", "2", "-o", out]
     assert main([*args, "--beta", "auto"]) == 0
-    assert "beta = 14.5" in capsys.readouterr().out  # 87.3 / (3 - -3): the declared ranges
+    assert "beta = 2.24" in capsys.readouterr().out  # 13.45 / (3 - -3): the declared ranges
     assert main([*args, "--beta", "fast"]) == 2
     assert "expected a finite number > 0 or auto, got 'fast'" in capsys.readouterr().err

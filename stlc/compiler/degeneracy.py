@@ -275,6 +275,8 @@ def collected() -> Iterator[list[StlcWarning]]:
 LOG_TINY32 = math.log(float(np.finfo(np.float32).tiny))
 LOG_MAX32 = math.log(float(np.finfo(np.float32).max))
 TINY32 = float(np.finfo(np.float32).tiny)
+#: float32's machine epsilon: 1 + EPS32 is the next float32 after 1.
+EPS32 = float(np.finfo(np.float32).eps)
 Bounds2 = tuple[float, float]
 
 
@@ -288,21 +290,33 @@ def exponent_range(problem: str, outer: str, low: float, high: float, offset: fl
     return min(ends), max(ends)
 
 
-def auto_beta(problem: str, outer: str, low: float, high: float, offset: float) -> float:
-    """The largest beta, rounded down to 3 significant digits, for which every step reward over
-    [low, high] is a normal, finite float32: beta * umax <= ln(float32 max) and
-    beta * umin >= ln(float32 smallest normal), for the exponent range of `exponent_range`.
-    Under the 'shift' normalisation that is beta = 87.3 / (high - low) (1A: high - low = 1).
-    With a single value (low = high) every beta gives one reward: beta = 1."""
+def auto_beta(
+    problem: str, outer: str, low: float, high: float, offset: float, steps: int = 1
+) -> float:
+    """The largest beta, rounded down to 3 significant digits, for which the step rewards over
+    [low, high] stay finite, normal and distinct in float32 in a return of `steps` of them:
+
+        beta * umax <= ln(float32 max / steps)            the return stays finite
+        beta * umin >= ln(float32 smallest normal)        no reward underflows
+        beta * (umax - umin) <= ln(1 / (eps32 * steps))   the smallest reward still changes a
+                                                          float32 sum of `steps` largest ones
+
+    for the exponent range [umin, umax] of `exponent_range` (eps32 = 2^-23, float32's
+    machine epsilon). Under the 'shift' normalisation that is beta = (15.94 - ln steps) /
+    (high - low) (1A: high - low = 1). With a single value (low = high) every beta gives one
+    reward: beta = 1."""
     if not (math.isfinite(low) and math.isfinite(high)):
         raise StlcError(
             f"beta='auto' needs finite bounds of {'rb' if problem == '1A' else 'min_d rho'}, "
             f"got [{low:g}, {high:g}]",
             hint=BOUNDS_HINT + ", or give a number for beta",
         )
+    steps = max(int(steps), 1)
     umin, umax = exponent_range(problem, outer, low, high, offset)
-    limits = [LOG_MAX32 / umax] if umax > 0 else []
+    limits = [(LOG_MAX32 - math.log(steps)) / umax] if umax > 0 else []
     limits += [LOG_TINY32 / umin] if umin < 0 else []
+    if umax > umin and EPS32 * steps < 1:
+        limits.append(-math.log(EPS32 * steps) / (umax - umin))
     if not limits:
         return 1.0
     beta = min(limits)
@@ -310,11 +324,13 @@ def auto_beta(problem: str, outer: str, low: float, high: float, offset: float) 
     return float(f"{math.floor(beta / step) * step:.3g}")
 
 
-def findings32(shape: RewardShape) -> list[StlcWarning]:
+def findings32(shape: RewardShape, steps: int = 1) -> list[StlcWarning]:
     """Every way `shape`'s rewards degenerate once stored as float32 (a learner's buffers):
-    rewards that overflow to inf, nonzero rewards that underflow to 0 or to a subnormal, and
-    distinct float64 rewards of the grid (see `_grid`) that become one float32. Empty for
-    unbounded shapes: `findings` already reports those."""
+    rewards that overflow to inf, nonzero rewards that underflow to 0 or to a subnormal,
+    distinct float64 rewards of the grid (see `_grid`) that become one float32, and rewards
+    too small to change a float32 return of `steps` of the largest ones (below eps32 * steps
+    times the largest magnitude). Empty for unbounded shapes: `findings` already reports
+    those."""
     if not (math.isfinite(shape.low) and math.isfinite(shape.high)):
         return []
     xs = _grid(shape)
@@ -339,6 +355,15 @@ def findings32(shape: RewardShape) -> list[StlcWarning]:
         out.append(
             f"{shape.what} = {xs[k]:.6g} and {xs[k + 1]:.6g} give distinct float64 rewards "
             f"but the same float32 reward {float(r32[k]):.6g}"
+        )
+    top = float(np.max(np.abs(r64)))
+    lost = (np.abs(r64) < EPS32 * max(steps, 1) * top) & (np.abs(r32) >= TINY32)
+    if lost.any() and not tiny.any():
+        k = int(np.argmax(lost))
+        out.append(
+            f"{shape.what} = {xs[k]:.6g} gives {r64[k]:.3g}, too small to change a float32 "
+            f"return of {steps} rewards of up to {top:.3g} (below {EPS32:.3g} x {steps} x "
+            f"{top:.3g})"
         )
     if not out:
         return []

@@ -291,8 +291,9 @@ def compile_reward(
     paper's raw rewards) or 'auto' (shift; for 2A with unbounded rho an StlcError, never a
     silent 'none'). Rewards that degenerate in float64 (infinite, or distinct rb / rho mapping
     to one float) raise a `StlcWarning` (stlc.compiler.degeneracy). `beta="auto"` picks the
-    largest beta whose rewards over the bounds are normal, finite float32 numbers
-    (`degeneracy.auto_beta`); the chosen value is the Reward's `beta`.
+    largest beta whose rewards over the bounds are normal, finite float32 numbers that still
+    change a float32 return of one episode's rewards (`degeneracy.auto_beta`); the chosen
+    value is the Reward's `beta`.
     """
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
@@ -309,7 +310,8 @@ def compile_reward(
     norm = normalization_for(lo, hi, normalize, f.name, unranged)
     offset = shift_offset(fragment.outer, norm, lo, hi)
     if beta == "auto":
-        beta = degeneracy.auto_beta(problem, fragment.outer, lo, hi, offset)
+        steps = fragment.H + fragment.hrz_inner - 2  # the rewards of one episode
+        beta = degeneracy.auto_beta(problem, fragment.outer, lo, hi, offset, steps)
     reward = Reward(
         problem=problem,
         **common,

@@ -240,7 +240,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
                 f"[{low}, {high}], which are not finite",
                 hint="lower beta, or tighten the signal ranges / rho_bounds",
             )
-        degeneracy.warn(degeneracy.findings32(reward.shape()), stacklevel=4)
+        degeneracy.warn(degeneracy.findings32(reward.shape(), self.horizon), stacklevel=4)
         return reward
 
     # ---- copies: the product state is rebuilt from the episode's samples
