@@ -15,11 +15,11 @@ and c = lo for G: a positive scale factor (e^(-beta c)) on every step, which lea
 policy of the finite-horizon objective unchanged and keeps every reward in [-1, 1], finite and
 distinguishable as long as beta * (hi - lo) < ~700. `beta="auto"` takes the largest beta for
 which every reward over [lo, hi] is a normal, finite float32 (what a deep-RL learner's buffers
-hold): under "shift" beta = 87.3 / (hi - lo), rounded down to 3 digits (1A: hi - lo = 1). The
-bounds come from `rho_bounds` (given)
-or from signal ranges by interval arithmetic (compiler.bounds). Without finite bounds "auto"
-refuses 2A rather than fall back to the raw rewards, and rewards that degenerate in float64
-are reported as warnings (compiler.degeneracy).
+hold) that still changes a float32 return of an episode's T = H + h - 2 rewards: under "shift"
+beta = (ln(2^23) - ln T) / (hi - lo), rounded down to 3 digits (1A: hi - lo = 1). The bounds
+come from `rho_bounds` (given) or from signal ranges by interval arithmetic (compiler.bounds).
+Without finite bounds "auto" refuses 2A rather than fall back to the raw rewards, and rewards
+that degenerate in float64 are reported as warnings (compiler.degeneracy).
 
 The computation itself is stlc.compiler.runtime, the code every plug-in embeds: a `Reward`
 hands it phi evaluated by stlc's semantics, a plug-in its generated straight-line phi, so the

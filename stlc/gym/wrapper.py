@@ -7,7 +7,8 @@ tau-window of the last samples (padded with s0 at reset, as the paper does) and 
     problem="1A" / "2A"   the compiled step reward of the window, exactly
                           `compile_reward(spec, problem, delta, beta=wrapper.beta,
                           rho_bounds=..., signal_ranges=wrapper.signal_ranges).reward(window)`
-                          (beta="auto", the default, picks the largest float32-safe beta);
+                          (beta="auto", the default: the largest beta whose rewards stay
+                          distinct in float32 returns, see docs/deep-rl.md);
                           with shaping="rho" plus gamma * P(w') - P(w), P = min_d rho clipped
     problem="rho"         0 on every step, rho(Phi) of the whole trajectory on the last one
                           (STLGym's sparse reward)
