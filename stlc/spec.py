@@ -4,7 +4,10 @@ A name in a formula is a declared predicate (inlined), or a signal: inside a com
 read as a number, alone an atom whose value is its robustness. Predicates are expanded in
 dependency order (Kahn's algorithm, no recursion), so a cycle is an error that names it. A
 formula of the fragment Phi = F[0,H) phi or G[0,H) phi carries a `Fragment`, the part the
-reward compiler reads; tau = hrz(phi) + delta (stlc.syntax.horizon).
+reward compiler reads; tau = hrz(phi) + delta (stlc.syntax.horizon). Past-time operators may
+appear inside phi only where they read no sample before the instant phi is evaluated at (past
+depth 0, e.g. `F[2,5) O[0,3) p`): the reward evaluates phi at the first sample of its window
+for the largest delay, so anything earlier is outside the window.
 """
 
 from __future__ import annotations
@@ -30,8 +33,9 @@ from stlc.syntax.fragment import Fragment as Fragment
 from stlc.syntax.fragment import FragmentView as FragmentView
 from stlc.syntax.fragment import SignalInfo as SignalInfo
 from stlc.syntax.fragment import check_delta as check_delta
-from stlc.syntax.horizon import hrz
+from stlc.syntax.horizon import hrz, past_depth
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Definition, Module, parse_module
+from stlc.syntax.printer import short_text
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
@@ -322,13 +326,15 @@ class _Checker:
         fragment, issue = None, None
         if isinstance(top, A.Eventually | A.Always) and top.interval.start == 0:
             assert isinstance(expanded, A.Eventually | A.Always)  # the expansion of `top`
-            fragment = Fragment(
-                outer="F" if isinstance(top, A.Eventually) else "G",
-                H=top.interval.end,
-                inner=top.arg,
-                inner_expanded=expanded.arg,
-                hrz_inner=hrz(expanded.arg),
-            )
+            issue = self.past_issue(expanded.arg)
+            if issue is None:
+                fragment = Fragment(
+                    outer="F" if isinstance(top, A.Eventually) else "G",
+                    H=top.interval.end,
+                    inner=top.arg,
+                    inner_expanded=expanded.arg,
+                    hrz_inner=hrz(expanded.arg),
+                )
         else:
             issue = self.fragment_issue(top)
         atoms, variables = A.names(expanded)
@@ -351,6 +357,24 @@ class _Checker:
                 and info.low is not None
                 and info.high is not None
             ),
+        )
+
+    def past_issue(self, phi: A.Formula) -> FragmentError | None:
+        """Why phi's past-time operators put F[0,H) phi outside the fragment, if they do: they
+        read samples before the instant phi is evaluated at (its past depth is not 0)."""
+        depth = past_depth(phi)
+        if depth == 0:
+            return None
+        culprit = next(n for n in A.walk(phi) if isinstance(n, A.PAST_TYPES))
+        reads = "the whole past" if depth is None else f"{depth} sample{'s' * (depth > 1)}"
+        return FragmentError(
+            f"phi reads {reads} before the instant it is evaluated at (through "
+            f"'{short_text(culprit)}'), but the reward's tau-window starts at that instant for "
+            "the largest delay: a past-time operator inside F[0,H) phi or G[0,H) phi may read "
+            "only samples inside the window",
+            self.locate(culprit.span),
+            hint="delay it with a future operator (F[a,b) with a >= its past depth, e.g. "
+            "F[2,5) O[0,3) p), or keep past-time operators out of phi",
         )
 
     def fragment_issue(self, top: A.Formula) -> FragmentError:

@@ -36,8 +36,10 @@ __all__ = [
     "traces",
 ]
 
-BINARY = ("<->", "->", "|", "&", "U")  # the binary formula operators, loosest first
-PREFIX = ("!", "F", "G")
+BINARY = ("<->", "->", "|", "&", "U", "S")  # the binary formula operators, loosest first
+PREFIX = ("!", "F", "G", "O", "H")
+FUTURE = ("U", "F", "G")
+PAST = ("S", "O", "H")
 OPERANDS = (*BINARY, *PREFIX, "compare")  # every kind of operand a formula operator can have
 ARITHMETIC = ("+", "-", "*", "/")
 EXPR_OPERANDS = (*ARITHMETIC, "neg")
@@ -54,16 +56,32 @@ SHAPES: tuple[tuple[str, str, str], ...] = (
     *(("neg", kind, "arg") for kind in EXPR_OPERANDS),
 )
 
-_NODES: dict[str, Callable[[A.Formula, A.Formula, A.Interval], A.Formula]] = {
-    "<->": lambda a, b, i: A.Iff(a, b),
-    "->": lambda a, b, i: A.Implies(a, b),
-    "|": lambda a, b, i: A.Or(a, b),
-    "&": lambda a, b, i: A.And(a, b),
-    "U": lambda a, b, i: A.Until(i, a, b),
-    "!": lambda a, b, i: A.Not(a),
-    "F": lambda a, b, i: A.Eventually(i, a),
-    "G": lambda a, b, i: A.Always(i, a),
+Maker = Callable[[A.Formula, A.Formula, A.Interval, "A.Interval | None"], A.Formula]
+_NODES: dict[str, Maker] = {
+    "<->": lambda a, b, i, p: A.Iff(a, b),
+    "->": lambda a, b, i, p: A.Implies(a, b),
+    "|": lambda a, b, i, p: A.Or(a, b),
+    "&": lambda a, b, i, p: A.And(a, b),
+    "U": lambda a, b, i, p: A.Until(i, a, b),
+    "S": lambda a, b, i, p: A.Since(p, a, b),
+    "!": lambda a, b, i, p: A.Not(a),
+    "F": lambda a, b, i, p: A.Eventually(i, a),
+    "G": lambda a, b, i, p: A.Always(i, a),
+    "O": lambda a, b, i, p: A.Once(p, a),
+    "H": lambda a, b, i, p: A.Historically(p, a),
 }
+
+
+def _build(
+    kind: str,
+    left: st.SearchStrategy[A.Formula],
+    right: st.SearchStrategy[A.Formula],
+    iv: st.SearchStrategy[A.Interval],
+) -> st.SearchStrategy[A.Formula]:
+    """A node of `kind` over operands drawn from `left` and `right`; a past-time operator's
+    interval is None (unbounded) a third of the time."""
+    past = st.one_of(iv, iv, st.none())
+    return st.builds(_NODES[kind], left, right, iv, past)
 
 
 def intervals(max_bound: int = 4) -> st.SearchStrategy[A.Interval]:
@@ -88,6 +106,14 @@ def _divisors(kind: str | None = None) -> st.SearchStrategy[A.Expr]:
         "neg": power.map(A.Neg),
     }
     return nodes[kind] if kind is not None else st.one_of(power, *nodes.values())
+
+
+def _calls(inner: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
+    """abs(e), min(e1, e2) and max(e1, e2) over `inner`."""
+    return st.one_of(
+        inner.map(lambda e: A.Call("abs", (e,))),
+        st.builds(lambda f, a, b: A.Call(f, (a, b)), st.sampled_from(["min", "max"]), inner, inner),
+    )
 
 
 def _expr_node(kind: str, inner: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
@@ -119,9 +145,12 @@ def _expr_shape(
     return st.builds(lambda a, b: A.BinOp(op, a, b), left, right)
 
 
-def expressions(signals: Sequence[str], max_leaves: int = 4) -> st.SearchStrategy[A.Expr]:
+def expressions(
+    signals: Sequence[str], max_leaves: int = 4, functions: bool = False
+) -> st.SearchStrategy[A.Expr]:
     """Arithmetic over the signals and quarter numbers: +, -, unary minus, products by a number
-    and quotients by a power of two (so that the values stay exact), in every shape of SHAPES."""
+    and quotients by a power of two (so that the values stay exact), in every shape of SHAPES;
+    with `functions`, also abs, min and max."""
     leaves: st.SearchStrategy[A.Expr] = st.one_of(
         st.sampled_from(list(signals)).map(A.Var), _numbers()
     )
@@ -129,12 +158,13 @@ def expressions(signals: Sequence[str], max_leaves: int = 4) -> st.SearchStrateg
 
     def grow(inner: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
         shape = st.sampled_from(shapes).flatmap(lambda s: _expr_shape(s, inner))
-        return st.one_of(*(_expr_node(kind, inner) for kind in EXPR_OPERANDS), shape)
+        nodes = [_expr_node(kind, inner) for kind in EXPR_OPERANDS]
+        return st.one_of(*nodes, shape, *([_calls(inner)] if functions else []))
 
     return st.recursive(leaves, grow, max_leaves=max_leaves)
 
 
-def _comparisons(signals: Sequence[str]) -> st.SearchStrategy[A.Formula]:
+def _comparisons(signals: Sequence[str], functions: bool = False) -> st.SearchStrategy[A.Formula]:
     ops = st.sampled_from(["<", "<=", ">", ">="])
     simple = st.builds(
         lambda name, op, num: A.Compare((A.Var(name), num), (op,)),
@@ -143,7 +173,10 @@ def _comparisons(signals: Sequence[str]) -> st.SearchStrategy[A.Formula]:
         _numbers(),
     )
     linear = st.builds(
-        lambda lhs, op, num: A.Compare((lhs, num), (op,)), expressions(signals, 3), ops, _numbers()
+        lambda lhs, op, num: A.Compare((lhs, num), (op,)),
+        expressions(signals, 3, functions),
+        ops,
+        _numbers(),
     )
     chain = st.builds(
         lambda lo, name, hi: A.Compare((lo, A.Var(name), hi), ("<", "<")),
@@ -162,11 +195,11 @@ def _shape(
 ) -> st.SearchStrategy[A.Formula]:
     """op(child, other), op(other, child) or op(child), the child an operator of `kind`."""
     op, kind, side = shape
-    child = comparisons if kind == "compare" else st.builds(_NODES[kind], inner, inner, iv)
+    child = comparisons if kind == "compare" else _build(kind, inner, inner, iv)
     if side == "arg":
-        return st.builds(_NODES[op], child, child, iv)
+        return _build(op, child, child, iv)
     left, right = (child, inner) if side == "left" else (inner, child)
-    return st.builds(_NODES[op], left, right, iv)
+    return _build(op, left, right, iv)
 
 
 def shaped(
@@ -193,23 +226,26 @@ def formulas(
     max_bound: int = 4,
     temporal: bool = True,
     constants: bool = True,
+    past: bool = False,
+    functions: bool = False,
 ) -> st.SearchStrategy[A.Formula]:
-    """Random formulas over comparisons of `signals` and bare `atoms`, all operators, in every
-    shape of SHAPES (without temporal operators if `temporal` is false)."""
-    comparisons = _comparisons(signals)
+    """Random formulas over comparisons of `signals` and bare `atoms`, in every shape of SHAPES:
+    the Boolean operators, the future-time ones (unless `temporal` is false), the past-time ones
+    O, H, S (bounded or not) with `past`, and abs/min/max in comparisons with `functions`."""
+    comparisons = _comparisons(signals, functions)
     leaf_options = [comparisons]
     if atoms:
         leaf_options.append(st.sampled_from(list(atoms)).map(A.Atom))
     if constants:
         leaf_options.append(st.booleans().map(A.Const))
     leaves = st.one_of(*leaf_options)
-    kinds = [k for k in _NODES if temporal or k not in ("U", "F", "G")]
+    kinds = [k for k in _NODES if (temporal or k not in FUTURE) and (past or k not in PAST)]
     shapes = [s for s in SHAPES if s[0] in kinds and (s[1] in kinds or s[1] == "compare")]
     iv = intervals(max_bound)
 
     def grow(inner: st.SearchStrategy[A.Formula]) -> st.SearchStrategy[A.Formula]:
         shape = st.sampled_from(shapes).flatmap(lambda s: _shape(s, inner, comparisons, iv))
-        return st.one_of(*(st.builds(_NODES[kind], inner, inner, iv) for kind in kinds), shape)
+        return st.one_of(*(_build(kind, inner, inner, iv) for kind in kinds), shape)
 
     return st.recursive(leaves, grow, max_leaves=max_leaves)
 

@@ -40,7 +40,26 @@ def expr(e: A.Expr, s: Sample, t: int) -> float:
             return expr(l, s, t) * expr(r, s, t)
         case A.BinOp(op="/", left=l, right=r):
             return expr(l, s, t) / expr(r, s, t)
+        case A.Call(func="abs", args=(a,)):
+            return abs(expr(a, s, t))
+        case A.Call(func="min", args=(a, b)):
+            return min(expr(a, s, t), expr(b, s, t))
+        case A.Call(func="max", args=(a, b)):
+            return max(expr(a, s, t), expr(b, s, t))
     raise TypeError(e)
+
+
+def past(interval: A.Interval | None, t: int, start: int) -> range:
+    """The instants t' a past-time operator reads at t: t - t' in [a, b), or every t' <= t
+    down to `start` (a time before which the trace is known to be constant)."""
+    if interval is None:
+        return range(start, t + 1)
+    return range(t - interval.end + 1, t - interval.start + 1)
+
+
+#: Before this many samples ahead of the trace every formula the tests draw reads only the
+#: held first sample, so the unbounded past can stop there.
+PAST_START = -64
 
 
 def rho(phi: A.Formula, s: Sample, t: int) -> float:
@@ -75,6 +94,17 @@ def rho(phi: A.Formula, s: Sample, t: int) -> float:
             return max(
                 min(rho(r, s, k), min((rho(l, s, j) for j in range(t, k)), default=math.inf))
                 for k in range(t + i.start, t + i.end)
+            )
+        case A.Once(interval=i, arg=a):
+            return max(rho(a, s, k) for k in past(i, t, min(t, PAST_START)))
+        case A.Historically(interval=i, arg=a):
+            return min(rho(a, s, k) for k in past(i, t, min(t, PAST_START)))
+        case A.Since(interval=i, left=l, right=r):
+            return max(
+                min(
+                    rho(r, s, k), min((rho(l, s, j) for j in range(k + 1, t + 1)), default=math.inf)
+                )
+                for k in past(i, t, min(t, PAST_START))
             )
     raise TypeError(phi)
 
@@ -115,6 +145,15 @@ def sat(phi: A.Formula, s: Sample, t: int) -> bool:
             return any(
                 sat(r, s, k) and all(sat(l, s, j) for j in range(t, k))
                 for k in range(t + i.start, t + i.end)
+            )
+        case A.Once(interval=i, arg=a):
+            return any(sat(a, s, k) for k in past(i, t, min(t, PAST_START)))
+        case A.Historically(interval=i, arg=a):
+            return all(sat(a, s, k) for k in past(i, t, min(t, PAST_START)))
+        case A.Since(interval=i, left=l, right=r):
+            return any(
+                sat(r, s, k) and all(sat(l, s, j) for j in range(k + 1, t + 1))
+                for k in past(i, t, min(t, PAST_START))
             )
     raise TypeError(phi)
 

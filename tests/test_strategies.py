@@ -23,6 +23,9 @@ _KIND = {
     A.Not: "!",
     A.Eventually: "F",
     A.Always: "G",
+    A.Since: "S",
+    A.Once: "O",
+    A.Historically: "H",
     A.Compare: "compare",
     A.Neg: "neg",
 }
@@ -41,11 +44,11 @@ def shapes(phi):
     while stack:
         node = stack.pop()
         match node:
-            case A.Not(arg=arg) | A.Eventually(arg=arg) | A.Always(arg=arg) | A.Neg(arg=arg):
+            case A.Not(arg=arg) | A.Temporal(arg=arg) | A.PastTemporal(arg=arg) | A.Neg(arg=arg):
                 pairs = [(arg, "arg")]
             case A.Compare(terms=terms):
                 pairs = [(term, None) for term in terms]
-            case A.Binary() | A.Until() | A.BinOp():
+            case A.Binary() | A.Until() | A.Since() | A.BinOp():
                 pairs = [(node.left, "left"), (node.right, "right")]
             case _:
                 pairs = []
@@ -60,8 +63,9 @@ def test_shapes_are_every_operator_pair():
     binary, prefix = len(sst.BINARY), len(sst.PREFIX)
     operands, arithmetic = len(sst.OPERANDS), len(sst.EXPR_OPERANDS)
     expected = (2 * binary + prefix) * operands + (2 * len(sst.ARITHMETIC) + 1) * arithmetic
-    assert len(set(sst.SHAPES)) == len(sst.SHAPES) == expected == 162
+    assert len(set(sst.SHAPES)) == len(sst.SHAPES) == expected == 249
     assert ("U", "&", "right") in sst.SHAPES and ("&", "U", "left") in sst.SHAPES
+    assert ("S", "U", "left") in sst.SHAPES and ("O", "S", "arg") in sst.SHAPES
     x, y = A.Var("x"), A.Var("y")
     phi = parse("a U[0,2) (b & c) | !(x - (y + 1) > 0)")
     assert shapes(phi) == {
@@ -95,9 +99,12 @@ def test_formulas_meet_the_shapes_that_escaped_before():
     met: set = set()
 
     @settings(max_examples=300, derandomize=True, database=None, deadline=None)
-    @given(sst.formulas(("x", "y"), atoms=("A", "B"), max_leaves=12, max_bound=20))
-    def draw(phi):
-        met.update(shapes(phi))
+    @given(
+        sst.formulas(("x", "y"), atoms=("A", "B"), max_leaves=12, max_bound=20),
+        sst.formulas(("x", "y"), atoms=("A", "B"), max_leaves=12, max_bound=20, past=True),
+    )
+    def draw(phi, psi):
+        met.update(shapes(phi) | shapes(psi))
 
     draw()
     assert {("U", "&", "right"), ("&", "U", "left"), ("U", "U", "left")} <= met
@@ -124,3 +131,26 @@ def test_divisions_are_by_nonzero_powers_of_two():
                 assert value > 0 and value.hex().startswith("0x1.0000000000000p")
 
     check()
+
+
+def test_past_operators_and_functions_are_opt_in():
+    """By default no past-time operator and no function (monitors that lack them can fuzz on);
+    with past= and functions= both, bounded and unbounded, and they round trip."""
+    seen: set = set()
+
+    @settings(max_examples=400, derandomize=True, database=None, deadline=None)
+    @given(sst.formulas(max_leaves=8), sst.formulas(max_leaves=12, past=True, functions=True))
+    def check(plain, rich):
+        nodes = [*A.walk(plain)]
+        assert not any(isinstance(n, A.PAST_TYPES) for n in nodes)
+        for node in A.walk(rich):
+            if isinstance(node, A.PAST_TYPES):
+                seen.add((type(node).__name__, node.interval is None))
+            if isinstance(node, A.Compare):
+                for term in node.terms:
+                    seen.update(e.func for e in A.walk_expr(term) if isinstance(e, A.Call))
+        assert parse(to_text(rich)) == rich
+
+    check()
+    kinds = {(k, unbounded) for k in ("Once", "Historically", "Since") for unbounded in (0, 1)}
+    assert kinds | {"abs", "min", "max"} <= seen

@@ -66,6 +66,10 @@ def rho_delayed(window):
 '''
 
 
+#: The numpy function of each spec function.
+_FUNCTIONS = {"abs": "abs", "min": "minimum", "max": "maximum"}
+
+
 def _literal(value: Any) -> ast.expr:
     if isinstance(value, bool) or value is None:
         return ast.Constant(value)
@@ -114,6 +118,9 @@ class _FormulaCode:
             case A.BinOp(op=op, left=l, right=r):
                 ops = {"+": ast.Add(), "-": ast.Sub(), "*": ast.Mult(), "/": ast.Div()}
                 return ast.BinOp(self.expr(l), ops[op], self.expr(r))
+            case A.Call(func=func, args=args):
+                numpy_name = _FUNCTIONS[func]  # a fixed name: the spec's text never is code
+                return _call("np", *(self.expr(a) for a in args), attr=numpy_name)
         raise PluginError(f"cannot emit expression {e!r}")
 
     def formula(self, phi: A.Formula) -> str:
@@ -162,6 +169,17 @@ class _FormulaCode:
             case A.Until(interval=i, left=l, right=r):
                 args = (_name(f(l)), _name(f(r)), ast.Constant(i.start), ast.Constant(i.end))
                 return _call("until", *args)
+            case A.Once(interval=i, arg=a) | A.Historically(interval=i, arg=a):
+                kind = "once" if isinstance(phi, A.Once) else "historically"
+                if i is None:
+                    return _call(f"{kind}_all", _name(f(a)))
+                window = (ast.Constant(i.start), ast.Constant(i.end))
+                return _call(f"{kind}_window", _name(f(a)), *window)
+            case A.Since(interval=i, left=l, right=r):
+                if i is None:
+                    return _call("since_all", _name(f(l)), _name(f(r)))
+                args = (_name(f(l)), _name(f(r)), ast.Constant(i.start), ast.Constant(i.end))
+                return _call("since", *args)
         raise PluginError(f"cannot emit formula {phi!r}")
 
 

@@ -23,7 +23,7 @@ from stlc.semantics.temporal import chi, theta_from_chi
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula, check_delta, check_formula, loads_spec
 from stlc.syntax import ast as A
-from stlc.syntax.horizon import hrz
+from stlc.syntax.horizon import hrz, settle
 from stlc.syntax.printer import short_text
 from stlc.syntax.transform import rebuild
 
@@ -86,6 +86,16 @@ def _pad_front(cols: Mapping[str, Array], count: int, zero: bool) -> dict[str, A
         head = np.zeros((*x.shape[:-1], count)) if zero else np.repeat(x[..., :1], count, axis=-1)
         out[name] = np.concatenate([head, x], axis=-1)
     return out
+
+
+def _pad_back_hold(cols: Mapping[str, Array], count: int) -> dict[str, Array]:
+    """Append `count` copies of the last sample."""
+    if count == 0:
+        return dict(cols)
+    return {
+        n: np.concatenate([x, np.repeat(x[..., -1:], count, axis=-1)], axis=-1)
+        for n, x in cols.items()
+    }
 
 
 def _pad_back_zeros(cols: Mapping[str, Array], count: int) -> dict[str, Array]:
@@ -160,8 +170,10 @@ def _theta_signal(
     if side == "left":
         ext = _pad_front(cols, pad, zero=first_change)
         return theta_from_chi(chi(sat_signal(phi, ext)), "left", first_change)[..., pad:]
-    n = trace_length(cols)
-    ext = _pad_back_zeros(cols, pad) if first_change else dict(cols)
+    # after the end chi is constant from n - 1 + settle on (hold: with past-time operators a
+    # formula still reads real samples there), or from n + hrz - 1 + settle (zero padding)
+    n, after = trace_length(cols), settle(phi)
+    ext = _pad_back_zeros(cols, pad + after) if first_change else _pad_back_hold(cols, after)
     return theta_from_chi(chi(sat_signal(phi, ext)), "right", first_change)[..., :n]
 
 

@@ -2,9 +2,11 @@
 
 End of trace: a sample past the end holds the last value (the paper's Remark 1). Holding the
 last *signal* value is the same as holding the last value of every robustness signal, because
-the robustness of any bounded formula at t >= n-1 reads only the last sample; so every kernel
-pads its input by repeating the last entry. Windows before the start are handled by the
-callers, who prepend copies of the first sample.
+the robustness of any bounded future formula at t >= n-1 reads only the last sample; so every
+kernel pads its input by repeating the last entry. The past-time kernels (once, historically,
+since) mirror them: they hold the *first* entry before the start. Where a formula mixes past and
+future operators, the callers first extend the signals by held samples at both ends
+(stlc.syntax.horizon.settle), so that both paddings are exact.
 
 This module imports nothing but numpy: `stlc compile` embeds its source in reward plug-ins.
 """
@@ -116,6 +118,46 @@ def until(left: Array, right: Array, a: int, b: int) -> Array:
     if a == 0:
         return u
     return np.minimum(window_min(left, 0, a), u)
+
+
+# ---------------------------------------------------------------- past-time operators
+
+
+def _reverse(x: Array) -> Array:
+    return x[..., ::-1]
+
+
+def once_window(x: Array, a: int, b: int) -> Array:
+    """y[..., t] = max of x over [t - b + 1, t - a], holding the first entry before the start."""
+    return _reverse(window_max(_reverse(x), a, b))
+
+
+def historically_window(x: Array, a: int, b: int) -> Array:
+    """y[..., t] = min of x over [t - b + 1, t - a], holding the first entry before the start."""
+    return _reverse(window_min(_reverse(x), a, b))
+
+
+def since(left: Array, right: Array, a: int, b: int) -> Array:
+    """rho of `left S[a,b) right`, the mirror of `until`: at t, the max over t' in
+    [t - b + 1, t - a] of min(right(t'), min of left over (t', t])."""
+    return _reverse(until(_reverse(left), _reverse(right), a, b))
+
+
+def once_all(x: Array) -> Array:
+    """y[..., t] = max of x over [0, t] (the unbounded once)."""
+    out: Array = np.maximum.accumulate(x, axis=-1)
+    return out
+
+
+def historically_all(x: Array) -> Array:
+    """y[..., t] = min of x over [0, t] (the unbounded historically)."""
+    out: Array = np.minimum.accumulate(x, axis=-1)
+    return out
+
+
+def since_all(left: Array, right: Array) -> Array:
+    """rho of the unbounded `left S right`: `since` over a window as long as the trace."""
+    return since(left, right, 0, left.shape[-1] + 1)
 
 
 # ---------------------------------------------------------------- atoms and connectives

@@ -1,7 +1,16 @@
 """Spatial robustness rho of every sub-formula at every sample, one vectorised pass each.
 
 rho(h > 0) = h(s_t); rho(!phi) = -rho(phi); & is min, | is max; F/G are windowed max/min;
-U is the paper's strict until (kernels.until). Shared sub-formulas are evaluated once.
+U is the paper's strict until (kernels.until). The past-time operators mirror them: O/H are
+windowed max/min over [t - b + 1, t - a] (the whole past [0, t] when unbounded), S mirrors U.
+Shared sub-formulas are evaluated once.
+
+Padding: the signals hold their first sample before the trace and their last after it. A
+formula without past-time operators needs nothing more (the kernels hold the last entry of
+every robustness signal, which is exact). A formula with them is evaluated on the trace
+extended by hrz - 1 held first samples in front and `settle` held last samples behind
+(stlc.syntax.horizon), so that every sub-formula is constant beyond both ends and the kernels'
+paddings are exact; the extension is cut off again.
 
 Boolean satisfaction runs the same recursion over values in {-1, +1}: a comparison is +1 where it
 holds (so `x >= 1` holds at x = 1), a bare atom where its value is > 0; negation, min and max are
@@ -20,7 +29,7 @@ from stlc._arrays import Array
 from stlc.errors import TraceError
 from stlc.semantics import kernels as K
 from stlc.syntax import ast as A
-from stlc.syntax.horizon import hrz
+from stlc.syntax.horizon import has_past, hrz, past_depth, settle
 from stlc.syntax.printer import short_text
 
 
@@ -52,32 +61,68 @@ def evaluate(
     """rho of `formula` at every sample, or with `boolean` its truth as +-1."""
     if shape is None:
         shape = next(iter(columns.values())).shape
+    if has_past(formula):
+        return _evaluate_extended(formula, columns, boolean, shape)
+    return _evaluate(formula, columns, boolean, shape)
+
+
+def _evaluate_extended(
+    formula: A.Formula, columns: Mapping[str, Array], boolean: bool, shape: tuple[int, ...]
+) -> Array:
+    """A formula with past-time operators: evaluated on the trace extended at both ends by held
+    samples (the module docstring), then cut back to its samples."""
+    front, back, n = hrz(formula) - 1, settle(formula), shape[-1]
+    extended = {}
+    for name, x in columns.items():
+        x = np.broadcast_to(x, shape)
+        head = np.repeat(x[..., :1], front, axis=-1)
+        tail = np.repeat(x[..., -1:], back, axis=-1)
+        extended[name] = np.concatenate([head, x, tail], axis=-1)
+    wide = (*shape[:-1], front + n + back)
+    return _evaluate(formula, extended, boolean, wide, front)[..., front : front + n]
+
+
+def _evaluate(
+    formula: A.Formula,
+    columns: Mapping[str, Array],
+    boolean: bool,
+    shape: tuple[int, ...],
+    origin: int = 0,
+) -> Array:
+    """`evaluate` on traces whose sample `origin` is the first of the user's (for messages)."""
     n, batch = shape[-1], int(np.prod(shape[:-1]))
     rows = max(1, CHUNK // max(n, 1))
     if batch <= 2 * rows:
-        return _evaluate_rows(formula, columns, boolean, shape)
+        return _evaluate_rows(formula, columns, boolean, shape, origin)
     flat = {k: np.broadcast_to(v, shape).reshape(batch, n) for k, v in columns.items()}
     out = np.empty((batch, n))
     for r in range(0, batch, rows):
         piece = {k: v[r : r + rows] for k, v in flat.items()}
-        out[r : r + rows] = _evaluate_rows(formula, piece, boolean, (min(rows, batch - r), n))
+        part = (min(rows, batch - r), n)
+        out[r : r + rows] = _evaluate_rows(formula, piece, boolean, part, origin)
     return out.reshape(shape)
 
 
 def _evaluate_rows(
-    formula: A.Formula, columns: Mapping[str, Array], boolean: bool, shape: tuple[int, ...]
+    formula: A.Formula,
+    columns: Mapping[str, Array],
+    boolean: bool,
+    shape: tuple[int, ...],
+    origin: int,
 ) -> Array:
+    """Blocks of time overlap by hrz - 1 samples after them and by the past depth before."""
     n, batch = shape[-1], int(np.prod(shape[:-1]))
-    overlap = hrz(formula) - 1
-    step = max(CHUNK // max(batch, 1), 4 * overlap, 1)
-    if n <= step + overlap:
-        return _evaluate_block(formula, columns, boolean, shape, 0)
+    overlap, depth = hrz(formula) - 1, past_depth(formula)
+    step = max(CHUNK // max(batch, 1), 4 * (overlap + (depth or 0)), 1)
+    if n <= step + overlap or depth is None:  # the whole past: one block
+        return _evaluate_block(formula, columns, boolean, shape, -origin)
     out = np.empty(shape)
     for start in range(0, n, step):
-        piece = {k: v[..., start : start + step + overlap] for k, v in columns.items()}
-        m = min(step + overlap, n - start)
-        value = _evaluate_block(formula, piece, boolean, (*shape[:-1], m), start)
-        out[..., start : start + step] = value[..., :step]
+        before = min(depth, start)
+        piece = {k: v[..., start - before : start + step + overlap] for k, v in columns.items()}
+        m = min(step + overlap, n - start) + before
+        value = _evaluate_block(formula, piece, boolean, (*shape[:-1], m), start - before - origin)
+        out[..., start : start + step] = value[..., before : before + step]
     return out
 
 
@@ -134,6 +179,18 @@ def _node(
             return K.window_min(e(a), i.start, i.end)
         case A.Until(interval=i, left=l, right=r):
             return K.until(e(l), e(r), i.start, i.end)
+        case A.Once(interval=None, arg=a):
+            return K.once_all(e(a))
+        case A.Once(interval=A.Interval() as i, arg=a):
+            return K.once_window(e(a), i.start, i.end)
+        case A.Historically(interval=None, arg=a):
+            return K.historically_all(e(a))
+        case A.Historically(interval=A.Interval() as i, arg=a):
+            return K.historically_window(e(a), i.start, i.end)
+        case A.Since(interval=None, left=l, right=r):
+            return K.since_all(e(l), e(r))
+        case A.Since(interval=A.Interval() as i, left=l, right=r):
+            return K.since(e(l), e(r), i.start, i.end)
     raise TypeError(f"not a formula: {node!r}")
 
 
@@ -174,4 +231,9 @@ def expr_value(node: A.Expr, columns: Mapping[str, Array], shape: tuple[int, ...
                 if op == "*":
                     return x * y
                 return x / y
+        case A.Call(func=func, args=args):
+            values = [expr_value(a, columns, shape) for a in args]
+            if func == "abs":
+                return np.abs(values[0])
+            return (np.minimum if func == "min" else np.maximum)(values[0], values[1])
     raise TypeError(f"not an expression: {node!r}")

@@ -92,8 +92,6 @@ def require_signals(trace: Mapping[str, Any], names: tuple[str, ...] | list[str]
             )
 
 
-
-
 def signal_names(signals: object) -> tuple[str, ...]:
     """`signals` as a tuple, if it is a collection of signal names (a lone str is not)."""
     if isinstance(signals, str | bytes) or not isinstance(signals, Iterable):

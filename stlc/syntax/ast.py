@@ -131,7 +131,27 @@ class BinOp(Node):
             raise ValueError(f"unknown arithmetic operator {self.op!r}")
 
 
-Expr: TypeAlias = Num | Var | Neg | BinOp
+#: The functions an expression may call, with their number of arguments.
+FUNCTIONS: dict[str, int] = {"abs": 1, "min": 2, "max": 2}
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Call(Node):
+    """`abs(e)`, `min(e1, e2)` or `max(e1, e2)`: a function of FUNCTIONS applied to its
+    arguments, sample by sample."""
+
+    func: str
+    args: tuple[Expr, ...]
+
+    def _check(self) -> None:
+        arity = FUNCTIONS.get(self.func)
+        if arity is None:
+            raise ValueError(f"unknown function {self.func!r}")
+        if len(self.args) != arity:
+            raise ValueError(f"{self.func} takes {arity} arguments, got {len(self.args)}")
+
+
+Expr: TypeAlias = Num | Var | Neg | BinOp | Call
 
 
 # ---------------------------------------------------------------- formulas
@@ -244,23 +264,85 @@ class Until(Node):
     right: Formula
 
 
+# ---------------------------------------------------------------- past-time operators
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PastTemporal(Node):
+    """Base of O and H: an interval (None: unbounded, the whole past) and an argument."""
+
+    interval: Interval | None
+    arg: Formula
+
+
+class Once(PastTemporal):
+    """`O[a,b) arg`: the max of arg over [t - b + 1, t - a]; `O arg`: over [0, t]."""
+
+    __slots__ = ()
+
+
+class Historically(PastTemporal):
+    """`H[a,b) arg`: the min of arg over [t - b + 1, t - a]; `H arg`: over [0, t]."""
+
+    __slots__ = ()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Since(Node):
+    """`left S[a,b) right`: right held at some t' with t - t' in [a, b) (any t' <= t when the
+    interval is None), and left on (t', t]: the mirror image of Until."""
+
+    interval: Interval | None
+    left: Formula
+    right: Formula
+
+
 Formula: TypeAlias = (
-    Const | Atom | Compare | Not | And | Or | Implies | Iff | Eventually | Always | Until
+    Const
+    | Atom
+    | Compare
+    | Not
+    | And
+    | Or
+    | Implies
+    | Iff
+    | Eventually
+    | Always
+    | Until
+    | Once
+    | Historically
+    | Since
 )
-FORMULA_TYPES = (Const, Atom, Compare, Not, And, Or, Implies, Iff, Eventually, Always, Until)
-EXPR_TYPES = (Num, Var, Neg, BinOp)
+FORMULA_TYPES = (
+    Const,
+    Atom,
+    Compare,
+    Not,
+    And,
+    Or,
+    Implies,
+    Iff,
+    Eventually,
+    Always,
+    Until,
+    Once,
+    Historically,
+    Since,
+)
+EXPR_TYPES = (Num, Var, Neg, BinOp, Call)
 
 TEMPORAL_TYPES = (Eventually, Always, Until)
+PAST_TYPES = (Once, Historically, Since)
 
 
 def children(node: Formula) -> tuple[Formula, ...]:
     """The direct sub-formulas of a formula node."""
     match node:
-        case Not(arg=a) | Eventually(arg=a) | Always(arg=a):
+        case Not(arg=a) | Eventually(arg=a) | Always(arg=a) | Once(arg=a) | Historically(arg=a):
             return (a,)
         case And(left=l, right=r) | Or(left=l, right=r) | Implies(left=l, right=r):
             return (l, r)
-        case Iff(left=l, right=r) | Until(left=l, right=r):
+        case Iff(left=l, right=r) | Until(left=l, right=r) | Since(left=l, right=r):
             return (l, r)
         case _:
             return ()
@@ -272,6 +354,8 @@ def expr_children(node: Expr) -> tuple[Expr, ...]:
             return (a,)
         case BinOp(left=l, right=r):
             return (l, r)
+        case Call(args=args):
+            return args
         case _:
             return ()
 
@@ -344,7 +428,7 @@ def _operands(node: Node) -> tuple[Node, ...]:
     arithmetic."""
     if isinstance(node, Compare):
         return node.terms
-    if isinstance(node, Num | Var | Neg | BinOp):
+    if isinstance(node, EXPR_TYPES):
         return expr_children(node)
     if isinstance(node, FORMULA_TYPES):
         return children(node)

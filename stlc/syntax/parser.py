@@ -11,6 +11,12 @@ become located `SpecSyntaxError`s, and a `VisitError` is unwrapped. Beyond the g
 - **Interval bounds** are written in digits and read as exact integers, never through a float
   (`1.5`, `3.0` and `1e2` are refused), at most MAX_BOUND; `[a,b]` is exactly `[a,b+1)`. Signal
   ranges (`signal x in [lo, hi]`) are floats.
+- **Functions** are `abs(e)`, `min(e1, e2)` and `max(e1, e2)` (ast.FUNCTIONS); another name, or
+  another number of arguments, gets a located error. Their names are not keywords (a signal may
+  be called `max`): a name directly followed by `(` is a call. A `(` that starts a line after a
+  name (`pred P := A` then a line `(x > 1) ...`) is refused for the reason below.
+- **Past-time operators** O, H and S take an interval or none (the whole past); F, G and U
+  need one.
 - **A line that starts with `-`** after a declaration is ambiguous: `pred P := x > 0` then a line
   `-x > 1` reads `x > 0 - x > 1`. A subtraction whose `-` is the first token of its line, outside
   parentheses, in the body of a `pred` or `spec`, is refused with a located error that says to
@@ -41,7 +47,9 @@ MAX_DEPTH = 300
 #: The largest interval bound accepted, in samples. Larger bounds get a located error.
 MAX_BOUND = 10**9
 
-_OPERATOR_WORDS = "F G U true false not and or implies iff eventually always until"
+_OPERATOR_WORDS = (
+    "F G U O H S true false not and or implies iff eventually always until once historically since"
+)
 KEYWORDS = frozenset(f"{_OPERATOR_WORDS} signal pred spec in inf".split())
 
 
@@ -151,6 +159,14 @@ def _temporal(cls: type[A.Eventually | A.Always], op: str) -> Callable[..., A.Fo
     return build
 
 
+def _past(cls: type[A.Once | A.Historically]) -> Callable[..., A.Formula]:
+    def build(self: _ToAst, meta: Any, args: list[Any]) -> A.Formula:
+        interval = args[0] if len(args) == 2 else None
+        return cls(interval, self._formula(args[-1]), span=_span(meta))
+
+    return build
+
+
 @v_args(meta=True)
 class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
     """A method per grammar alias builds the AST class it is named after, a binary node located at
@@ -208,7 +224,7 @@ class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
     def _op(self, meta: Any, tokens: list[lark.Token]) -> lark.Token:
         return tokens[0]
 
-    iff_op = implies_op = or_op = and_op = until_op = sum_op = product_op = _op
+    iff_op = implies_op = or_op = and_op = until_op = since_op = sum_op = product_op = _op
 
     def group(self, meta: Any, args: list[Any]) -> Any:
         return args[0]
@@ -219,6 +235,33 @@ class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
     and_ = _binary(A.And)
     eventually = _temporal(A.Eventually, "F")
     always = _temporal(A.Always, "G")
+    once = _past(A.Once)
+    historically = _past(A.Historically)
+
+    def since(self, meta: Any, args: list[Any]) -> A.Formula:
+        interval = args[2] if len(args) == 4 else None
+        left, right = self._formula(args[0]), self._formula(args[-1])
+        return A.Since(interval, left, right, span=_span(args[1]))
+
+    def call(self, meta: Any, args: list[Any]) -> A.Expr:
+        token, values = args[0], [a for a in args[1:] if a is not None]
+        func, span = str(token), _span(token)
+        opening = self.text.find("(", token.end_pos)
+        if "\n" in self.text[token.end_pos : opening]:
+            raise self._error(
+                f"this '(' starts a line, so it reads as a call of '{func}' on the line above",
+                location_span(self.text, opening),
+                hint="parenthesise what you mean, or put the '(' on the line of the name",
+            )
+        known = ", ".join(f"{f}({_PARAMS[n]})" for f, n in A.FUNCTIONS.items())
+        arity = A.FUNCTIONS.get(func)
+        if arity is None:
+            raise self._error(f"unknown function '{func}'", span, hint=f"functions: {known}")
+        if len(values) != arity:
+            got = f"{len(values)} argument{'s' * (len(values) != 1)}"
+            message = f"{func}() takes {arity} argument{'s' * (arity != 1)}, got {got}"
+            raise self._error(message, span, hint=f"{func}({_PARAMS[arity]})")
+        return A.Call(func, tuple(self._expr(v) for v in values), span=span)
 
     def until(self, meta: Any, args: list[Any]) -> A.Formula:
         if len(args) == 3:
@@ -290,6 +333,15 @@ class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
         return value
 
 
+_PARAMS = {1: "e", 2: "e1, e2"}
+
+
+def location_span(text: str, position: int) -> A.Span:
+    """The span of a character offset of `text`."""
+    line = text.count("\n", 0, position) + 1
+    return A.Span(line, position - (text.rfind("\n", 0, position) + 1) + 1)
+
+
 # ---------------------------------------------------------------- a '-' that starts a line
 
 _INDENT = re.compile(r"[ \t\f\v\r]*")
@@ -329,7 +381,7 @@ def _nested(node: A.Formula | A.Expr) -> list[tuple[A.Formula | A.Expr, int]]:
             return [(left, 0), (right, 1)]
         case A.Compare(terms=terms):
             return [(term, 1) for term in terms]
-        case A.Neg() | A.BinOp():
+        case A.Neg() | A.BinOp() | A.Call():
             return [(e, 1) for e in A.expr_children(node)]
         case A.Num() | A.Var():
             return []

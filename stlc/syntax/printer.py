@@ -46,6 +46,11 @@ def interval_text(interval: A.Interval) -> str:
     return f"[{interval.start},{interval.end})"
 
 
+def _past_interval(interval: A.Interval | None) -> str:
+    """The interval of a past-time operator: none when it is unbounded (the whole past)."""
+    return "" if interval is None else interval_text(interval)
+
+
 def number_text(value: float) -> str:
     if value.is_integer() and abs(value) < 1e15:
         return str(int(value))
@@ -76,6 +81,12 @@ def _formula(node: A.Formula, need: int) -> str:
         case A.Until(interval=i, left=l, right=r):
             text = f"{_formula(l, _UNARY)} U{interval_text(i)} {_formula(r, _UNTIL)}"
             return _wrap(text, _UNTIL, need)
+        case A.Once(interval=i, arg=a) | A.Historically(interval=i, arg=a):
+            op = "O" if isinstance(node, A.Once) else "H"
+            return _wrap(f"{op}{_past_interval(i)} {_formula(a, _UNARY)}", _UNARY, need)
+        case A.Since(interval=i, left=l, right=r):
+            text = f"{_formula(l, _UNARY)} S{_past_interval(i)} {_formula(r, _UNTIL)}"
+            return _wrap(text, _UNTIL, need)
         case A.And() | A.Or():
             # a chain along the left spine, printed without recursing down it: the first
             # operand binds like the chain's left side, the others like its right side
@@ -101,4 +112,6 @@ def _expr(node: A.Expr, need: int) -> str:
         case A.BinOp(op=op, left=l, right=r):
             level = _SUM if op in "+-" else _PRODUCT
             return _wrap(f"{_expr(l, level)} {op} {_expr(r, level + 1)}", level, need)
+        case A.Call(func=func, args=args):
+            return f"{func}({', '.join(_expr(a, 0) for a in args)})"
     raise TypeError(f"not an expression node: {node!r}")

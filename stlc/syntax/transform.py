@@ -29,9 +29,9 @@ def _with_children(node: A.Formula, kids: list[A.Formula]) -> A.Formula:
     if all(new is old for new, old in zip(kids, A.children(node), strict=True)):
         return node
     match node:
-        case A.Not() | A.Eventually() | A.Always():
+        case A.Not() | A.Eventually() | A.Always() | A.Once() | A.Historically():
             return replace(node, arg=kids[0])
-        case A.And() | A.Or() | A.Implies() | A.Iff() | A.Until():
+        case A.And() | A.Or() | A.Implies() | A.Iff() | A.Until() | A.Since():
             return replace(node, left=kids[0], right=kids[1])
     return node
 
