@@ -2,8 +2,11 @@
 
 Formulas are given as text, AST or a checked `SpecFormula`; traces in any form `as_trace`
 takes: a mapping from signal name to samples, a data frame, a structured array, or a 2-D array
-with `signals=[names]`. Arrays may carry leading batch axes in the `*_batch` functions (time
-last). Only the signals a formula reads are converted and checked.
+with `signals=[names]`. A batch of traces is a mapping of (N, T) arrays (or with more leading
+axes; time is last) or an (N, T, d) array with `signals=`: `robustness`, `satisfied`,
+`temporal_robustness` and `delayed_robustness` then give an (N,) array and the `_signal` forms
+an (N, T) one; a single trace gives Python scalars. Only the signals a formula reads are
+converted and checked, and the value at one instant evaluates only the samples it reads.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from stlc.semantics.temporal import chi, theta_from_chi
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula, check_delta, check_formula, loads_spec
 from stlc.syntax import ast as A
-from stlc.syntax.horizon import hrz, settle
+from stlc.syntax.horizon import hrz, past_depth, settle
 from stlc.syntax.printer import short_text
 from stlc.syntax.transform import rebuild
 
@@ -121,26 +124,67 @@ def robustness_signal(formula: FormulaLike, trace: TraceLike, *, signals: Names 
     return rho_signal(phi, cols)
 
 
+def _is_batch(trace: TraceLike, signals: Names) -> bool:
+    """A mapping of arrays, or an array with signals=, may hold a batch: (N, T) per signal, or
+    (N, T, d) with signals= (a data frame holds one trace)."""
+    return isinstance(trace, Mapping) or (isinstance(trace, np.ndarray) and signals is not None)
+
+
+def _window(
+    phi: A.Formula, cols: Mapping[str, Array], t: int, before: int = 0
+) -> tuple[dict[str, Array], int]:
+    """The samples the value at t reads, [t - before - past depth, t + hrz), and t's index in
+    them: the value is the same on them (each end holds its sample only where the trace does)."""
+    depth = past_depth(phi)
+    start = 0 if depth is None else max(0, t - before - depth)
+    stop = t + hrz(phi)
+    return {k: v[..., start:stop] for k, v in cols.items()}, t - start
+
+
+def _value(x: NDArray[Any]) -> Any:
+    """A single trace's value as a Python scalar, a batch's as an array."""
+    return x.item() if x.ndim == 0 else x
+
+
 def robustness_batch(
     formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
 ) -> Array:
+    """rho at t of every trace of a batch: shape (N,) for (N, T) arrays."""
     phi, cols, t = _prepared(formula, trace, t, signals)
-    return rho_signal(phi, cols)[..., t]
+    window, at = _window(phi, cols, t)
+    return rho_signal(phi, window)[..., at]
 
 
 def robustness(
     formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
-) -> float:
-    """Spatial robustness rho(formula, trace, t); `signals` names a 2-D array's columns."""
-    phi, cols, t = _prepared(formula, trace, t, signals, batched=False)
-    return float(rho_signal(phi, cols)[t])
+) -> float | Array:
+    """Spatial robustness rho(formula, trace, t); `signals` names a 2-D array's columns.
+
+    A batch of traces, a mapping of (N, T) arrays or an (N, T, d) array with `signals`, gives
+    an (N,) array. Only the samples the value at t reads are evaluated (hrz after t, the past
+    depth before it)."""
+    phi, cols, t = _prepared(formula, trace, t, signals, _is_batch(trace, signals))
+    window, at = _window(phi, cols, t)
+    return _value(rho_signal(phi, window)[..., at])
 
 
 def satisfied_batch(
     formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
 ) -> NDArray[np.bool_]:
+    """Boolean satisfaction at t of every trace of a batch: shape (N,) for (N, T) arrays."""
     phi, cols, t = _prepared(formula, trace, t, signals)
-    return sat_signal(phi, cols)[..., t]
+    window, at = _window(phi, cols, t)
+    return sat_signal(phi, window)[..., at]
+
+
+def satisfied(
+    formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None
+) -> bool | NDArray[np.bool_]:
+    """Boolean satisfaction (qualitative semantics; agrees with rho > 0 wherever rho != 0); an
+    (N,) array for a batch, as `robustness`."""
+    phi, cols, t = _prepared(formula, trace, t, signals, _is_batch(trace, signals))
+    window, at = _window(phi, cols, t)
+    return _value(sat_signal(phi, window)[..., at])
 
 
 def satisfied_signal(
@@ -149,12 +193,6 @@ def satisfied_signal(
     """Boolean satisfaction at every sample (hold padding past the end)."""
     phi, cols, _ = _prepared(formula, trace, 0, signals)
     return sat_signal(phi, cols)
-
-
-def satisfied(formula: FormulaLike, trace: TraceLike, t: int = 0, *, signals: Names = None) -> bool:
-    """Boolean satisfaction (qualitative semantics; agrees with rho > 0 wherever rho != 0)."""
-    phi, cols, t = _prepared(formula, trace, t, signals, batched=False)
-    return bool(sat_signal(phi, cols)[t])
 
 
 # ---------------------------------------------------------------- temporal robustness
@@ -266,16 +304,18 @@ def temporal_robustness(
     variant: str = "definition2",
     *,
     signals: Names = None,
-) -> float:
-    """theta- (side="left") or theta+ (side="right") of Definition 2; +-inf when unbounded.
+) -> float | Array:
+    """theta- (side="left") or theta+ (side="right") of Definition 2; +-inf when unbounded; an
+    (N,) array for a batch of traces, as `robustness`.
 
     `max_shift` caps |theta|. `variant="first_change"` is the Table I variant of the authors'
     code (first shift that changes the verdict, zero padding), for comparison only.
     `variant="synchronous"` is the recursive time robustness of Rodionova et al. (each
     predicate's own theta, combined by the robustness recursion): a different quantity.
     """
-    signal, t = _theta(formula, trace, t, side, max_shift, variant, signals, batched=False)
-    return float(signal[t])
+    batched = _is_batch(trace, signals)
+    signal, t = _theta(formula, trace, t, side, max_shift, variant, signals, batched)
+    return _value(signal[..., t])
 
 
 # ---------------------------------------------------------------- delayed robustness
@@ -303,23 +343,31 @@ def _enough(delta: int, last: int, h: int) -> int:
     return min(delta, max(last + h - 1, 0))
 
 
+def _delayed_at(
+    formula: FormulaLike, trace: TraceLike, delta: int, t: int, signals: Names, batched: bool
+) -> Array:
+    delta = _check_delta(delta)
+    phi, cols, t = _prepared(formula, trace, t, signals, batched)
+    delta = _enough(delta, t, hrz(phi))
+    window, at = _window(phi, cols, t, before=delta)
+    out: Array = np.min(_delayed(phi, window, delta)[..., at : at + delta + 1], axis=-1)
+    return out
+
+
 def delayed_robustness_batch(
     formula: FormulaLike, trace: TraceLike, delta: int, t: int = 0, *, signals: Names = None
 ) -> Array:
-    delta = _check_delta(delta)
-    phi, cols, t = _prepared(formula, trace, t, signals)
-    delta = _enough(delta, t, hrz(phi))
-    return np.min(_delayed(phi, cols, delta)[..., t : t + delta + 1], axis=-1)
+    """rho_delta at t of every trace of a batch: shape (N,) for (N, T) arrays."""
+    return _delayed_at(formula, trace, delta, t, signals, True)
 
 
 def delayed_robustness(
     formula: FormulaLike, trace: TraceLike, delta: int, t: int = 0, *, signals: Names = None
-) -> float:
-    """rho_delta: the minimum of rho over the trace delayed by d = 0..delta (hold padding)."""
-    delta = _check_delta(delta)
-    phi, cols, t = _prepared(formula, trace, t, signals, batched=False)
-    delta = _enough(delta, t, hrz(phi))
-    return float(np.min(_delayed(phi, cols, delta)[t : t + delta + 1]))
+) -> float | Array:
+    """rho_delta: the minimum of rho over the trace delayed by d = 0..delta (hold padding); an
+    (N,) array for a batch of traces, as `robustness`."""
+    value = _delayed_at(formula, trace, delta, t, signals, _is_batch(trace, signals))
+    return _value(value)
 
 
 def delayed_robustness_signal(

@@ -50,8 +50,9 @@ def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
     The padded signal is cut into blocks of w samples; a window meets at most two blocks, so
     y is ufunc(suffix scan of its first block, prefix scan of its second): O(n) whatever w.
     The scans run column by column across all blocks of all batch rows (w vectorised steps)
-    while blocks are many, and with ufunc.accumulate along the rows once rows are longer than
-    they are many: at most ~sqrt(n) Python-level steps either way.
+    while blocks are many and short, and with ufunc.accumulate along the rows once rows are
+    longer than they are many or at least 64 samples long (measured faster there): at most
+    ~sqrt(n) Python-level steps either way.
     """
     if w == 1:
         return x
@@ -62,7 +63,7 @@ def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
     z = np.concatenate([x, np.repeat(x[..., -1:], pad, axis=-1)], axis=-1)
     z = z.reshape(*batch, blocks, w)
     rows = blocks * int(np.prod(batch))
-    if w > rows:
+    if w > rows or w >= 64:
         prefix = ufunc.accumulate(z, axis=-1)
         suffix = ufunc.accumulate(z[..., ::-1], axis=-1)[..., ::-1]
     else:

@@ -44,11 +44,11 @@ def measures(f: SpecFormula, trace: TraceLike, t: int, delta: int | None) -> Mea
     return Measures(
         name=f.name,
         t=t,
-        satisfied=satisfied(f, trace, t),
-        robustness=robustness(f, trace, t),
-        theta_left=temporal_robustness(f, trace, t),
-        theta_right=temporal_robustness(f, trace, t, side="right"),
-        delayed_robustness=None if delta is None else delayed_robustness(f, trace, delta, t),
+        satisfied=bool(satisfied(f, trace, t)),
+        robustness=float(robustness(f, trace, t)),
+        theta_left=float(temporal_robustness(f, trace, t)),
+        theta_right=float(temporal_robustness(f, trace, t, side="right")),
+        delayed_robustness=None if delta is None else float(delayed_robustness(f, trace, delta, t)),
     )
 
 
