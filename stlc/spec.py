@@ -410,4 +410,7 @@ def _operator(node: A.Formula) -> str:
         A.Const: "true/false",
         A.Atom: "an atom",
         A.Compare: "a comparison",
+        A.Once: "O",
+        A.Historically: "H",
+        A.Since: "S",
     }.get(type(node), type(node).__name__)

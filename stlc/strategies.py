@@ -6,6 +6,9 @@
     @given(sst.formulas(signals=("x", "y")), sst.traces(("x", "y"), min_length=30))
     def test_my_monitor(phi, trace): ...
 
+Past-time operators (`past=True`) and the functions abs/min/max (`functions=True`) are drawn
+only when asked for, so that a monitor without them can fuzz on the rest.
+
 Formulas are bounded (`max_leaves`, `max_bound`) so that their horizon stays small; every
 generated AST obeys the parser's invariants, so `parse(to_text(phi)) == phi`. Every pair of
 precedence levels, on both sides (SHAPES: `a U (b & c)` as well as `(a U b) & c`), can be drawn

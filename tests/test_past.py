@@ -243,3 +243,11 @@ def test_reward_with_past_inside_the_window_matches_offline_rho():
         h = hrz(inner)
         offline = [stlc.robustness(inner, {"x": w[reward.tau - h - d :, 0]}) for d in (0, 1)]
         assert value == min(offline)
+
+
+def test_the_online_monitor_refuses_them_with_a_clear_error():
+    from stlc.errors import StlcError
+
+    for text in ["O[0,3) x > 0", "abs(x) < 1"]:
+        with pytest.raises(StlcError, match="the online monitor does not support"):
+            stlc.Monitor(text)

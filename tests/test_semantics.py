@@ -287,7 +287,7 @@ def test_theta_sign_agrees_with_satisfaction(case, side):
         ({"x": [1.0, 2.0], "y": [1.0]}, "unequal lengths"),
         ({"x": [1.0, float("nan")]}, "non-finite"),
         ({"x": []}, "no samples"),
-        ({"x": [[1.0], [2.0]]}, "1-D"),
+        ({"x": 1.0}, "1-D"),  # ([[1.0], [2.0]] is a batch of two one-sample traces)
         ({"x": ["a", "b"]}, "not numeric"),
         ({}, "no signals"),
         ("x", "mapping"),

@@ -20,10 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from stlc.errors import StlcError
 from stlc.monitor import engine as E
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
-from stlc.syntax.printer import to_text
+from stlc.syntax.printer import short_text, to_text
 
 CMP_KINDS = {">": 0, ">=": 1, "<": 2, "<=": 3}
 _BINOPS = {"+": E.ADD, "-": E.SUB, "*": E.MUL, "/": E.DIV}
@@ -157,6 +158,11 @@ def _ring_needs(rows: list[list[int]], kids: list[list[int]]) -> list[int]:
 
 def compile_program(phi: A.Formula, delta: int | None) -> Program:
     """Compile an expanded formula (and the delay bound of rho_delta) for the engine."""
+    for n in A.walk(phi):  # the offline semantics have these; the online engine not yet
+        if isinstance(n, A.PAST_TYPES) or any(
+            isinstance(e, A.Call) for t in getattr(n, "terms", ()) for e in A.walk_expr(t)
+        ):
+            raise StlcError(f"the online monitor does not support '{short_text(n)}' yet")
     atoms, variables = A.names(phi)
     signals = tuple(sorted(atoms | variables))
     b = _Builder(signals)

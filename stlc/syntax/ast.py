@@ -5,7 +5,9 @@ carried along for diagnostics but excluded from `==` and `hash`. Surface operato
 nodes of their own (`Or`, `Implies`, `Iff`, `Eventually`, ...) so that printing and error
 messages show what the user wrote. Invariants the parser guarantees and the constructors check:
 `Num.value` is finite and >= 0 (a minus sign is a `Neg` node), intervals are half-open
-`[start, end)` with integers 0 <= start < end.
+`[start, end)` with integers 0 <= start < end, a `Call` names a function of FUNCTIONS with its
+number of arguments, and only the past-time operators (`Once`, `Historically`, `Since`) may
+have no interval (None: the whole past).
 
 Formulas are often DAGs (a predicate used twice is one shared node), and a chain `a & b & c`
 is a left-deep tree. Nothing here recurses or grows with sharing: a node's hash is computed
