@@ -33,9 +33,10 @@ from stlc.syntax.fragment import Fragment as Fragment
 from stlc.syntax.fragment import FragmentView as FragmentView
 from stlc.syntax.fragment import SignalInfo as SignalInfo
 from stlc.syntax.fragment import check_delta as check_delta
-from stlc.syntax.horizon import hrz, past_depth
+from stlc.syntax.fragment import fragment_issue, past_issue
+from stlc.syntax.horizon import hrz
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Definition, Module, parse_module
-from stlc.syntax.printer import short_text
+from stlc.syntax.structure import size_and_depth
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
@@ -133,7 +134,7 @@ def check_formula(formula: A.Formula, what: str = "the formula") -> A.Formula:
     it was built: its nesting (every recursive pass stays far below Python's stack limit) and its
     size as a tree (an AST that shares sub-formulas, `p = And(p, p)` n times, is 2^n nodes to
     every pass that reads it as a tree). Linear in the distinct nodes."""
-    size, depth = A.size_and_depth(formula, arithmetic=True)
+    size, depth = size_and_depth(formula, arithmetic=True)
     if depth > MAX_DEPTH:
         raise SpecError(f"{what} is nested {depth} levels deep (the limit is {MAX_DEPTH})")
     if size > MAX_NODES:
@@ -268,7 +269,7 @@ class _Checker:
                         if isinstance(e, A.Var):
                             self.resolve_var(e)
         expanded = substitute_atoms(body, bodies)
-        size, depth = A.size_and_depth(expanded)
+        size, depth = size_and_depth(expanded)
         if depth > MAX_DEPTH:
             raise self.error(
                 f"after inlining predicates the formula nests more than {MAX_DEPTH} levels",
@@ -326,7 +327,7 @@ class _Checker:
         fragment, issue = None, None
         if isinstance(top, A.Eventually | A.Always) and top.interval.start == 0:
             assert isinstance(expanded, A.Eventually | A.Always)  # the expansion of `top`
-            issue = self.past_issue(expanded.arg)
+            issue = past_issue(expanded.arg, self.locate)
             if issue is None:
                 fragment = Fragment(
                     outer="F" if isinstance(top, A.Eventually) else "G",
@@ -336,7 +337,7 @@ class _Checker:
                     hrz_inner=hrz(expanded.arg),
                 )
         else:
-            issue = self.fragment_issue(top)
+            issue = fragment_issue(top, self.locate)
         atoms, variables = A.names(expanded)
         used = atoms | variables
         signals = [s for s in self.signals if s in used] + sorted(used - set(self.signals))
@@ -359,36 +360,6 @@ class _Checker:
             ),
         )
 
-    def past_issue(self, phi: A.Formula) -> FragmentError | None:
-        """Why phi's past-time operators put F[0,H) phi outside the fragment, if they do: they
-        read samples before the instant phi is evaluated at (its past depth is not 0)."""
-        depth = past_depth(phi)
-        if depth == 0:
-            return None
-        culprit = next(n for n in A.walk(phi) if isinstance(n, A.PAST_TYPES))
-        reads = "the whole past" if depth is None else f"{depth} sample{'s' * (depth > 1)}"
-        return FragmentError(
-            f"phi reads {reads} before the instant it is evaluated at (through "
-            f"'{short_text(culprit)}'), but the reward's tau-window starts at that instant for "
-            "the largest delay: a past-time operator inside F[0,H) phi or G[0,H) phi may read "
-            "only samples inside the window",
-            self.locate(culprit.span),
-            hint="delay it with a future operator (F[a,b) with a >= its past depth, e.g. "
-            "F[2,5) O[0,3) p), or keep past-time operators out of phi",
-        )
-
-    def fragment_issue(self, top: A.Formula) -> FragmentError:
-        accepted = "the compiler accepts F[0,H) phi and G[0,H) phi"
-        if isinstance(top, A.Eventually | A.Always):
-            op = "F" if isinstance(top, A.Eventually) else "G"
-            i = top.interval
-            message = f"the outer {op}[{i.start},{i.end}) must start at 0; {accepted}"
-        elif isinstance(top, A.Until):
-            message = f"until cannot be the outer operator; {accepted}"
-        else:
-            message = f"found '{_operator(top)}' at the top; {accepted}"
-        return FragmentError(message, self.locate(top.span))
-
     def unused_warnings(self, formulas: Mapping[str, SpecFormula]) -> None:
         used_preds = {p for f in formulas.values() for p in f.predicates}
         used_signals = {s for f in formulas.values() for s in f.signals}
@@ -398,19 +369,3 @@ class _Checker:
         for d in self.m.definitions:
             if d.kind == "pred" and d.name not in used_preds:
                 self.warn(f"predicate '{d.name}' is declared but never used", d.span)
-
-
-def _operator(node: A.Formula) -> str:
-    return {
-        A.Not: "!",
-        A.And: "&",
-        A.Or: "|",
-        A.Implies: "->",
-        A.Iff: "<->",
-        A.Const: "true/false",
-        A.Atom: "an atom",
-        A.Compare: "a comparison",
-        A.Once: "O",
-        A.Historically: "H",
-        A.Since: "S",
-    }.get(type(node), type(node).__name__)

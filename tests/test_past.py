@@ -17,6 +17,7 @@ from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz, past_depth, settle
 from stlc.syntax.parser import parse
 from stlc.syntax.printer import to_text
+from stlc.syntax.structure import postorder
 from tests import reference as ref
 
 X = [0.0, 1.0, 2.0, 3.0, 2.0, 1.0, 0.0]
@@ -169,7 +170,7 @@ _MIRROR = {
 def mirror(phi):
     """F <-> O, G <-> H, U <-> S, intervals kept: the formula read backwards in time."""
     done = {}
-    for node in A.postorder(phi):
+    for node in postorder(phi):
         kids = [done[id(c)] for c in A.children(node)]
         kind = type(node)
         if kind in _MIRROR:

@@ -299,42 +299,13 @@ class Since(Node):
     right: Formula
 
 
-Formula: TypeAlias = (
-    Const
-    | Atom
-    | Compare
-    | Not
-    | And
-    | Or
-    | Implies
-    | Iff
-    | Eventually
-    | Always
-    | Until
-    | Once
-    | Historically
-    | Since
-)
-FORMULA_TYPES = (
-    Const,
-    Atom,
-    Compare,
-    Not,
-    And,
-    Or,
-    Implies,
-    Iff,
-    Eventually,
-    Always,
-    Until,
-    Once,
-    Historically,
-    Since,
-)
+_Connective: TypeAlias = Not | And | Or | Implies | Iff
+_Temporal: TypeAlias = Eventually | Always | Until | Once | Historically | Since
+Formula: TypeAlias = Const | Atom | Compare | _Connective | _Temporal
 EXPR_TYPES = (Num, Var, Neg, BinOp, Call)
-
 TEMPORAL_TYPES = (Eventually, Always, Until)
 PAST_TYPES = (Once, Historically, Since)
+FORMULA_TYPES = (Const, Atom, Compare, Not, And, Or, Implies, Iff, *TEMPORAL_TYPES, *PAST_TYPES)
 
 
 def children(node: Formula) -> tuple[Formula, ...]:
@@ -376,56 +347,7 @@ def operands(node: And | Or) -> list[Formula]:
     return [current, *reversed(rights)]
 
 
-def postorder(node: Formula) -> list[Formula]:
-    """The distinct sub-formulas of `node` (by identity), each after its children; iterative,
-    linear in the distinct nodes however much they are shared."""
-    order: list[Formula] = []
-    seen: set[int] = set()
-    stack: list[tuple[Formula, bool]] = [(node, False)]
-    while stack:
-        current, ready = stack.pop()
-        if ready:
-            order.append(current)
-            continue
-        if id(current) in seen:
-            continue
-        seen.add(id(current))
-        stack.append((current, True))
-        stack.extend((c, False) for c in children(current) if id(c) not in seen)
-    return order
-
-
-def size_and_depth(node: Formula | Expr, arithmetic: bool = False) -> tuple[int, int]:
-    """Number of nodes of the formula as a tree (its arithmetic too with `arithmetic`), and its
-    nesting depth by the parser's rule (stlc.syntax.parser): an operator adds one level to its
-    deepest operand, arithmetic included, except along a chain of one operator on the left spine
-    (`a & b & c` is one level). Computed over the shared structure: linear in the distinct nodes
-    even when a formula (built by inlining predicates, or by hand) shares sub-formulas
-    exponentially often."""
-    memo: dict[int, tuple[int, int]] = {}
-    order: list[Node] = []
-    seen: set[int] = set()
-    stack: list[tuple[Node, bool]] = [(node, False)]
-    while stack:  # the distinct nodes, formulas and expressions, each after its operands
-        current, ready = stack.pop()
-        if ready:
-            order.append(current)
-        elif id(current) not in seen:
-            seen.add(id(current))
-            stack.append((current, True))
-            stack.extend((c, False) for c in _operands(current) if id(c) not in seen)
-    for current in order:
-        size, depth = int(arithmetic or isinstance(current, FORMULA_TYPES)), 1
-        for i, c in enumerate(_operands(current)):
-            s, d = memo[id(c)]
-            size += s
-            chained = i == 0 and isinstance(current, And | Or) and type(c) is type(current)
-            depth = max(depth, d if chained else d + 1)
-        memo[id(current)] = (size, depth)
-    return memo[id(node)]
-
-
-def _operands(node: Node) -> tuple[Node, ...]:
+def node_operands(node: Node) -> tuple[Node, ...]:
     """The direct operands of any node: sub-formulas, the terms of a comparison, the operands of
     arithmetic."""
     if isinstance(node, Compare):
@@ -464,6 +386,6 @@ def _preorder(node: Any, operands: Any) -> list[Any]:
 def names(node: Formula) -> tuple[set[str], set[str]]:
     """The names a formula uses: (bare atoms, signals inside comparisons); linear in the
     distinct nodes."""
-    everything = _preorder(node, _operands)
+    everything = _preorder(node, node_operands)
     atoms = {n.name for n in everything if isinstance(n, Atom)}
     return atoms, {n.name for n in everything if isinstance(n, Var)}

@@ -2,16 +2,22 @@
 
 A formula of the fragment Phi = F[0,H) phi or G[0,H) phi carries a `Fragment`; tau = hrz(phi) +
 delta (stlc.syntax.horizon). The delay bound delta is a time bound, as interval bounds are: an
-integer in [0, stlc.limits.MAX_DELTA].
+integer in [0, stlc.limits.MAX_DELTA]. `fragment_issue` and `past_issue` say, located, why a
+formula is outside the fragment.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from stlc.errors import ArgumentError, StlcError
+from stlc.errors import ArgumentError, FragmentError, Location, StlcError
 from stlc.limits import MAX_DELTA
 from stlc.syntax import ast as A
+from stlc.syntax.horizon import past_depth
+from stlc.syntax.printer import short_text
+
+Locate = Callable[[A.Span | None], Location | None]
 
 
 def check_delta(delta: object) -> int:
@@ -86,3 +92,54 @@ class FragmentView:
     @property
     def last(self) -> int:
         return self.fragment.last
+
+
+# ---------------------------------------------------------------- why a formula is outside
+
+
+def past_issue(phi: A.Formula, locate: Locate) -> FragmentError | None:
+    """Why phi's past-time operators put F[0,H) phi outside the fragment, if they do: they
+    read samples before the instant phi is evaluated at (its past depth is not 0)."""
+    depth = past_depth(phi)
+    if depth == 0:
+        return None
+    culprit = next(n for n in A.walk(phi) if isinstance(n, A.PAST_TYPES))
+    reads = "the whole past" if depth is None else f"{depth} sample{'s' * (depth > 1)}"
+    return FragmentError(
+        f"phi reads {reads} before the instant it is evaluated at (through "
+        f"'{short_text(culprit)}'), but the reward's tau-window starts at that instant for "
+        "the largest delay: a past-time operator inside F[0,H) phi or G[0,H) phi may read "
+        "only samples inside the window",
+        locate(culprit.span),
+        hint="delay it with a future operator (F[a,b) with a >= its past depth, e.g. "
+        "F[2,5) O[0,3) p), or keep past-time operators out of phi",
+    )
+
+
+def fragment_issue(top: A.Formula, locate: Locate) -> FragmentError:
+    accepted = "the compiler accepts F[0,H) phi and G[0,H) phi"
+    if isinstance(top, A.Eventually | A.Always):
+        op = "F" if isinstance(top, A.Eventually) else "G"
+        i = top.interval
+        message = f"the outer {op}[{i.start},{i.end}) must start at 0; {accepted}"
+    elif isinstance(top, A.Until):
+        message = f"until cannot be the outer operator; {accepted}"
+    else:
+        message = f"found '{_operator(top)}' at the top; {accepted}"
+    return FragmentError(message, locate(top.span))
+
+
+def _operator(node: A.Formula) -> str:
+    return {
+        A.Not: "!",
+        A.And: "&",
+        A.Or: "|",
+        A.Implies: "->",
+        A.Iff: "<->",
+        A.Const: "true/false",
+        A.Atom: "an atom",
+        A.Compare: "a comparison",
+        A.Once: "O",
+        A.Historically: "H",
+        A.Since: "S",
+    }.get(type(node), type(node).__name__)

@@ -23,13 +23,14 @@ recursion.
 from __future__ import annotations
 
 from stlc.syntax import ast as A
+from stlc.syntax.structure import postorder
 
 
 def hrz(formula: A.Formula) -> int:
     """The number of consecutive samples `formula` reads from an instant on to decide its value
     there."""
     memo: dict[int, int] = {}
-    for node in A.postorder(formula):
+    for node in postorder(formula):
         widest = max((memo[id(c)] for c in A.children(node)), default=1)
         if isinstance(node, A.Eventually | A.Always | A.Until):
             widest += node.interval.end - 1
@@ -39,14 +40,14 @@ def hrz(formula: A.Formula) -> int:
 
 def has_past(formula: A.Formula) -> bool:
     """Whether `formula` has a past-time operator (O, H or S)."""
-    return any(isinstance(node, A.PAST_TYPES) for node in A.postorder(formula))
+    return any(isinstance(node, A.PAST_TYPES) for node in postorder(formula))
 
 
 def _depths(formula: A.Formula, unbounded_adds: int | None) -> dict[int, int | None]:
     """The past depth of every sub-formula, by id; an unbounded operator adds `unbounded_adds`
     to its operands' (None: it makes the depth None)."""
     memo: dict[int, int | None] = {}
-    for node in A.postorder(formula):
+    for node in postorder(formula):
         kids = [memo[id(c)] for c in A.children(node)]
         deepest = None if None in kids else max((k for k in kids if k is not None), default=0)
         if deepest is not None:

@@ -29,7 +29,7 @@ import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import cache, lru_cache
+from functools import cache
 from typing import Any
 
 import lark
@@ -38,11 +38,9 @@ from lark.visitors import Transformer_NonRecursive, VisitError, v_args
 
 from stlc.errors import Location, SpecSyntaxError, require
 from stlc.syntax import ast as A
+from stlc.syntax.depth import MAX_DEPTH as MAX_DEPTH
+from stlc.syntax.depth import check_depth, location, source_line
 from stlc.syntax.grammar import grammar_text
-
-#: The deepest formula accepted (the depth rule above): recursive passes must stay far below
-#: Python's recursion limit. Deeper input gets a located error.
-MAX_DEPTH = 300
 
 #: The largest interval bound accepted, in samples. Larger bounds get a located error.
 MAX_BOUND = 10**9
@@ -101,7 +99,7 @@ def parse_module(text: str, filename: str = "<string>") -> Module:
         raise exc.orig_exc from None
     formulas = [d.body for d in module.definitions]
     for formula in formulas if module.bare is None else [*formulas, module.bare]:
-        _check_depth(formula, text, filename)
+        check_depth(formula, text, filename)
     return module
 
 
@@ -111,27 +109,10 @@ def parse(text: str, filename: str = "<formula>") -> A.Formula:
     if module.bare is None or module.signals or module.definitions:
         raise SpecSyntaxError(
             "expected a single formula",
-            Location(filename, 1, 1, _line(text, 1)),
+            Location(filename, 1, 1, source_line(text, 1)),
             hint="use stlc.loads_spec for text with signal, pred or spec declarations",
         )
     return module.bare
-
-
-def location(text: str, filename: str, span: A.Span | None) -> Location | None:
-    if span is None:
-        return None
-    return Location(filename, span.line, span.column, _line(text, span.line))
-
-
-@lru_cache(maxsize=4)
-def _lines(text: str) -> tuple[str, ...]:
-    """The lines as lark counts them (at '\\n'), split once however many diagnostics a text has."""
-    return tuple(line.removesuffix("\r") for line in text.split("\n"))
-
-
-def _line(text: str, line: int) -> str:
-    lines = _lines(text)
-    return lines[line - 1] if 0 < line <= len(lines) else ""
 
 
 # ---------------------------------------------------------------- tree -> AST
@@ -371,44 +352,6 @@ def _check_line_minus(tree: lark.Tree[Any], text: str, filename: str) -> None:
             stack.extend(reversed(node.children))
 
 
-# ---------------------------------------------------------------- depth
-
-
-def _nested(node: A.Formula | A.Expr) -> list[tuple[A.Formula | A.Expr, int]]:
-    """The operands of a node, each with the levels it adds: 0 along a chain of & or of |."""
-    match node:
-        case A.And(left=A.And() as left, right=right) | A.Or(left=A.Or() as left, right=right):
-            return [(left, 0), (right, 1)]
-        case A.Compare(terms=terms):
-            return [(term, 1) for term in terms]
-        case A.Neg() | A.BinOp() | A.Call():
-            return [(e, 1) for e in A.expr_children(node)]
-        case A.Num() | A.Var():
-            return []
-    return [(f, 1) for f in A.children(node)]
-
-
-def _check_depth(root: A.Formula, text: str, filename: str) -> None:
-    """Refuse a formula deeper than MAX_DEPTH at its innermost node that is; iterative."""
-    depth: dict[int, int] = {}
-    stack: list[tuple[A.Formula | A.Expr, bool]] = [(root, False)]
-    while stack:
-        node, ready = stack.pop()
-        operands = _nested(node)
-        if operands and not ready:
-            stack.append((node, True))
-            stack.extend((operand, False) for operand, _ in operands)
-            continue
-        d = max((depth[id(operand)] + adds for operand, adds in operands), default=1)
-        if d > MAX_DEPTH:
-            raise SpecSyntaxError(
-                f"formula nested too deeply (more than {MAX_DEPTH} levels)",
-                location(text, filename, node.span),
-                hint="split it into named predicates (pred NAME := ...)",
-            )
-        depth[id(node)] = d
-
-
 # ---------------------------------------------------------------- syntax errors
 
 
@@ -446,5 +389,5 @@ def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> SpecSyntaxE
     words = sorted({_words().get(t, t) for t in expected})
     words.sort(key=lambda w: not w.startswith("a "))  # stable: "a name" first, then the quoted
     hint = "expected " + ", ".join(words[:12] + ["..."] * (len(words) > 12)) if words else ""
-    loc = Location(filename, line, int(column or 1), _line(text, line))
+    loc = Location(filename, line, int(column or 1), source_line(text, line))
     return SpecSyntaxError(message, loc, hint=hint)

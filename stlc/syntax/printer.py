@@ -9,6 +9,7 @@ from stlc.errors import ArgumentError, SpecError
 from stlc.limits import MAX_NODES
 from stlc.syntax import ast as A
 from stlc.syntax.parser import MAX_DEPTH
+from stlc.syntax.structure import size_and_depth
 
 # precedence levels, loosest first (see grammars/stl.lark)
 _IFF, _IMPLIES, _OR, _AND, _UNTIL, _UNARY, _CMP, _SUM, _PRODUCT, _NEG, _ATOM = range(1, 12)
@@ -20,7 +21,7 @@ def to_text(node: A.Formula | A.Expr) -> str:
     as the tree)."""
     if not isinstance(node, A.FORMULA_TYPES + A.EXPR_TYPES):
         raise ArgumentError(f"to_text: node must be a formula or an expression, got {node!r:.80}")
-    size, depth = A.size_and_depth(node, arithmetic=True)
+    size, depth = size_and_depth(node, arithmetic=True)
     if size > MAX_NODES or depth > MAX_DEPTH:
         raise SpecError(
             f"to_text: the formula has {size} nodes as a tree and {depth} levels, more than "
@@ -38,7 +39,7 @@ SHORT_NODES = 400
 def short_text(node: A.Formula) -> str:
     """The text of a formula for a message: itself, or a description when it is so large (or
     shares so much structure) that its text would be unreadable or exponentially long."""
-    size = A.size_and_depth(node)[0]
+    size = size_and_depth(node)[0]
     return to_text(node) if size <= SHORT_NODES else f"<a formula of {size} nodes>"
 
 

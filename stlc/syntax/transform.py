@@ -11,13 +11,14 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from stlc.syntax import ast as A
+from stlc.syntax.structure import postorder
 
 
 def rebuild(node: A.Formula, leaf: Callable[[A.Formula], A.Formula | None]) -> A.Formula:
     """`node` with every sub-formula x for which `leaf(x)` is not None replaced by it (spans
     kept); nodes whose children did not change are reused."""
     done: dict[int, A.Formula] = {}
-    for current in A.postorder(node):
+    for current in postorder(node):
         replacement = leaf(current)
         if replacement is None:
             replacement = _with_children(current, [done[id(c)] for c in A.children(current)])
