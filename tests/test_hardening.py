@@ -25,6 +25,7 @@ from stlc.learn.checkpoint import load_checkpoint, read_meta
 from stlc.semantics.api import as_formula, delayed_robustness_batch, delayed_robustness_signal
 from stlc.syntax import ast as A
 from stlc.syntax.parser import Definition, Module, SignalDecl
+from stlc.syntax.structure import size_and_depth
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
@@ -666,7 +667,7 @@ def _shared(n=40):
     [
         hash,
         lambda p: p == _shared(),
-        A.size_and_depth,
+        size_and_depth,
         A.names,
         A.walk,
         stlc.hrz,
@@ -699,4 +700,4 @@ def test_what_would_be_exponential_is_refused():
     ):
         with pytest.raises(StlcError, match="2199023255551 nodes"):
             call(_shared())
-    assert A.size_and_depth(_shared()) == (2**41 - 1, 41)
+    assert size_and_depth(_shared()) == (2**41 - 1, 41)
