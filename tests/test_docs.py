@@ -38,14 +38,15 @@ PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
 FIXTURES = {
     "bad.stl": "signal x, y\nspec s := F[0,3) xs > 1\n",
     "wide.stl": "signal x in [-100, 100]\nspec s := F[0,3) x > 0\n",
+    "reach.stl": (ROOT / "specs" / "reach.stl").read_text(),
 }
 #: Subcommands whose console blocks show a long run: parsed, not run.
 LONG = ("train", "eval", "reproduce", "sweep")
 #: Commands being added on other branches (the sweep runner and the follow-up's Table II): not
 #: checked until they land. The lead deletes this at merge.
-PENDING_COMMANDS = ("sweep", "reproduce --table")
+PENDING_COMMANDS: tuple[str, ...] = ()
 #: Pages being written on other branches, named in the nav and the README's map.
-PENDING_PAGES = {"language", "monitoring", "sweeps", "limits", "deep-rl", "cfer"}
+PENDING_PAGES: set[str] = set()
 
 
 def fenced(page: Path, info: str) -> list[str]:
@@ -109,6 +110,7 @@ def test_every_console_block_runs_as_printed(tmp_path, monkeypatch, capsys):
         scratch = tmp_path / str(k)
         shutil.copytree(ROOT / "specs", scratch / "specs")
         shutil.copytree(ROOT / "examples", scratch / "examples")
+        shutil.copytree(ROOT / "docs" / "examples", scratch / "docs" / "examples")
         for name, text in FIXTURES.items():
             (scratch / name).write_text(text)
         monkeypatch.chdir(scratch)

@@ -94,7 +94,7 @@ def test_the_rollouts_estimate_is_within_a_factor_2_of_the_allocation(name):
     from stlc.learn.evaluate import rollouts, trajectory_metrics
     from stlc.learn.qlearning import QTable
     from stlc.limits import rollouts_bytes
-    from stlc.syntax.ast import size_and_depth
+    from stlc.syntax.structure import size_and_depth
 
     config = load_config(SPECS / f"{name}.toml")
     mdp = prepare(config, config.state, None, 3).mdp

@@ -53,7 +53,7 @@ for _name in dir(A):
 #: Places that dispatch without `match` (isinstance chains, or code that builds every class):
 #: file -> scopes (a function, a class, or "<module>" for the whole file).
 NAMING: dict[str, tuple[str, ...]] = {
-    "stlc/syntax/ast.py": ("_operands",),
+    "stlc/syntax/ast.py": ("node_operands",),
     "stlc/syntax/horizon.py": ("hrz",),
     "stlc/syntax/parser.py": ("_ToAst",),
     "stlc/strategies.py": ("<module>",),
@@ -61,7 +61,8 @@ NAMING: dict[str, tuple[str, ...]] = {
 
 _LEAVES = "a leaf: no sub-formulas, handled by the `case _` default"
 _CHILDREN = "handled by the fallback through A.children (or A.expr_children)"
-_MAX = "hrz is the max over the children, the default for a non-temporal node"
+_MAX = "hrz is the max over the children (a past operator reads no future sample)"
+_ONLINE = "the online monitor refuses it before it compiles (compile_program), with an error"
 #: "file::scope" -> {class: why this place handles it without naming it}.
 SHARED: dict[str, dict[str, str]] = {
     "stlc/syntax/ast.py::children": dict.fromkeys(("Const", "Atom", "Compare"), _LEAVES),
@@ -69,18 +70,55 @@ SHARED: dict[str, dict[str, str]] = {
     "stlc/syntax/transform.py::_with_children": dict.fromkeys(
         ("Const", "Atom", "Compare"), "a leaf: returned as it is"
     ),
-    "stlc/syntax/parser.py::_nested": dict.fromkeys(
-        ("Const", "Atom", "Not", "Implies", "Iff", "Eventually", "Always", "Until"), _CHILDREN
+    "stlc/syntax/depth.py::_nested": dict.fromkeys(
+        (
+            "Const",
+            "Atom",
+            "Not",
+            "Implies",
+            "Iff",
+            "Eventually",
+            "Always",
+            "Until",
+            "Once",
+            "Historically",
+            "Since",
+        ),
+        _CHILDREN,
     ),
-    "stlc/spec.py::_operator": dict.fromkeys(
+    "stlc/syntax/fragment.py::_operator": dict.fromkeys(
         ("Eventually", "Always", "Until"), "fragment_issue words these itself, before _operator"
+    ),
+    "stlc/compiler/bounds.py::_linear": {
+        "Call": "not affine: its bounds come from interval arithmetic (_interval)"
+    },
+    "stlc/monitor/eager.py::_node": dict.fromkeys(("Once", "Historically", "Since"), _ONLINE),
+    "stlc/monitor/program.py::_KINDS": dict.fromkeys(("Once", "Historically", "Since"), _ONLINE),
+    "stlc/monitor/program.py::_lower": dict.fromkeys(("Once", "Historically", "Since"), _ONLINE),
+    "stlc/monitor/program.py::_Builder._expr": {"Call": _ONLINE},
+    "tests/reference.py::synchronous": dict.fromkeys(
+        ("Once", "Historically", "Since"),
+        "the synchronous theta variant is defined for future operators only",
     ),
     "stlc/mdp/machine.py::_kind": dict.fromkeys(
         ("Const", "Atom", "Compare"),
         "a leaf: _compile evaluates leaves once per world node and never asks _kind",
     ),
     "stlc/syntax/horizon.py::hrz": dict.fromkeys(
-        ("Const", "Atom", "Compare", "Not", "And", "Or", "Implies", "Iff"), _MAX
+        (
+            "Const",
+            "Atom",
+            "Compare",
+            "Not",
+            "And",
+            "Or",
+            "Implies",
+            "Iff",
+            "Once",
+            "Historically",
+            "Since",
+        ),
+        _MAX,
     ),
 }
 

@@ -82,7 +82,7 @@ def _per_sample(formulas: list[Any], args: argparse.Namespace) -> tuple[int, str
     plot 200 more), and how to name it in an error."""
     if not (args.all or args.plot):
         return 0, ""
-    from stlc.syntax.ast import size_and_depth
+    from stlc.syntax.structure import size_and_depth
 
     nodes = sum(size_and_depth(f.expanded)[0] for f in formulas)
     if args.nodes:  # each shown node is measured as a formula of its own

@@ -38,7 +38,7 @@ from stlc.semantics.api import (
     temporal_robustness_batch,
 )
 from stlc.spec import SpecFormula
-from stlc.syntax.ast import size_and_depth
+from stlc.syntax.structure import size_and_depth
 from stlc.worlds.world import World
 
 

@@ -5,7 +5,9 @@ carried along for diagnostics but excluded from `==` and `hash`. Surface operato
 nodes of their own (`Or`, `Implies`, `Iff`, `Eventually`, ...) so that printing and error
 messages show what the user wrote. Invariants the parser guarantees and the constructors check:
 `Num.value` is finite and >= 0 (a minus sign is a `Neg` node), intervals are half-open
-`[start, end)` with integers 0 <= start < end.
+`[start, end)` with integers 0 <= start < end, a `Call` names a function of FUNCTIONS with its
+number of arguments, and only the past-time operators (`Once`, `Historically`, `Since`) may
+have no interval (None: the whole past).
 
 Formulas are often DAGs (a predicate used twice is one shared node), and a chain `a & b & c`
 is a left-deep tree. Nothing here recurses or grows with sharing: a node's hash is computed
@@ -131,7 +133,27 @@ class BinOp(Node):
             raise ValueError(f"unknown arithmetic operator {self.op!r}")
 
 
-Expr: TypeAlias = Num | Var | Neg | BinOp
+#: The functions an expression may call, with their number of arguments.
+FUNCTIONS: dict[str, int] = {"abs": 1, "min": 2, "max": 2}
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Call(Node):
+    """`abs(e)`, `min(e1, e2)` or `max(e1, e2)`: a function of FUNCTIONS applied to its
+    arguments, sample by sample."""
+
+    func: str
+    args: tuple[Expr, ...]
+
+    def _check(self) -> None:
+        arity = FUNCTIONS.get(self.func)
+        if arity is None:
+            raise ValueError(f"unknown function {self.func!r}")
+        if len(self.args) != arity:
+            raise ValueError(f"{self.func} takes {arity} arguments, got {len(self.args)}")
+
+
+Expr: TypeAlias = Num | Var | Neg | BinOp | Call
 
 
 # ---------------------------------------------------------------- formulas
@@ -244,23 +266,56 @@ class Until(Node):
     right: Formula
 
 
-Formula: TypeAlias = (
-    Const | Atom | Compare | Not | And | Or | Implies | Iff | Eventually | Always | Until
-)
-FORMULA_TYPES = (Const, Atom, Compare, Not, And, Or, Implies, Iff, Eventually, Always, Until)
-EXPR_TYPES = (Num, Var, Neg, BinOp)
+# ---------------------------------------------------------------- past-time operators
 
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PastTemporal(Node):
+    """Base of O and H: an interval (None: unbounded, the whole past) and an argument."""
+
+    interval: Interval | None
+    arg: Formula
+
+
+class Once(PastTemporal):
+    """`O[a,b) arg`: the max of arg over [t - b + 1, t - a]; `O arg`: over [0, t]."""
+
+    __slots__ = ()
+
+
+class Historically(PastTemporal):
+    """`H[a,b) arg`: the min of arg over [t - b + 1, t - a]; `H arg`: over [0, t]."""
+
+    __slots__ = ()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Since(Node):
+    """`left S[a,b) right`: right held at some t' with t - t' in [a, b) (any t' <= t when the
+    interval is None), and left on (t', t]: the mirror image of Until."""
+
+    interval: Interval | None
+    left: Formula
+    right: Formula
+
+
+_Connective: TypeAlias = Not | And | Or | Implies | Iff
+_Temporal: TypeAlias = Eventually | Always | Until | Once | Historically | Since
+Formula: TypeAlias = Const | Atom | Compare | _Connective | _Temporal
+EXPR_TYPES = (Num, Var, Neg, BinOp, Call)
 TEMPORAL_TYPES = (Eventually, Always, Until)
+PAST_TYPES = (Once, Historically, Since)
+FORMULA_TYPES = (Const, Atom, Compare, Not, And, Or, Implies, Iff, *TEMPORAL_TYPES, *PAST_TYPES)
 
 
 def children(node: Formula) -> tuple[Formula, ...]:
     """The direct sub-formulas of a formula node."""
     match node:
-        case Not(arg=a) | Eventually(arg=a) | Always(arg=a):
+        case Not(arg=a) | Eventually(arg=a) | Always(arg=a) | Once(arg=a) | Historically(arg=a):
             return (a,)
         case And(left=l, right=r) | Or(left=l, right=r) | Implies(left=l, right=r):
             return (l, r)
-        case Iff(left=l, right=r) | Until(left=l, right=r):
+        case Iff(left=l, right=r) | Until(left=l, right=r) | Since(left=l, right=r):
             return (l, r)
         case _:
             return ()
@@ -272,6 +327,8 @@ def expr_children(node: Expr) -> tuple[Expr, ...]:
             return (a,)
         case BinOp(left=l, right=r):
             return (l, r)
+        case Call(args=args):
+            return args
         case _:
             return ()
 
@@ -290,61 +347,12 @@ def operands(node: And | Or) -> list[Formula]:
     return [current, *reversed(rights)]
 
 
-def postorder(node: Formula) -> list[Formula]:
-    """The distinct sub-formulas of `node` (by identity), each after its children; iterative,
-    linear in the distinct nodes however much they are shared."""
-    order: list[Formula] = []
-    seen: set[int] = set()
-    stack: list[tuple[Formula, bool]] = [(node, False)]
-    while stack:
-        current, ready = stack.pop()
-        if ready:
-            order.append(current)
-            continue
-        if id(current) in seen:
-            continue
-        seen.add(id(current))
-        stack.append((current, True))
-        stack.extend((c, False) for c in children(current) if id(c) not in seen)
-    return order
-
-
-def size_and_depth(node: Formula | Expr, arithmetic: bool = False) -> tuple[int, int]:
-    """Number of nodes of the formula as a tree (its arithmetic too with `arithmetic`), and its
-    nesting depth by the parser's rule (stlc.syntax.parser): an operator adds one level to its
-    deepest operand, arithmetic included, except along a chain of one operator on the left spine
-    (`a & b & c` is one level). Computed over the shared structure: linear in the distinct nodes
-    even when a formula (built by inlining predicates, or by hand) shares sub-formulas
-    exponentially often."""
-    memo: dict[int, tuple[int, int]] = {}
-    order: list[Node] = []
-    seen: set[int] = set()
-    stack: list[tuple[Node, bool]] = [(node, False)]
-    while stack:  # the distinct nodes, formulas and expressions, each after its operands
-        current, ready = stack.pop()
-        if ready:
-            order.append(current)
-        elif id(current) not in seen:
-            seen.add(id(current))
-            stack.append((current, True))
-            stack.extend((c, False) for c in _operands(current) if id(c) not in seen)
-    for current in order:
-        size, depth = int(arithmetic or isinstance(current, FORMULA_TYPES)), 1
-        for i, c in enumerate(_operands(current)):
-            s, d = memo[id(c)]
-            size += s
-            chained = i == 0 and isinstance(current, And | Or) and type(c) is type(current)
-            depth = max(depth, d if chained else d + 1)
-        memo[id(current)] = (size, depth)
-    return memo[id(node)]
-
-
-def _operands(node: Node) -> tuple[Node, ...]:
+def node_operands(node: Node) -> tuple[Node, ...]:
     """The direct operands of any node: sub-formulas, the terms of a comparison, the operands of
     arithmetic."""
     if isinstance(node, Compare):
         return node.terms
-    if isinstance(node, Num | Var | Neg | BinOp):
+    if isinstance(node, EXPR_TYPES):
         return expr_children(node)
     if isinstance(node, FORMULA_TYPES):
         return children(node)
@@ -378,6 +386,6 @@ def _preorder(node: Any, operands: Any) -> list[Any]:
 def names(node: Formula) -> tuple[set[str], set[str]]:
     """The names a formula uses: (bare atoms, signals inside comparisons); linear in the
     distinct nodes."""
-    everything = _preorder(node, _operands)
+    everything = _preorder(node, node_operands)
     atoms = {n.name for n in everything if isinstance(n, Atom)}
     return atoms, {n.name for n in everything if isinstance(n, Var)}

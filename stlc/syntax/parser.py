@@ -11,6 +11,12 @@ become located `SpecSyntaxError`s, and a `VisitError` is unwrapped. Beyond the g
 - **Interval bounds** are written in digits and read as exact integers, never through a float
   (`1.5`, `3.0` and `1e2` are refused), at most MAX_BOUND; `[a,b]` is exactly `[a,b+1)`. Signal
   ranges (`signal x in [lo, hi]`) are floats.
+- **Functions** are `abs(e)`, `min(e1, e2)` and `max(e1, e2)` (ast.FUNCTIONS); another name, or
+  another number of arguments, gets a located error. Their names are not keywords (a signal may
+  be called `max`): a name directly followed by `(` is a call. A `(` that starts a line after a
+  name (`pred P := A` then a line `(x > 1) ...`) is refused for the reason below.
+- **Past-time operators** O, H and S take an interval or none (the whole past); F, G and U
+  need one.
 - **A line that starts with `-`** after a declaration is ambiguous: `pred P := x > 0` then a line
   `-x > 1` reads `x > 0 - x > 1`. A subtraction whose `-` is the first token of its line, outside
   parentheses, in the body of a `pred` or `spec`, is refused with a located error that says to
@@ -23,7 +29,7 @@ import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import cache, lru_cache
+from functools import cache
 from typing import Any
 
 import lark
@@ -33,16 +39,16 @@ from lark.visitors import Transformer_NonRecursive, VisitError, v_args
 from stlc.errors import Location, SpecSyntaxError, require
 from stlc.limits import check_tokens
 from stlc.syntax import ast as A
+from stlc.syntax.depth import MAX_DEPTH as MAX_DEPTH
+from stlc.syntax.depth import check_depth, location, source_line
 from stlc.syntax.grammar import grammar_text
-
-#: The deepest formula accepted (the depth rule above): recursive passes must stay far below
-#: Python's recursion limit. Deeper input gets a located error.
-MAX_DEPTH = 300
 
 #: The largest interval bound accepted, in samples. Larger bounds get a located error.
 MAX_BOUND = 10**9
 
-_OPERATOR_WORDS = "F G U true false not and or implies iff eventually always until"
+_OPERATOR_WORDS = (
+    "F G U O H S true false not and or implies iff eventually always until once historically since"
+)
 KEYWORDS = frozenset(f"{_OPERATOR_WORDS} signal pred spec in inf".split())
 
 
@@ -94,7 +100,7 @@ def parse_module(text: str, filename: str = "<string>") -> Module:
         raise exc.orig_exc from None
     formulas = [d.body for d in module.definitions]
     for formula in formulas if module.bare is None else [*formulas, module.bare]:
-        _check_depth(formula, text, filename)
+        check_depth(formula, text, filename)
     return module
 
 
@@ -104,27 +110,10 @@ def parse(text: str, filename: str = "<formula>") -> A.Formula:
     if module.bare is None or module.signals or module.definitions:
         raise SpecSyntaxError(
             "expected a single formula",
-            Location(filename, 1, 1, _line(text, 1)),
+            Location(filename, 1, 1, source_line(text, 1)),
             hint="use stlc.loads_spec for text with signal, pred or spec declarations",
         )
     return module.bare
-
-
-def location(text: str, filename: str, span: A.Span | None) -> Location | None:
-    if span is None:
-        return None
-    return Location(filename, span.line, span.column, _line(text, span.line))
-
-
-@lru_cache(maxsize=4)
-def _lines(text: str) -> tuple[str, ...]:
-    """The lines as lark counts them (at '\\n'), split once however many diagnostics a text has."""
-    return tuple(line.removesuffix("\r") for line in text.split("\n"))
-
-
-def _line(text: str, line: int) -> str:
-    lines = _lines(text)
-    return lines[line - 1] if 0 < line <= len(lines) else ""
 
 
 # ---------------------------------------------------------------- tree -> AST
@@ -148,6 +137,14 @@ def _temporal(cls: type[A.Eventually | A.Always], op: str) -> Callable[..., A.Fo
         if len(args) == 1:
             raise self._unbounded(op, _span(meta))
         return cls(args[0], self._formula(args[1]), span=_span(meta))
+
+    return build
+
+
+def _past(cls: type[A.Once | A.Historically]) -> Callable[..., A.Formula]:
+    def build(self: _ToAst, meta: Any, args: list[Any]) -> A.Formula:
+        interval = args[0] if len(args) == 2 else None
+        return cls(interval, self._formula(args[-1]), span=_span(meta))
 
     return build
 
@@ -209,7 +206,7 @@ class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
     def _op(self, meta: Any, tokens: list[lark.Token]) -> lark.Token:
         return tokens[0]
 
-    iff_op = implies_op = or_op = and_op = until_op = sum_op = product_op = _op
+    iff_op = implies_op = or_op = and_op = until_op = since_op = sum_op = product_op = _op
 
     def group(self, meta: Any, args: list[Any]) -> Any:
         return args[0]
@@ -220,6 +217,33 @@ class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
     and_ = _binary(A.And)
     eventually = _temporal(A.Eventually, "F")
     always = _temporal(A.Always, "G")
+    once = _past(A.Once)
+    historically = _past(A.Historically)
+
+    def since(self, meta: Any, args: list[Any]) -> A.Formula:
+        interval = args[2] if len(args) == 4 else None
+        left, right = self._formula(args[0]), self._formula(args[-1])
+        return A.Since(interval, left, right, span=_span(args[1]))
+
+    def call(self, meta: Any, args: list[Any]) -> A.Expr:
+        token, values = args[0], [a for a in args[1:] if a is not None]
+        func, span = str(token), _span(token)
+        opening = self.text.find("(", token.end_pos)
+        if "\n" in self.text[token.end_pos : opening]:
+            raise self._error(
+                f"this '(' starts a line, so it reads as a call of '{func}' on the line above",
+                location_span(self.text, opening),
+                hint="parenthesise what you mean, or put the '(' on the line of the name",
+            )
+        known = ", ".join(f"{f}({_PARAMS[n]})" for f, n in A.FUNCTIONS.items())
+        arity = A.FUNCTIONS.get(func)
+        if arity is None:
+            raise self._error(f"unknown function '{func}'", span, hint=f"functions: {known}")
+        if len(values) != arity:
+            got = f"{len(values)} argument{'s' * (len(values) != 1)}"
+            message = f"{func}() takes {arity} argument{'s' * (arity != 1)}, got {got}"
+            raise self._error(message, span, hint=f"{func}({_PARAMS[arity]})")
+        return A.Call(func, tuple(self._expr(v) for v in values), span=span)
 
     def until(self, meta: Any, args: list[Any]) -> A.Formula:
         if len(args) == 3:
@@ -291,6 +315,15 @@ class _ToAst(Transformer_NonRecursive[lark.Token, Module]):
         return value
 
 
+_PARAMS = {1: "e", 2: "e1, e2"}
+
+
+def location_span(text: str, position: int) -> A.Span:
+    """The span of a character offset of `text`."""
+    line = text.count("\n", 0, position) + 1
+    return A.Span(line, position - (text.rfind("\n", 0, position) + 1) + 1)
+
+
 # ---------------------------------------------------------------- a '-' that starts a line
 
 _INDENT = re.compile(r"[ \t\f\v\r]*")
@@ -318,44 +351,6 @@ def _check_line_minus(tree: lark.Tree[Any], text: str, filename: str) -> None:
                     f"or the body of '{name}' as a whole",
                 )
             stack.extend(reversed(node.children))
-
-
-# ---------------------------------------------------------------- depth
-
-
-def _nested(node: A.Formula | A.Expr) -> list[tuple[A.Formula | A.Expr, int]]:
-    """The operands of a node, each with the levels it adds: 0 along a chain of & or of |."""
-    match node:
-        case A.And(left=A.And() as left, right=right) | A.Or(left=A.Or() as left, right=right):
-            return [(left, 0), (right, 1)]
-        case A.Compare(terms=terms):
-            return [(term, 1) for term in terms]
-        case A.Neg() | A.BinOp():
-            return [(e, 1) for e in A.expr_children(node)]
-        case A.Num() | A.Var():
-            return []
-    return [(f, 1) for f in A.children(node)]
-
-
-def _check_depth(root: A.Formula, text: str, filename: str) -> None:
-    """Refuse a formula deeper than MAX_DEPTH at its innermost node that is; iterative."""
-    depth: dict[int, int] = {}
-    stack: list[tuple[A.Formula | A.Expr, bool]] = [(root, False)]
-    while stack:
-        node, ready = stack.pop()
-        operands = _nested(node)
-        if operands and not ready:
-            stack.append((node, True))
-            stack.extend((operand, False) for operand, _ in operands)
-            continue
-        d = max((depth[id(operand)] + adds for operand, adds in operands), default=1)
-        if d > MAX_DEPTH:
-            raise SpecSyntaxError(
-                f"formula nested too deeply (more than {MAX_DEPTH} levels)",
-                location(text, filename, node.span),
-                hint="split it into named predicates (pred NAME := ...)",
-            )
-        depth[id(node)] = d
 
 
 # ---------------------------------------------------------------- syntax errors
@@ -395,5 +390,5 @@ def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> SpecSyntaxE
     words = sorted({_words().get(t, t) for t in expected})
     words.sort(key=lambda w: not w.startswith("a "))  # stable: "a name" first, then the quoted
     hint = "expected " + ", ".join(words[:12] + ["..."] * (len(words) > 12)) if words else ""
-    loc = Location(filename, line, int(column or 1), _line(text, line))
+    loc = Location(filename, line, int(column or 1), source_line(text, line))
     return SpecSyntaxError(message, loc, hint=hint)
