@@ -4,7 +4,10 @@ A name in a formula is a declared predicate (inlined), or a signal: inside a com
 read as a number, alone an atom whose value is its robustness. Predicates are expanded in
 dependency order (Kahn's algorithm, no recursion), so a cycle is an error that names it. A
 formula of the fragment Phi = F[0,H) phi or G[0,H) phi carries a `Fragment`, the part the
-reward compiler reads; tau = hrz(phi) + delta (stlc.syntax.horizon).
+reward compiler reads; tau = hrz(phi) + delta (stlc.syntax.horizon). Past-time operators may
+appear inside phi only where they read no sample before the instant phi is evaluated at (past
+depth 0, e.g. `F[2,5) O[0,3) p`): the reward evaluates phi at the first sample of its window
+for the largest delay, so anything earlier is outside the window.
 """
 
 from __future__ import annotations
@@ -30,8 +33,10 @@ from stlc.syntax.fragment import Fragment as Fragment
 from stlc.syntax.fragment import FragmentView as FragmentView
 from stlc.syntax.fragment import SignalInfo as SignalInfo
 from stlc.syntax.fragment import check_delta as check_delta
+from stlc.syntax.fragment import fragment_issue, past_issue
 from stlc.syntax.horizon import hrz
 from stlc.syntax.parser import KEYWORDS, MAX_DEPTH, Definition, Module, parse_module
+from stlc.syntax.structure import size_and_depth
 from stlc.syntax.transform import substitute_atoms
 
 BARE_NAME = "main"
@@ -136,7 +141,7 @@ def check_formula(formula: A.Formula, what: str = "the formula") -> A.Formula:
     it was built: its nesting (every recursive pass stays far below Python's stack limit) and its
     size as a tree (an AST that shares sub-formulas, `p = And(p, p)` n times, is 2^n nodes to
     every pass that reads it as a tree). Linear in the distinct nodes."""
-    size, depth = A.size_and_depth(formula, arithmetic=True)
+    size, depth = size_and_depth(formula, arithmetic=True)
     if depth > MAX_DEPTH:
         raise SpecError(f"{what} is nested {depth} levels deep (the limit is {MAX_DEPTH})")
     if size > MAX_NODES:
@@ -271,7 +276,7 @@ class _Checker:
                         if isinstance(e, A.Var):
                             self.resolve_var(e)
         expanded = substitute_atoms(body, bodies)
-        size, depth = A.size_and_depth(expanded)
+        size, depth = size_and_depth(expanded)
         if depth > MAX_DEPTH:
             raise self.error(
                 f"after inlining predicates the formula nests more than {MAX_DEPTH} levels",
@@ -329,15 +334,17 @@ class _Checker:
         fragment, issue = None, None
         if isinstance(top, A.Eventually | A.Always) and top.interval.start == 0:
             assert isinstance(expanded, A.Eventually | A.Always)  # the expansion of `top`
-            fragment = Fragment(
-                outer="F" if isinstance(top, A.Eventually) else "G",
-                H=top.interval.end,
-                inner=top.arg,
-                inner_expanded=expanded.arg,
-                hrz_inner=hrz(expanded.arg),
-            )
+            issue = past_issue(expanded.arg, self.locate)
+            if issue is None:
+                fragment = Fragment(
+                    outer="F" if isinstance(top, A.Eventually) else "G",
+                    H=top.interval.end,
+                    inner=top.arg,
+                    inner_expanded=expanded.arg,
+                    hrz_inner=hrz(expanded.arg),
+                )
         else:
-            issue = self.fragment_issue(top)
+            issue = fragment_issue(top, self.locate)
         atoms, variables = A.names(expanded)
         used = atoms | variables
         signals = [s for s in self.signals if s in used] + sorted(used - set(self.signals))
@@ -360,21 +367,6 @@ class _Checker:
             ),
         )
 
-    def fragment_issue(self, top: A.Formula) -> FragmentError:
-        accepted = "the compiler accepts F[0,H) phi and G[0,H) phi"
-        if isinstance(top, A.Eventually | A.Always):
-            op = "F" if isinstance(top, A.Eventually) else "G"
-            i = top.interval
-            message = f"the outer {op}[{i.start},{i.end}) must start at 0; {accepted}"
-        elif isinstance(top, A.Until):
-            message = f"until cannot be the outer operator; {accepted}"
-        else:
-            message = f"found '{_operator(top)}' at the top; {accepted}"
-        hint = (
-            'the exact product state takes any bounded formula: state = "product", `stlc optimum`'
-        )
-        return FragmentError(message, self.locate(top.span), hint=hint)
-
     def unused_warnings(self, formulas: Mapping[str, SpecFormula]) -> None:
         used_preds = {p for f in formulas.values() for p in f.predicates}
         used_signals = {s for f in formulas.values() for s in f.signals}
@@ -384,16 +376,3 @@ class _Checker:
         for d in self.m.definitions:
             if d.kind == "pred" and d.name not in used_preds:
                 self.warn(f"predicate '{d.name}' is declared but never used", d.span)
-
-
-def _operator(node: A.Formula) -> str:
-    return {
-        A.Not: "!",
-        A.And: "&",
-        A.Or: "|",
-        A.Implies: "->",
-        A.Iff: "<->",
-        A.Const: "true/false",
-        A.Atom: "an atom",
-        A.Compare: "a comparison",
-    }.get(type(node), type(node).__name__)

@@ -125,10 +125,13 @@ COMBOS = stlc.loads_spec(
     "spec both := F[0,3) Goal & G[0,4) !(x > 1 & y < 1)\n"
     "spec guard := !Goal U[0,4) (Goal & F[1,3) Home)\n"
     "spec late := F[1,4) G[0,2) Goal | G[0,2) Home\n"
+    "spec lately := F[0,5) (Goal & !(x > 1) S[1,4) Home)\n"
+    "spec recall := G[0,4) (O[0,3) Home | H Goal) & F[2,5) (Goal & O Home)\n"
+    "spec ever := F[0,5) (Goal & (y < 2) S Home) | F[0,3) H[1,3) Home\n"
 )
 
 
-@pytest.mark.parametrize("name", ["both", "guard", "late"])
+@pytest.mark.parametrize("name", ["both", "guard", "late", "lately", "recall", "ever"])
 @pytest.mark.parametrize(("problem", "delta"), [("1", 1), ("2", 1), ("1", 0)])
 def test_any_bounded_formula_is_optimised_exactly(name, problem, delta):
     """Beyond the fragment: a Boolean combination, an outer until, an outer F[1,4)."""

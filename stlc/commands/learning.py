@@ -40,7 +40,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from stlc.fileio import run_directory, write_atomic
     from stlc.limits import check_rollouts
     from stlc.report import json_text, run_report, train_plan_text
-    from stlc.syntax.ast import size_and_depth
+    from stlc.syntax.structure import size_and_depth
 
     config = load_config(args.config)
     state = args.state or config.state

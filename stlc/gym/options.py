@@ -15,7 +15,7 @@ from stlc.compiler.reward import check_beta
 from stlc.errors import ConfigError, StlcError
 from stlc.limits import check_memory
 from stlc.spec import SpecFormula
-from stlc.syntax import ast as A
+from stlc.syntax.structure import size_and_depth
 
 PROBLEMS = ("1A", "2A", "rho", "rho-dense")
 OBJECTIVES = ("auto", "step", "exact")
@@ -83,7 +83,7 @@ DELAY_COPIES = 8
 
 def check_wrapper_memory(f: SpecFormula, delta: int, observe: str) -> None:
     """Refuse a wrapper whose window, product state or episode verdicts would not fit."""
-    nodes = A.size_and_depth(f.formula, arithmetic=True)[0]
+    nodes = size_and_depth(f.formula, arithmetic=True)[0]
     n = len(f.signals)
     fragment = f.require_fragment()
     samples = fragment.hrz_inner - 1 if observe == "product" else f.tau(delta)

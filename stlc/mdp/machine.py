@@ -54,6 +54,10 @@ class MachineTooLarge(StlcError):
     """phi's window machine on a world has more reachable states than stlc builds."""
 
 
+#: The operators that remember something of their own (b = 0: a past operator without bound).
+STATEFUL = ("F", "G", "U", "O", "H", "S")
+
+
 @dataclass(frozen=True)
 class _Op:
     """One sub-formula of phi, compiled: its kind, children (indices), lag and parameters."""
@@ -93,8 +97,8 @@ def _compile(phi: A.Formula) -> tuple[list[_Op], list[A.Formula]]:
             base = max(lags)
             kind, a, b = _kind(node)
             lag = base + (b - 1 if kind in ("F", "G", "U") else 0)
-            delays = tuple(base - x for x in lags) if kind != "F" and kind != "G" else (0,)
-            n_slots = sum(1 for d in delays if d > 0) + (1 if kind in ("F", "G", "U") else 0)
+            delays = tuple(base - x for x in lags) if len(ks) > 1 else (0,)
+            n_slots = sum(1 for d in delays if d > 0) + (1 if kind in STATEFUL else 0)
             op = _Op(kind, ks, lag, a, b, slot=slots, delays=delays)
             slots += n_slots
         index[node] = len(ops)
@@ -128,6 +132,12 @@ def _kind(node: A.Formula) -> tuple[str, int, int]:
             return "G", i.start, i.end
         case A.Until(interval=i):
             return "U", i.start, i.end
+        case A.Once(interval=i):
+            return ("O", i.start, i.end) if i is not None else ("O", 0, 0)
+        case A.Historically(interval=i):
+            return ("H", i.start, i.end) if i is not None else ("H", 0, 0)
+        case A.Since(interval=i):
+            return ("S", i.start, i.end) if i is not None else ("S", 0, 0)
     raise TypeError(f"the window machine has no operator for {type(node).__name__}")
 
 
@@ -160,10 +170,14 @@ class _Stepper:
             for k, d in zip(op.kids, op.delays, strict=True):
                 if d > 0:
                     parts.append((vals[k],) * d)
-            if op.kind in ("F", "G"):
+            if op.kind in ("F", "G") or (op.kind in ("O", "H") and op.b and not op.a):
                 parts.append((0.0, vals[op.kids[0]]))
-            elif op.kind == "U":
+            elif op.kind in ("O", "H"):
+                parts.append((vals[op.kids[0]],) * max(op.b, 1))
+            elif op.kind == "U" or (op.kind == "S" and op.b):
                 parts.append((vals[op.kids[0]], vals[op.kids[1]]) * op.b)
+            elif op.kind == "S":  # the unbounded since over a constant past: the right operand
+                parts.append((vals[op.kids[1]],))
         return tuple(parts)
 
     def _constant_values(self, letter: tuple[float, ...]) -> list[float]:
@@ -171,11 +185,15 @@ class _Stepper:
         for op in self.ops:
             if op.kind == "leaf":
                 vals.append(letter[op.leaf])
-            elif op.kind in ("F", "G"):
+            elif op.kind in ("F", "G", "O", "H"):
                 vals.append(vals[op.kids[0]])
             elif op.kind == "U":
                 left, right = vals[op.kids[0]], vals[op.kids[1]]
                 vals.append(_until_value((left, right) * op.b, op.a, op.b))
+            elif op.kind == "S":
+                left, right = vals[op.kids[0]], vals[op.kids[1]]
+                pairs = (left, right) * op.b
+                vals.append(_since_value(pairs, op.a, op.b) if op.b else right)
             else:
                 vals.append(_combine(op.kind, [vals[k] for k in op.kids]))
         return vals
@@ -205,6 +223,21 @@ class _Stepper:
                 pairs = (*state[slot][2:], inputs[0], inputs[1])
                 new.append(pairs)
                 vals.append(_until_value(pairs, op.a, op.b))
+            elif op.kind in ("O", "H"):
+                part, value = _past(state[slot], inputs[0], op)
+                new.append(part)
+                vals.append(value)
+            elif op.kind == "S":
+                left, right = inputs
+                if op.b:
+                    pairs = (*state[slot][2:], left, right)
+                    new.append(pairs)
+                    vals.append(_since_value(pairs, op.a, op.b))
+                else:  # S(t) = max(r(t), min(l(t), S(t - 1)))
+                    low = left if left <= state[slot][0] else state[slot][0]
+                    value = right if right >= low else low
+                    new.append((value,))
+                    vals.append(value)
             else:
                 vals.append(_combine(op.kind, inputs))
         return tuple(new), vals[-1]
@@ -249,6 +282,35 @@ def _staircase(
         del kept[-2:]
     kept += [0.0, value]
     return tuple(kept), kept[1]
+
+
+def _past(part: tuple[float, ...], value: float, op: _Op) -> tuple[tuple[float, ...], float]:
+    """O / H: the max (min) of the argument over [t - b + 1, t - a], or over all of the past
+    (b = 0, a running max or min); a staircase when a = 0, else the last b values."""
+    maximum = op.kind == "O"
+    if not op.b:
+        old = part[0]
+        out = (value if value >= old else old) if maximum else (value if value <= old else old)
+        return (out,), out
+    if not op.a:
+        return _staircase(part, value, op.b, maximum)
+    last = (*part[1:], value)
+    pick = last[: op.b - op.a]
+    return last, float(max(pick) if maximum else min(pick))
+
+
+def _since_value(pairs: tuple[float, ...], a: int, b: int) -> float:
+    """l S[a,b) r at the newest of b aligned (l, r) pairs: max over t' with t - t' in [a, b)
+    of min(r(t'), min of l over (t', t]), as stlc.semantics.kernels.since computes it."""
+    best = -np.inf
+    low = np.inf
+    for j in range(b):  # t' = t - j, newest first
+        left, right = pairs[2 * (b - 1 - j)], pairs[2 * (b - 1 - j) + 1]
+        if j >= a:
+            cand = right if right <= low else low
+            best = cand if cand >= best else best
+        low = left if left <= low else low
+    return float(best)
 
 
 def _until_value(pairs: tuple[float, ...], a: int, b: int) -> float:

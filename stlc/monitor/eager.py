@@ -32,6 +32,7 @@ from stlc._arrays import Array
 from stlc.compiler.bounds import Bounds, rho_bounds
 from stlc.semantics.api import robustness_signal
 from stlc.syntax import ast as A
+from stlc.syntax.structure import postorder
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ def pending(
     length = n + h - 1
     known = {name: recent[:, j] for j, name in enumerate(signals)}
     memo: dict[int, tuple[Array, Array]] = {}
-    for node in A.postorder(phi):
+    for node in postorder(phi):
         memo[id(node)] = _node(node, memo, known, ranges, n, length)
     low, high = memo[id(phi)]
     return Pending(np.arange(first, first + n, dtype=np.int64), low[:n], high[:n])

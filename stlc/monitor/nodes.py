@@ -19,6 +19,7 @@ from stlc.semantics.api import FormulaLike, as_formula
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
 from stlc.syntax.printer import to_text
+from stlc.syntax.structure import postorder
 
 NodesLike: TypeAlias = "bool | str | Mapping[str, FormulaLike]"
 
@@ -45,7 +46,7 @@ def named_nodes(
     """The sub-formulas of phi to show, by name: the predicates (name -> expanded body) that
     occur in phi, in the mapping's order, then phi as `name`, then with `every` each other
     distinct sub-formula as node_0, node_1, ... (children before parents)."""
-    inside = list(dict.fromkeys(A.postorder(phi)))
+    inside = list(dict.fromkeys(postorder(phi)))
     present = set(inside)
     named = {p: body for p, body in predicates.items() if body in present}
     named[name] = phi
@@ -59,7 +60,7 @@ def named_nodes(
 def _explicit(
     phi: A.Formula, nodes: Mapping[str, FormulaLike]
 ) -> tuple[tuple[str, ...], tuple[A.Formula, ...]]:
-    inside = set(A.postorder(phi))
+    inside = set(postorder(phi))
     shown = []
     for name, formula in nodes.items():
         if not isinstance(name, str) or not name:

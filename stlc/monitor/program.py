@@ -30,7 +30,8 @@ from stlc.limits import check_memory, size_text
 from stlc.monitor import engine as E
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
-from stlc.syntax.printer import to_text
+from stlc.syntax.printer import short_text, to_text
+from stlc.syntax.structure import postorder
 
 CMP_KINDS = {">": 0, ">=": 1, "<": 2, "<=": 3}
 _BINOPS = {"+": E.ADD, "-": E.SUB, "*": E.MUL, "/": E.DIV}
@@ -80,7 +81,7 @@ def _lower(phi: A.Formula) -> dict[A.Formula, A.Formula]:
     """Each sub-formula of phi -> what the engine runs: U[a,b) with a > 0 rewritten (module
     docstring), everything else rebuilt over its rewritten children. No recursion."""
     out: dict[A.Formula, A.Formula] = {}
-    for node in A.postorder(phi):
+    for node in postorder(phi):
         if node in out:
             continue
         kids = [out[c] for c in A.children(node)]
@@ -213,6 +214,11 @@ def _ring_needs(rows: list[list[int]], kids: list[list[int]], shown: list[int]) 
 def compile_program(phi: A.Formula, delta: int | None, show: tuple[A.Formula, ...] = ()) -> Program:
     """Compile an expanded formula (and the delay bound of rho_delta) for the engine; each
     verdict row also carries the values of the sub-formulas `show`, in that order."""
+    for n in A.walk(phi):  # the offline semantics have these; the online engine not yet
+        if isinstance(n, A.PAST_TYPES) or any(
+            isinstance(e, A.Call) for t in getattr(n, "terms", ()) for e in A.walk_expr(t)
+        ):
+            raise StlcError(f"the online monitor does not support '{short_text(n)}' yet")
     atoms, variables = A.names(phi)
     signals = tuple(sorted(atoms | variables))
     b = _Builder(signals)

@@ -9,6 +9,7 @@ from stlc.errors import ArgumentError, SpecError
 from stlc.limits import MAX_NODES
 from stlc.syntax import ast as A
 from stlc.syntax.parser import MAX_DEPTH
+from stlc.syntax.structure import size_and_depth
 
 # precedence levels, loosest first (see grammars/stl.lark)
 _IFF, _IMPLIES, _OR, _AND, _UNTIL, _UNARY, _CMP, _SUM, _PRODUCT, _NEG, _ATOM = range(1, 12)
@@ -20,7 +21,7 @@ def to_text(node: A.Formula | A.Expr) -> str:
     as the tree)."""
     if not isinstance(node, A.FORMULA_TYPES + A.EXPR_TYPES):
         raise ArgumentError(f"to_text: node must be a formula or an expression, got {node!r:.80}")
-    size, depth = A.size_and_depth(node, arithmetic=True)
+    size, depth = size_and_depth(node, arithmetic=True)
     if size > MAX_NODES or depth > MAX_DEPTH:
         raise SpecError(
             f"to_text: the formula has {size} nodes as a tree and {depth} levels, more than "
@@ -38,12 +39,17 @@ SHORT_NODES = 400
 def short_text(node: A.Formula) -> str:
     """The text of a formula for a message: itself, or a description when it is so large (or
     shares so much structure) that its text would be unreadable or exponentially long."""
-    size = A.size_and_depth(node)[0]
+    size = size_and_depth(node)[0]
     return to_text(node) if size <= SHORT_NODES else f"<a formula of {size} nodes>"
 
 
 def interval_text(interval: A.Interval) -> str:
     return f"[{interval.start},{interval.end})"
+
+
+def _past_interval(interval: A.Interval | None) -> str:
+    """The interval of a past-time operator: none when it is unbounded (the whole past)."""
+    return "" if interval is None else interval_text(interval)
 
 
 def number_text(value: float) -> str:
@@ -76,6 +82,12 @@ def _formula(node: A.Formula, need: int) -> str:
         case A.Until(interval=i, left=l, right=r):
             text = f"{_formula(l, _UNARY)} U{interval_text(i)} {_formula(r, _UNTIL)}"
             return _wrap(text, _UNTIL, need)
+        case A.Once(interval=i, arg=a) | A.Historically(interval=i, arg=a):
+            op = "O" if isinstance(node, A.Once) else "H"
+            return _wrap(f"{op}{_past_interval(i)} {_formula(a, _UNARY)}", _UNARY, need)
+        case A.Since(interval=i, left=l, right=r):
+            text = f"{_formula(l, _UNARY)} S{_past_interval(i)} {_formula(r, _UNTIL)}"
+            return _wrap(text, _UNTIL, need)
         case A.And() | A.Or():
             # a chain along the left spine, printed without recursing down it: the first
             # operand binds like the chain's left side, the others like its right side
@@ -101,4 +113,6 @@ def _expr(node: A.Expr, need: int) -> str:
         case A.BinOp(op=op, left=l, right=r):
             level = _SUM if op in "+-" else _PRODUCT
             return _wrap(f"{_expr(l, level)} {op} {_expr(r, level + 1)}", level, need)
+        case A.Call(func=func, args=args):
+            return f"{func}({', '.join(_expr(a, 0) for a in args)})"
     raise TypeError(f"not an expression node: {node!r}")
