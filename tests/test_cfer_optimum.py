@@ -147,6 +147,10 @@ def test_flag_dp_reproduces_the_independent_optima() -> None:
         "patrolling-grid5-tau5-delta0",
         "patrolling-T5-grid5-tau5-delta0",
         "reaching-grid5-tau5-delta2",
+        # the product state over phi's window machine builds the follow-up's largest cells
+        "charging-grid10-tau20-delta4",
+        "patrolling-grid10-tau10-delta2",
+        "reaching-grid10-tau20-delta4",
     ],
 )
 def test_flag_dp_equals_the_product_dp(name: str) -> None:
