@@ -99,7 +99,7 @@ def long_modules() -> dict[str, int]:
 def test_the_graph_sees_imports_at_every_level() -> None:
     graph = import_graph()
     assert "stlc.mdp.layout" in graph["stlc.mdp.tables"]
-    assert "stlc.learn.kernels" in graph["stlc.learn.train_kernel"]
+    assert "stlc.learn.qtable_kernel" in graph["stlc.learn.qlearning_kernel"]
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.learn import kernels as K
+from stlc.learn import qtable_kernel as K
 from stlc.learn.protocols import MATLAB_EPS, PROTOCOLS, authors_reward
 from stlc.learn.qlearning import train
 from stlc.mdp.tables import build_mdp

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from stlc._arrays import Array, IntArray
 from stlc.errors import StlcError
-from stlc.learn import eval_kernel as K
+from stlc.learn import evaluate_kernel as K
 from stlc.learn.config import QLearningConfig
 from stlc.learn.qlearning import QTable
 from stlc.limits import check_rollouts, memory_limit

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import StlcError
-from stlc.learn import flag_kernel as K
+from stlc.learn import flag_learn_kernel as K
 from stlc.learn.flag import FlagMachine
 from stlc.learn.flag_optimum import FlagValues, greedy_policy, policy_value, policy_values
 from stlc.semantics.api import satisfied_batch, temporal_robustness_batch

@@ -4,7 +4,7 @@ max Pr[theta-(Phi) >= delta] (Problem 1), max E[rho_delta(Phi)] (Problem 2) and 
 each over all history-dependent policies: the product state (k, last hrz(phi) - 1 nodes,
 M_0..M_delta) is a sufficient statistic, so backward induction over it is exact.
 
-The layers are built by the compiled kernels of stlc.learn.dynamic: a forward pass keeps only
+The layers are built by the compiled kernels of stlc.learn.optimum_kernel: a forward pass keeps only
 the states reachable from the start under some action (two int64 codes each), a backward pass
 computes the values from the last layer down. `plan` runs the forward pass alone and reports
 the sizes, which is what `stlc optimum --dry-run` prints.
@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from stlc._arrays import IntArray
 from stlc.errors import StlcError
-from stlc.learn import dynamic as D
+from stlc.learn import optimum_kernel as D
 from stlc.learn.config import QLearningConfig
 from stlc.limits import memory_limit
 from stlc.mdp import layout as L

@@ -23,8 +23,8 @@ from stlc._arrays import Array, IntArray
 from stlc.errors import ConfigError
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
-from stlc.learn.kernels import rehash
-from stlc.learn.train_kernel import train_episodes
+from stlc.learn.qlearning_kernel import train_episodes
+from stlc.learn.qtable_kernel import rehash
 from stlc.limits import check_memory
 from stlc.mdp.tables import LearningMDP
 from stlc.semantics.api import satisfied_batch
@@ -40,7 +40,7 @@ BLOCK = 10_000
 class QTable:
     """Q values of the states a learner has seen, rows in the order it first saw them.
 
-    `keys[r]` is the state of row r (two int64 codes, see stlc.learn.kernels); `slots` is the
+    `keys[r]` is the state of row r (two int64 codes, see stlc.learn.qtable_kernel); `slots` is the
     open-addressing index over them, at most half full.
     """
 

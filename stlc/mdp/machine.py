@@ -34,6 +34,7 @@ import numpy as np
 from stlc._arrays import Array, IntArray
 from stlc.errors import StlcError
 from stlc.limits import memory_limit
+from stlc.mdp import steps as S
 from stlc.mdp.quotient import WindowQuotient, quotient_of, successor_table
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
@@ -189,13 +190,13 @@ class _Stepper:
                 vals.append(vals[op.kids[0]])
             elif op.kind == "U":
                 left, right = vals[op.kids[0]], vals[op.kids[1]]
-                vals.append(_until_value((left, right) * op.b, op.a, op.b))
+                vals.append(S.until_value((left, right) * op.b, op.a, op.b))
             elif op.kind == "S":
                 left, right = vals[op.kids[0]], vals[op.kids[1]]
                 pairs = (left, right) * op.b
-                vals.append(_since_value(pairs, op.a, op.b) if op.b else right)
+                vals.append(S.since_value(pairs, op.a, op.b) if op.b else right)
             else:
-                vals.append(_combine(op.kind, [vals[k] for k in op.kids]))
+                vals.append(S.combine(op.kind, [vals[k] for k in op.kids]))
         return vals
 
     def step(self, state: State, letter: tuple[float, ...]) -> tuple[State, float]:
@@ -216,15 +217,15 @@ class _Stepper:
                 else:
                     inputs.append(vals[k])
             if op.kind in ("F", "G"):
-                stair, value = _staircase(state[slot], inputs[0], op.b - op.a, op.kind == "F")
+                stair, value = S.staircase(state[slot], inputs[0], op.b - op.a, op.kind == "F")
                 new.append(stair)
                 vals.append(value)
             elif op.kind == "U":
                 pairs = (*state[slot][2:], inputs[0], inputs[1])
                 new.append(pairs)
-                vals.append(_until_value(pairs, op.a, op.b))
+                vals.append(S.until_value(pairs, op.a, op.b))
             elif op.kind in ("O", "H"):
-                part, value = _past(state[slot], inputs[0], op)
+                part, value = S.past(state[slot], inputs[0], op.kind, op.a, op.b)
                 new.append(part)
                 vals.append(value)
             elif op.kind == "S":
@@ -232,99 +233,15 @@ class _Stepper:
                 if op.b:
                     pairs = (*state[slot][2:], left, right)
                     new.append(pairs)
-                    vals.append(_since_value(pairs, op.a, op.b))
+                    vals.append(S.since_value(pairs, op.a, op.b))
                 else:  # S(t) = max(r(t), min(l(t), S(t - 1)))
                     low = left if left <= state[slot][0] else state[slot][0]
                     value = right if right >= low else low
                     new.append((value,))
                     vals.append(value)
             else:
-                vals.append(_combine(op.kind, inputs))
+                vals.append(S.combine(op.kind, inputs))
         return tuple(new), vals[-1]
-
-
-def _combine(kind: str, x: list[float]) -> float:
-    """A Boolean operator over values at one instant, as the offline semantics computes it
-    (np.minimum / np.maximum, ties to the second operand)."""
-    if kind == "not":
-        return -x[0]
-    if kind == "and":
-        out = x[0]
-        for v in x[1:]:
-            out = v if v <= out else out
-        return out
-    if kind == "or":
-        out = x[0]
-        for v in x[1:]:
-            out = v if v >= out else out
-        return out
-    if kind == "implies":
-        left, right = -x[0], x[1]
-        return right if right >= left else left
-    left, right = x[0], x[1]  # iff: max(min(a, b), min(-a, -b))
-    both = right if right <= left else left
-    neither = -right if -right <= -left else -left
-    return neither if neither >= both else both
-
-
-def _staircase(
-    stair: tuple[float, ...], value: float, width: int, maximum: bool
-) -> tuple[tuple[float, ...], float]:
-    """Lemire's monotone deque as a value: (age, value) pairs, oldest first, of the entries of
-    the last `width` values that can still be a window's max (min); returns it after `value`
-    arrives, and the max (min) of the last `width` values."""
-    kept: list[float] = []
-    for i in range(0, len(stair), 2):
-        age = stair[i] + 1.0
-        if age < width:
-            kept += [age, stair[i + 1]]
-    while kept and ((kept[-1] <= value) if maximum else (kept[-1] >= value)):
-        del kept[-2:]
-    kept += [0.0, value]
-    return tuple(kept), kept[1]
-
-
-def _past(part: tuple[float, ...], value: float, op: _Op) -> tuple[tuple[float, ...], float]:
-    """O / H: the max (min) of the argument over [t - b + 1, t - a], or over all of the past
-    (b = 0, a running max or min); a staircase when a = 0, else the last b values."""
-    maximum = op.kind == "O"
-    if not op.b:
-        old = part[0]
-        out = (value if value >= old else old) if maximum else (value if value <= old else old)
-        return (out,), out
-    if not op.a:
-        return _staircase(part, value, op.b, maximum)
-    last = (*part[1:], value)
-    pick = last[: op.b - op.a]
-    return last, float(max(pick) if maximum else min(pick))
-
-
-def _since_value(pairs: tuple[float, ...], a: int, b: int) -> float:
-    """l S[a,b) r at the newest of b aligned (l, r) pairs: max over t' with t - t' in [a, b)
-    of min(r(t'), min of l over (t', t]), as stlc.semantics.kernels.since computes it."""
-    best = -np.inf
-    low = np.inf
-    for j in range(b):  # t' = t - j, newest first
-        left, right = pairs[2 * (b - 1 - j)], pairs[2 * (b - 1 - j) + 1]
-        if j >= a:
-            cand = right if right <= low else low
-            best = cand if cand >= best else best
-        low = left if left <= low else low
-    return float(best)
-
-
-def _until_value(pairs: tuple[float, ...], a: int, b: int) -> float:
-    """l U[a,b) r at the oldest of b aligned (l, r) pairs: max over t' in [a, b) of
-    min(r(t'), min of l over [0, t')), as stlc.semantics.kernels.until computes it."""
-    best = -np.inf
-    low = np.inf
-    for i in range(b):
-        left, right = pairs[2 * i], pairs[2 * i + 1]
-        if i >= a:
-            cand = right if right <= low else low
-            best = cand if cand >= best else best
-        low = left if left <= low else low
-    return float(best)
 
 
 @dataclass(frozen=True, eq=False)

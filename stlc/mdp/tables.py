@@ -1,6 +1,6 @@
 """The learner's MDP for one row: a world, a fragment formula, a problem, delta, a state option.
 
-Nothing here enumerates the learner's states. The kernels (stlc.learn.kernels) move through
+Nothing here enumerates the learner's states. The kernels (stlc.learn.qtable_kernel) move through
 integer window codes and look phi's value up in the table of the world's reachable windows of
 h = hrz(phi) nodes (stlc.mdp.windows); a learner state gets a row when it is first seen.
 

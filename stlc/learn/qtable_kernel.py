@@ -1,6 +1,6 @@
-"""The compiled learner state, shared by training (stlc.learn.train_kernel), evaluation
-(stlc.learn.eval_kernel) and the exact optimum (stlc.learn.dynamic): its row in a hash table,
-its moves, and the choice of an action. Everything is compiled with numba
+"""The compiled learner state, shared by training (stlc.learn.qlearning_kernel), evaluation
+(stlc.learn.evaluate_kernel) and the exact optimum (stlc.learn.optimum_kernel): its row in a
+hash table, its moves, and the choice of an action. Everything is compiled with numba
 (`@njit(cache=True)`) over integer codes only:
 
 - a world node is 0..N-1 and a window of W nodes packs them into b = bits(N - 1) bits each,

@@ -1,7 +1,7 @@
 """The compiled Q-learning episodes: epsilon-greedy episodes over a row's learner state,
 updating its Q table in place (the readable driver around them is stlc.learn.qlearning).
 
-The learner state, its hash table and the choice of action are stlc.learn.kernels'; the
+The learner state, its hash table and the choice of action are stlc.learn.qtable_kernel'; the
 parameters' slots are stlc.mdp.layout's.
 """
 
@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn.kernels import _choose, _initial, _key, _masks, insert
+from stlc.learn.qtable_kernel import _choose, _initial, _key, _masks, insert
 from stlc.mdp import layout as L
 from stlc.worlds.world import sample_successor
 

@@ -2,7 +2,7 @@
 exact expected objective under the known transition model (the drivers around them are in
 stlc.learn.evaluate).
 
-The learner state, its hash table and the choice of action are stlc.learn.kernels'; the
+The learner state, its hash table and the choice of action are stlc.learn.qtable_kernel'; the
 parameters' slots are stlc.mdp.layout's.
 """
 
@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn.kernels import _choose, _initial, _key, _masks, _slot, find
+from stlc.learn.qtable_kernel import _choose, _initial, _key, _masks, _slot, find
 from stlc.mdp import layout as L
 from stlc.worlds.world import sample_successor
 

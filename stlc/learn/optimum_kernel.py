@@ -2,7 +2,7 @@
 
 The product state after sample k is (the class of the last max(h - 1, 1) nodes in the minimal
 machine of phi's windows, M_0..M_delta), coded as the learner's kernels code it
-(stlc.learn.kernels, stlc.mdp.quotient). Only what is reachable from the start is built:
+(stlc.learn.qtable_kernel, stlc.mdp.quotient). Only what is reachable from the start is built:
 a forward pass finds each layer's distinct states (a compact table of two int64 codes per
 state, nothing else), and a backward pass computes the optimal values from the last layer down,
 recomputing each successor and looking it up in the next layer's hash. A state whose objective
@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
-from stlc.learn.kernels import find, insert, rehash
+from stlc.learn.qtable_kernel import find, insert, rehash
 from stlc.mdp import layout as L
 
 
