@@ -68,3 +68,21 @@ def test_the_plan_of_every_state_option_is_known_before_training():
         assert plan.bytes_per_state == 133
         assert plan.phi_windows == (7542 if state == "product" else 32353)
         assert (plan.classes is None) == (state != "product")
+
+
+def test_a_capped_episode_count_is_said_in_the_plan_and_warned(monkeypatch, capsys):
+    """The automatic count (episodes per reachable product state) has a cap; hitting it is
+    never silent: the plan says "capped" and preparing the run warns."""
+    import stlc.experiments.run as run
+    from stlc import StlcWarning
+    from stlc.report import train_plan_text
+
+    monkeypatch.setattr(run, "MAX_AUTO_EPISODES", 1_100_000)  # 40 per state: 1263720
+    with pytest.warns(StlcWarning, match="capped at 1100000"):
+        experiment = prepare(load_config(DELIVER), state="product")
+    plan = train_plan(experiment)
+    assert plan.episodes == 1_100_000 and plan.capped_from == 40 * plan.reachable_states
+    assert f"1100000 episodes (capped: {plan.capped_from} asked for)" in train_plan_text(plan)
+    monkeypatch.undo()
+    plan = train_plan(prepare(load_config(DELIVER), state="product"))
+    assert plan.capped_from is None and "capped" not in train_plan_text(plan)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -10,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from stlc._arrays import Array
+from stlc.compiler.degeneracy import StlcWarning
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
@@ -86,6 +88,14 @@ def scaled(learning: QLearningConfig, mdp: LearningMDP) -> tuple[QLearningConfig
     reachable = reachable_states(mdp)
     need = math.ceil(learning.episodes_per_state * reachable)
     episodes = max(learning.episodes, min(need, MAX_AUTO_EPISODES))
+    if episodes < need:
+        warnings.warn(
+            f"'{mdp.formula.name}': {learning.episodes_per_state:g} episodes per reachable "
+            f"product state would be {need}; the automatic count is capped at {episodes} "
+            f"(pass --episodes or `episodes =` to run more)",
+            StlcWarning,
+            stacklevel=2,
+        )
     return replace(learning, episodes=episodes), reachable
 
 
@@ -109,6 +119,8 @@ class TrainPlan:
     learner sees these and the decided ones it passes through)."""
     max_table_states: int
     """At most one new state per step: episodes x steps + 1."""
+    capped_from: int | None
+    """The automatic episode count before its cap (MAX_AUTO_EPISODES), where it was capped."""
     bytes_per_state: int
     curve_bytes: int
 
@@ -134,6 +146,7 @@ def train_plan(experiment: Experiment) -> TrainPlan:
             else reachable_states(mdp)
         ),
         max_table_states=learning.episodes * steps + 1,
+        capped_from=_capped_from(experiment),
         bytes_per_state=row_bytes(mdp.world.n_actions),
         curve_bytes=9 * learning.episodes,
     )
@@ -245,3 +258,12 @@ def write_curve(path: Path, curve: dict[str, Array]) -> None:
     rows = [",".join(keys)]
     rows += [",".join(f"{v:.10g}" for v in row) for row in columns.tolist()]
     write_atomic(path, "\n".join(rows) + "\n")  # at most CURVE_POINTS rows
+
+
+def _capped_from(experiment: Experiment) -> int | None:
+    """The episodes `episodes_per_state` asked for, where the cap cut them, else None."""
+    learning, reachable = experiment.learning, experiment.reachable
+    if reachable is None or learning.episodes_per_state <= 0:
+        return None
+    need = math.ceil(learning.episodes_per_state * reachable)
+    return need if need > learning.episodes else None

@@ -315,9 +315,10 @@ def train_plan_text(p: TrainPlan) -> str:
     """`stlc train`'s plan: what it builds and runs, before it starts."""
     # the tau states enumerate phi's windows; the product state builds phi's window machine
     read = "(state, node) pairs of phi's machine" if p.classes is not None else "windows of phi"
+    capped = f" (capped: {p.capped_from} asked for)" if p.capped_from is not None else ""
     head = (
-        f"{p.label}: state '{p.state}', protocol '{p.protocol}', {p.episodes} episodes of "
-        f"{p.steps} steps, {p.phi_windows} {read}"
+        f"{p.label}: state '{p.state}', protocol '{p.protocol}', {p.episodes} episodes{capped} "
+        f"of {p.steps} steps, {p.phi_windows} {read}"
     )
     if p.reachable_states is not None:
         head += f", {p.histories} histories in {p.classes} classes"
