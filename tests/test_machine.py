@@ -188,3 +188,13 @@ def test_an_optimum_whose_problem_2_machine_is_too_large_reports_why(monkeypatch
     assert out["pr_robust"] == pytest.approx(0.7667633719821708, abs=1e-12)
     assert main(["optimum", "specs/deliver.toml"]) == 0
     assert "max E[rho_delta]       not computed: phi's window machine" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("text", "word"), [("F[0,3) x > 9", "fails"), ("G[0,3) x > -1", "holds")])
+def test_a_task_phi_cannot_change_on_the_world_is_warned(text, word):
+    """phi with one value on every window the world can produce: nothing to learn, said aloud."""
+    world = grid_world(3, (0, 0), uniform_slip(0.3))
+    f = stlc.loads_spec(f"signal x in [0, 3], y in [0, 3]\nspec s := {text}")["s"]
+    for state in ("product", "tau"):
+        with pytest.warns(stlc.StlcWarning, match=f"phi {word} on every window"):
+            tables.build_mdp(world, f, "1A", 1, state)

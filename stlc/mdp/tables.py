@@ -19,6 +19,7 @@ h = hrz(phi) nodes (stlc.mdp.windows); a learner state gets a row when it is fir
 from __future__ import annotations
 
 import hashlib
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array, IntArray
+from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
@@ -206,6 +208,15 @@ def build_mdp(
         windows = phi_windows(world, objective.inner, objective.signals, h, problem == "1A")
     _check_codes(world.n_nodes, window, objective.last, state, quotient)
     values = windows.values
+    if values.shape[0] == 1:
+        what = "holds" if values[0] > 0 else "fails"
+        kind = "verdict" if problem == "1A" else "value"
+        warnings.warn(
+            f"'{f.name}': phi {what} on every window this world can produce (one {kind}, "
+            f"{values[0]:g}): every policy has the same value, so there is nothing to learn",
+            StlcWarning,
+            stacklevel=2,
+        )
     if not _product_fits(values.shape[0] + 2, delta + 1):
         raise ConfigError(
             f"phi takes {values.shape[0]} distinct values on this world: the product state's "
