@@ -198,3 +198,38 @@ def test_a_task_phi_cannot_change_on_the_world_is_warned(text, word):
     for state in ("product", "tau"):
         with pytest.warns(stlc.StlcWarning, match=f"phi {word} on every window"):
             tables.build_mdp(world, f, "1A", 1, state)
+
+
+PRIORS = stlc.loads_spec(
+    "signal x in [0, 3], y in [0, 3]\npred Goal := 2 < x < 3 & 2 < y < 3\n"
+    "spec reach := F[0,3) G[0,2) Goal\nspec stay := G[0,3) F[0,2) !Goal\n"
+    "spec far := F[0,3) x > 2\n"  # only the last window (two moves away) can hold
+    "spec climb := G[0,3) F[0,2) x > 1\n"  # the first window binds: at most 0.5
+)
+
+
+@pytest.mark.parametrize("name", ["reach", "stay", "far", "climb"])
+@pytest.mark.parametrize("delta", [0, 1, 2])
+def test_the_optimistic_prior_is_the_optimum_when_nothing_slips(name, delta):
+    """The product learner's prior (stlc.mdp.quotient.best_case: the best value of phi's counted
+    windows still reachable in the graph) bounds the value from above; with no slip and no delay,
+    where the graph is the whole model and one window sequence counts, it is the optimum itself
+    (with delays it is looser: one best case serves every delay)."""
+    from stlc.worlds.slip import no_slip
+
+    f = PRIORS[name]
+    for slip, tight in ((no_slip(), True), (uniform_slip(0.3), False)):
+        world = grid_world(3, (0, 0), slip)
+        mdp = tables.build_mdp(world, f, "2A", delta, "product")
+        q = mdp.quotient
+        bits = q.code_bits - max(1, (q.n_classes - 1).bit_length())
+        best = int(mdp.best[0, q.start >> bits])
+        maximum = mdp.objective.outer == "F"
+        identity = 0 if maximum else mdp.windows.values.shape[0] + 1
+        m = [q.start_mid if mdp.active[0, d] else identity for d in range(delta + 1)]
+        bound = min((max(x, best) if maximum else min(x, best)) for x in m)
+        prior = float(mdp.terminal_by_mid[bound])
+        value = optimum_value(world, f, "2", delta)
+        assert prior >= value - 1e-12
+        if tight and delta == 0:
+            assert prior == value
