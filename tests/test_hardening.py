@@ -17,7 +17,6 @@ import pytest
 
 import stlc
 import stlc.gym
-from stlc.cli import main
 from stlc.compiler.emit import checksum
 from stlc.errors import ArgumentError, ConfigError, StlcError
 from stlc.fileio import LOCK_NAME, write_atomic
@@ -26,19 +25,11 @@ from stlc.semantics.api import as_formula, delayed_robustness_batch, delayed_rob
 from stlc.syntax import ast as A
 from stlc.syntax.parser import Definition, Module, SignalDecl
 from stlc.syntax.structure import size_and_depth
+from tests.cli_helpers import run
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
 REACH = str(SPECS / "reach.stl")
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    if code:
-        assert err.startswith("error: ") or ": error: " in err.splitlines()[0], err
-    return code, out, err
 
 
 def config(tmp_path, name="exp.toml", spec="reach.stl", **edits):

@@ -14,19 +14,11 @@ from stlc.cli import main
 from stlc.compiler.emit import checksum
 from stlc.errors import StlcError
 from stlc.fileio import write_atomic
+from tests.cli_helpers import run
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
 REACH = str(SPECS / "reach.stl")
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    if code:
-        assert err.startswith("error: ") or ": error: " in err.splitlines()[0], err
-    return code, out, err
 
 
 # ---------------------------------------------------------------- plug-ins

@@ -12,20 +12,11 @@ import numpy as np
 import pytest
 
 import stlc
-from stlc.cli import main
 from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.reward import compile_reward
 from stlc.errors import StlcError
 from stlc.limits import check_memory, memory_limit
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    if code:
-        assert err.startswith("error: ") or ": error: " in err.splitlines()[0], err
-    return code, out, err
+from tests.cli_helpers import run
 
 
 def warned(spec, problem="2A", delta=1, **kwargs):

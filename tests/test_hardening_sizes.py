@@ -7,21 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stlc.cli import main
 from stlc.errors import StlcError
 from stlc.worlds.slip import uniform_slip
+from tests.cli_helpers import run
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
-
-
-def run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    if code:
-        assert err.startswith("error: ") or ": error: " in err.splitlines()[0], err
-    return code, out, err
 
 
 @pytest.fixture
