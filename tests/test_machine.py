@@ -188,6 +188,11 @@ def test_an_optimum_whose_problem_2_machine_is_too_large_reports_why(monkeypatch
     assert out["pr_robust"] == pytest.approx(0.7667633719821708, abs=1e-12)
     assert main(["optimum", "specs/deliver.toml"]) == 0
     assert "max E[rho_delta]       not computed: phi's window machine" in capsys.readouterr().out
+    assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
+    plans = json.loads(capsys.readouterr().out)
+    assert len(plans["programs"]) == 2 and plans["not_computed"][0]["name"].endswith(
+        "problem 2, delta 2"
+    )
 
 
 @pytest.mark.parametrize(("text", "word"), [("F[0,3) x > 9", "fails"), ("G[0,3) x > -1", "holds")])

@@ -142,8 +142,15 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
     world, f = build_world(config), load_formula(config)
     progress = tqdm_progress if sys.stderr.isatty() else None
     if args.dry_run:
-        plans = [plan(world, f, p, d, progress) for p, d in programs(config.delta)]
-        emit(args, *plans_report(plans))
+        from stlc.mdp.machine import MachineTooLarge
+
+        plans, skipped = [], []
+        for p, d in programs(config.delta):
+            try:
+                plans.append(plan(world, f, p, d, progress))
+            except MachineTooLarge as exc:  # Problem 2's machine: reported, the rest go on
+                skipped.append((f"{f.name} problem {p}, delta {d}", exc.message))
+        emit(args, *plans_report(plans, skipped))
         return 0
 
     def report(p: Plan) -> None:  # on stderr, also with --json: stdout holds only the JSON

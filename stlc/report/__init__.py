@@ -348,9 +348,15 @@ def plan_text(p: Plan) -> str:
     )
 
 
-def plans_report(plans: list[Plan]) -> tuple[dict[str, Any], str]:
-    """`stlc optimum --dry-run`: the sizes of the three dynamic programs."""
-    payload = {
+def plans_report(
+    plans: list[Plan], skipped: Sequence[tuple[str, str]] = ()
+) -> tuple[dict[str, Any], str]:
+    """`stlc optimum --dry-run`: the sizes of the three dynamic programs, and the programs
+    that will not be computed (name, reason)."""
+    payload: dict[str, Any] = {
         "programs": [{**asdict(p), "states": p.states, "peak_bytes": p.peak_bytes} for p in plans]
     }
-    return payload, "\n".join(plan_text(p) for p in plans)
+    if skipped:
+        payload["not_computed"] = [{"name": n, "reason": r} for n, r in skipped]
+    lines = [plan_text(p) for p in plans] + [f"{n}: not computed: {r}" for n, r in skipped]
+    return payload, "\n".join(lines)
