@@ -39,10 +39,7 @@ plugins:
 
 validation:
   nav:
-    # The pages marked "being written" below come from other branches; until they are merged a
-    # nav entry without its file is reported, not an error. Once they are in, set this back to
-    # warn (the default), so that --strict catches a nav entry without a page.
-    not_found: info
+    not_found: warn      # with --strict, a nav entry without its page fails the build
   links:
     not_found: warn
     anchors: warn
@@ -50,19 +47,19 @@ validation:
 nav:
   - Home: index.md
   - Use:
-      - Spec language: language.md          # being written
+      - Spec language: language.md
       - Semantics and stlc monitor: semantics.md
-      - Online monitoring: monitoring.md    # being written
+      - Online monitoring: monitoring.md
       - Reward compiler and plug-ins: compiler.md
       - Gymnasium: gym.md
-      - Limits and files: limits.md         # being written
+      - Limits and files: limits.md
   - Learning:
       - Reproducing Table I: reproduce.md
-      - The follow-up's Table II: cfer.md   # being written
+      - The follow-up's Table II: cfer.md
       - Learning: learning.md
       - At scale: scale.md
-      - Sweeps: sweeps.md                   # being written
-      - Deep RL: deep-rl.md                 # being written
+      - Sweeps: sweeps.md
+      - Deep RL: deep-rl.md
   - Reference:
       - Python API: api.md
       - Architecture: architecture.md
