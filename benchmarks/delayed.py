@@ -5,7 +5,7 @@
 
 Formula: G[0,100) (F[0,10) (x > 0.5) & y < 0.8) on a random trace of `--samples` samples.
 (a) `--calls` calls of `stlc.delayed_robustness(phi, trace, delta, t)` at instants spread over
-    the trace (issue 13 measured 20 calls on 10^5 samples at 0.14 s), against (b) one call of
+    the trace (a user measured 20 calls on 10^5 samples at 0.14 s), against (b) one call of
     `stlc.delayed_robustness_signal(phi, trace, delta)`, which gives rho_delta at every one of
     the samples. Also (c), the vectorised version a user writes with the public API before this
     function existed: `robustness_signal` of each of the delta + 1 delayed traces, then their

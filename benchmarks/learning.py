@@ -17,7 +17,7 @@
 (b) The wall time of `stlc reproduce --seeds N` (all rows: tau with the authors' protocol and
     the exact product state with `long`), in a fresh process, and each row's exact value over
     the DP optimum from its JSON.
-Goals (issue 8): (a) >= 10x, aiming at 100x; (b) <= 90 s, aiming at 30 s; product rows
+Goals: (a) >= 10x, aiming at 100x; (b) <= 90 s, aiming at 30 s; product rows
 >= 0.98 of the optimum for 1A, within 0.03 for 2A reachability, >= 0.95 for 2A patrolling.
 """
 

@@ -7,10 +7,10 @@ theta- (Definition 2) at every sample. The numpy baseline is what one writes by 
 sliding_window_view over the hold-padded signal, then min/max over each window (O(n * window)).
 rtamt is the discrete-time offline monitor. Every result is checked against the others where
 their conventions overlap (rtamt truncates windows at the end of the trace).
-Goals (issue 3): at 10^6 samples stlc >= 50x rtamt and >= the numpy baseline; theta- within 2x
+Goals: at 10^6 samples stlc >= 50x rtamt and >= the numpy baseline; theta- within 2x
 of rho's cost.
 
-Online (issue 12), in the same run: stlc's `Monitor` against rtamt's online monitor
+Online, in the same run: stlc's `Monitor` against rtamt's online monitor
 (`StlDiscreteTimeSpecification`, declared variables, `parse()` then `pastify()`, `update(t,
 [('x', x), ('y', y)])` per sample). Why the comparison is fair:
 - the same formula and the same random samples, in one process, measured back to back, best of
@@ -144,7 +144,7 @@ def row(phi: stlc.syntax.ast.Formula, n: int, repeat: int, with_rtamt: bool) -> 
     )
 
 
-# ---------------------------------------------------------------- online (issue 12)
+# ---------------------------------------------------------------- online
 
 
 def rtamt_online(xs: list[float], ys: list[float]) -> tuple[float, list[float]]:

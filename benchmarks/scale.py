@@ -27,9 +27,9 @@ stlc and loaded its compiled kernels; the first line prints that idle figure):
   outgrows the exact evaluation's memory share, as a tau-state policy's does: it acts at random
   wherever it saw nothing, and then only the sampled Pr(sat) stands).
 
-There is no baseline here: this benchmark measures absolute sizes against the targets of issue
-13 (on the n = 5, tau = 7 row: optimum within 60 s and under 2 GB; training, any state option,
-under 1 GB).
+There is no baseline here: this benchmark measures absolute sizes against targets (on the n = 5,
+tau = 7 row: optimum within 60 s and under 2 GB; training, any state option, under 1 GB);
+benchmarks/machine.py times the product state's construction against the one it replaced.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""stlc.gym: the registered envs and TemporalRobustReward, with Gymnasium alone (issue 11)."""
+"""stlc.gym: the registered envs and TemporalRobustReward, with Gymnasium alone."""
 
 import math
 import warnings

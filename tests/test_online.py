@@ -1,4 +1,4 @@
-"""Online monitor (issue 12): online == offline at every t, latency, memory, errors, follow()."""
+"""Online monitor: online == offline at every t, latency, memory, errors, follow()."""
 
 import io
 import json

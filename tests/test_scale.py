@@ -1,4 +1,4 @@
-"""Issue 13 at its size: the bundled 5 x 5 delivery task, tau = 7 (specs/deliver.toml)."""
+"""Beyond the paper's sizes: the bundled 5 x 5 delivery task, tau = 7 (specs/deliver.toml)."""
 
 import json
 import math

@@ -34,7 +34,7 @@ GOLDEN = [
     ("2 * x - 1 > 5", [0, -4, 2, -4, 4, 12, -2, 6]),
     ("true", [math.inf] * 8),
     ("false", [-math.inf] * 8),
-    # issue 10.9: rows for what only the properties caught. Over X:
+    # rows for what only the properties caught. Over X:
     #   a = rho(x > 2) = x - 2 = [1, -1, 2, -1, 3, 7, 0, 4]
     #   b = rho(x < 5) = 5 - x = [2, 4, 1, 4, 0, -4, 3, -1]
     #   c = rho(x > 4) = x - 4 = [-1, -3, 0, -3, 1, 5, -2, 2]
@@ -78,7 +78,7 @@ def test_golden_rho(text, expected):
     assert stlc.robustness_signal(text, X).tolist() == expected
 
 
-# issue 10.9: the Boolean semantics by hand, where it differs from the sign of rho. X holds
+# the Boolean semantics by hand, where it differs from the sign of rho. X holds
 # x = 2 at t6, where x > 2 is false but x >= 2 true (rho = 0 for both).
 GOLDEN_SAT = [
     ("x > 2", [1, 0, 1, 0, 1, 1, 0, 1]),

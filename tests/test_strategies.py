@@ -1,5 +1,5 @@
 """stlc.strategies: the generated formulas reach every pair of precedence levels on both sides,
-and the printer's round trip holds on each of them (issue 10.9).
+and the printer's round trip holds on each of them.
 
 A printer bug that drops the parentheses of one pair, e.g. `a U[0,2) (b & c)` printed as
 `a U[0,2) b & c`, fails `test_round_trip_of_every_shape` for that pair, whatever the seed.
@@ -94,7 +94,7 @@ def test_round_trip_of_every_shape(shape):
 
 
 def test_formulas_meet_the_shapes_that_escaped_before():
-    """The round-trip strategy of test_parser now meets U over & (the printer bug of issue 10.9)
+    """The round-trip strategy of test_parser now meets U over & (a printer bug once hid there)
     and many other pairs within an ordinary run."""
     met: set = set()
 

@@ -1,4 +1,4 @@
-"""Traces as users hold them (issue 13.4) and per-sample output (issue 13.5).
+"""Traces as users hold them and per-sample output.
 
 Every form of trace (a mapping, a data frame, a dict of Series, a structured array, a 2-D array
 with signals=) gives what the dict gives, in every function that takes a trace; bad input is a
