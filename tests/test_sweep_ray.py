@@ -4,7 +4,6 @@ run only when selected: `pytest -m ray_cluster tests/test_sweep_ray.py`."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -104,11 +103,8 @@ def test_reproduce_on_ray_gives_the_local_rows(tmp_path, cluster, selected):
     from tests.sweep_helpers import SPECS
 
     config = tmp_path / "reach-1A.toml"
-    text = (
-        (SPECS / "reach-1A.toml")
-        .read_text()
-        .replace('"reach.stl"', json.dumps(str(SPECS / "reach.stl")))
-    )
+    (tmp_path / "reach.stl").write_text((SPECS / "reach.stl").read_text())  # beside the config
+    text = (SPECS / "reach-1A.toml").read_text()
     config.write_text(
         text.replace("seed = 0", "seed = 0\nepisodes = 60").replace(
             "rollouts = 1000", "rollouts = 20"
