@@ -14,7 +14,7 @@ kernels loaded):
   window of hrz(phi) - 1 nodes and minimises them (stlc.mdp.quotient.minimise, kept as the
   test oracle), timed in the same run: the baseline is the project's own previous code path,
   exact and vectorised, so the ratio is what building from phi buys; "refused" where its
-  window codes do not fit an int64;
+  window codes do not fit an int64, ">60" where it was stopped after --baseline-seconds;
 - optimum: `stlc optimum` (max Pr[theta- >= delta], max E[rho_delta] where Problem 2's machine
   fits, max Pr[sat]), seconds and peak memory.
 """
@@ -70,13 +70,17 @@ def job(stage: str, path: str) -> dict[str, Any]:
     return out
 
 
-def run_job(stage: str, path: str) -> dict[str, Any]:
-    done = subprocess.run(
-        [sys.executable, "-m", "benchmarks.machine", "--job", stage, path],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+def run_job(stage: str, path: str, timeout: float | None = None) -> dict[str, Any]:
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "benchmarks.machine", "--job", stage, path],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=timeout,
+        )
+    except subprocess.TimeoutExpired:
+        return {"timeout": timeout}
     result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
     return result
 
@@ -86,6 +90,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--grids", default="5,10")
     parser.add_argument("--taus", default="5,10,20")
     parser.add_argument("--delta", type=int, default=4)
+    parser.add_argument(
+        "--baseline-seconds", type=float, default=60.0, help="stop the window construction after"
+    )
     parser.add_argument("--job", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.job:
@@ -102,9 +109,13 @@ def main(argv: list[str] | None = None) -> None:
         for tau in (int(x) for x in args.taus.split(",")):
             for task in TASKS:
                 path = config_path(task, grid, tau, args.delta)
-                m, w, o = (run_job(stage, path) for stage in ("machine", "windows", "optimum"))
+                m, o = run_job("machine", path), run_job("optimum", path)
+                w = run_job("windows", path, timeout=args.baseline_seconds)
                 if w.get("refused"):
                     windows, ratio = "refused", "-"
+                elif w.get("timeout"):
+                    windows = f">{args.baseline_seconds:.0f}"
+                    ratio = f">{args.baseline_seconds / m['seconds']:.0f}x"
                 else:
                     assert w["classes"] == m["classes"], (path, w, m)
                     windows, ratio = f"{w['seconds']:.2f}", f"{w['seconds'] / m['seconds']:.1f}x"
