@@ -20,6 +20,7 @@ tests against other monitors meaningful. This module needs `hypothesis` (a test 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -234,7 +235,26 @@ def formulas(
 ) -> st.SearchStrategy[A.Formula]:
     """Random formulas over comparisons of `signals` and bare `atoms`, in every shape of SHAPES:
     the Boolean operators, the future-time ones (unless `temporal` is false), the past-time ones
-    O, H, S (bounded or not) with `past`, and abs/min/max in comparisons with `functions`."""
+    O, H, S (bounded or not) with `past`, and abs/min/max in comparisons with `functions`.
+
+    Equal arguments give the same strategy object: tests that draw from `formulas(...)` inside
+    a composite would otherwise pay for a fresh recursive strategy on every example."""
+    return _formulas(
+        tuple(signals), tuple(atoms), max_leaves, max_bound, temporal, constants, past, functions
+    )
+
+
+@functools.lru_cache(maxsize=256)
+def _formulas(
+    signals: tuple[str, ...],
+    atoms: tuple[str, ...],
+    max_leaves: int,
+    max_bound: int,
+    temporal: bool,
+    constants: bool,
+    past: bool,
+    functions: bool,
+) -> st.SearchStrategy[A.Formula]:
     comparisons = _comparisons(signals, functions)
     leaf_options = [comparisons]
     if atoms:
@@ -274,7 +294,14 @@ def traces(
 ) -> st.SearchStrategy[dict[str, np.ndarray]]:
     """Traces {signal: samples} of one random length; values are multiples of 1/4."""
     lo, hi = int(np.ceil(low * 4)), int(np.floor(high * 4))
+    return _traces(tuple(signals), min_length, max_length, lo, hi)
 
+
+@functools.lru_cache(maxsize=256)
+def _traces(
+    signals: tuple[str, ...], min_length: int, max_length: int, lo: int, hi: int
+) -> st.SearchStrategy[dict[str, np.ndarray]]:
+    @functools.cache
     def build(n: int) -> st.SearchStrategy[dict[str, np.ndarray]]:
         column = st.lists(st.integers(lo, hi), min_size=n, max_size=n).map(
             lambda ks: np.asarray(ks, dtype=np.float64) / 4
@@ -287,13 +314,17 @@ def traces(
 def spec_texts(signals: Sequence[str] = ("x", "y"), max_specs: int = 3) -> st.SearchStrategy[str]:
     """Whole spec files: signal declarations, a predicate, and named fragment formulas."""
 
+    # built once: a recursive strategy costs far more to construct than to draw from
+    preds = formulas(signals, temporal=False, max_leaves=3)
+    bodies = fragment_formulas(signals, atoms=("P",), max_leaves=4)
+
     @st.composite
     def build(draw: st.DrawFn) -> str:
-        pred = draw(formulas(signals, temporal=False, max_leaves=3))
+        pred = draw(preds)
         count = draw(st.integers(1, max_specs))
         lines = [f"# generated spec\nsignal {', '.join(signals)}", f"pred P := {to_text(pred)}"]
         for k in range(count):
-            body = draw(fragment_formulas(signals, atoms=("P",), max_leaves=4))
+            body = draw(bodies)
             lines.append(f"spec s{k} := {to_text(body)}")
         return "\n".join(lines) + "\n"
 

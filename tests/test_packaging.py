@@ -34,7 +34,8 @@ def installed(tmp_path_factory):
     )
     (wheel,) = dist.glob("stlc-*.whl")
     env_dir = base / "env"
-    venv.EnvBuilder(with_pip=True).create(env_dir)
+    # no pip of its own (ensurepip costs seconds): this environment's pip installs into it
+    venv.EnvBuilder(with_pip=False).create(env_dir)
     python = env_dir / "bin" / "python"
     # the dependencies come from this environment's site-packages (a plain path entry, so the
     # editable stlc of this checkout is not visible); stlc itself only from the wheel
@@ -45,7 +46,20 @@ def installed(tmp_path_factory):
         check=True,
     ).stdout.strip()
     Path(purelib, "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(python),
+            "install",
+            "-q",
+            "--no-deps",
+            str(wheel),
+        ],
+        check=True,
+    )
     return env_dir, base
 
 
@@ -100,30 +114,36 @@ def test_installed_cli_reports_errors_with_exit_1(installed, tmp_path):
     assert "Traceback" not in out.stderr
 
 
-def test_installed_reproduce_finds_the_bundled_configs(installed, tmp_path):
+def test_installed_package_finds_and_loads_the_bundled_configs(installed, tmp_path):
+    """`stlc reproduce` finds Table I's configs and the follow-up's cells inside the wheel, and
+    each loads with its spec; the compiled kernels' modules import (their numba cache check runs
+    at import). Training itself is the same code as in the checkout, tested there: compiling the
+    kernels afresh for the installed copy cost half a minute of this suite."""
     env_dir, _ = installed
+    code = (
+        "import json, stlc.learn.qlearning_kernel, stlc.learn.evaluate_kernel, "
+        "stlc.learn.optimum_kernel\n"
+        "from stlc.bundled import specs_dir, table_i_configs\n"
+        "from stlc.experiments.config import load_config\n"
+        "rows = [load_config(p) for p in table_i_configs()]\n"
+        "cells = sorted(specs_dir().joinpath('cfer').glob('*.toml'))\n"
+        "load_config(cells[0])\n"
+        "print(json.dumps({'dir': str(specs_dir()), 'rows': [(c.problem, p.stem) for c, p in "
+        "zip(rows, table_i_configs())], 'cells': len(cells)}))"
+    )
     out = subprocess.run(
-        [
-            str(env_dir / "bin" / "stlc"),
-            "reproduce",
-            "--seeds",
-            "1",
-            "--states",
-            "tau",
-            "--jobs",
-            "2",
-            "--json",
-        ],
+        [str(env_dir / "bin" / "python"), "-c", code],
         capture_output=True,
         text=True,
         cwd=tmp_path,
         check=True,
     )
-    rows = json.loads(out.stdout)["rows"]
-    assert [(r["problem"], r["task"]) for r in rows] == [
-        ("1A", "reach"),
-        ("2A", "reach"),
-        ("1A", "patrol"),
-        ("2A", "patrol"),
+    found = json.loads(out.stdout)
+    assert found["dir"].startswith(str(env_dir)), found["dir"]
+    assert found["rows"] == [
+        ["1A", "reach-1A"],
+        ["2A", "reach-2A"],
+        ["1A", "patrol-1A"],
+        ["2A", "patrol-2A"],
     ]
-    assert all(r["paper"] for r in rows)
+    assert found["cells"] >= 54
