@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -16,6 +17,7 @@ from stlc.commands.common import (
 )
 from stlc.errors import StlcError
 from stlc.learn.config import STATE_OPTIONS
+from stlc.learn.flag_protocol import FLAG_PROTOCOLS
 from stlc.learn.protocols import PROTOCOLS
 
 # ---------------------------------------------------------------- learning commands
@@ -46,6 +48,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     state = args.state or config.state
     seed = config.seed if args.seed is None else args.seed
     out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
+    if state == "flag":
+        return _train_flag(args, config, seed, out)
     experiment = prepare(config, state, args.protocol, args.episodes)
     mdp = experiment.mdp  # the rollouts after training are refused now, not after it
     nodes = size_and_depth(mdp.formula.expanded)[0]
@@ -72,12 +76,28 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_flag(args: argparse.Namespace, config: Any, seed: int, out: Path) -> int:
+    """`stlc train` on the follow-up's flag state (stlc.experiments.flag_train)."""
+    from dataclasses import asdict
+
+    from stlc.experiments.flag_run import flag_plan, flag_plan_text, prepare_flag
+    from stlc.experiments.flag_train import train_flag_command
+
+    experiment = prepare_flag(config, args.protocol, args.episodes)
+    if args.dry_run:
+        plan = flag_plan(experiment)
+        emit(args, asdict(plan), flag_plan_text(plan))
+        return 0
+    emit(args, *train_flag_command(experiment, seed, out, args.resume, args.force))
+    return 0
+
+
 def add_train(sub: Any) -> None:
     p = sub.add_parser("train", help="train a Q-learning policy for an experiment config")
     _add_run_options(p)
     p.add_argument("--seed", type=nonneg_int, help="random seed (default: the config's)")
     p.add_argument("--state", choices=STATE_OPTIONS, help="state option")
-    p.add_argument("--protocol", choices=list(PROTOCOLS), help="learning protocol")
+    p.add_argument("--protocol", choices=[*PROTOCOLS, *FLAG_PROTOCOLS], help="learning protocol")
     p.add_argument("--episodes", type=positive_int, help="override the number of episodes")
     p.add_argument("--out", help="output directory (default runs/CONFIG-STATE-seedS)")
     again = p.add_mutually_exclusive_group()
@@ -175,9 +195,16 @@ def add_optimum(sub: Any) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.table == "cfer":
         return _cmd_cfer_table(args)
-    if args.cells or args.episodes or args.counterfactuals != "faithful":
+    if (
+        args.cells
+        or args.episodes
+        or args.counterfactuals != "faithful"
+        or args.out
+        or args.no_product
+    ):
         raise UsageError(
-            "stlc reproduce: error: --cells, --episodes and --counterfactuals need --table cfer"
+            "stlc reproduce: error: --cells, --episodes, --counterfactuals, --out and "
+            "--no-product need --table cfer"
         )
     from stlc.bundled import table_i_configs
     from stlc.experiments.reproduce import reproduce
@@ -224,12 +251,18 @@ def _cmd_cfer_table(args: argparse.Namespace) -> int:
             "stlc reproduce: error: --configs, --ablations, --plots and --protocol are Table I's"
         )
     cells = cell_paths(args.cells)
-    result = cfer_table(
-        cells,
-        args.seeds,
-        args.counterfactuals,
-        lambda c: print(f"table cfer: {c}", file=sys.stderr),
-    )
+    with contextlib.redirect_stdout(sys.stderr):  # stdout is the table's (Ray prints)
+        result = cfer_table(
+            cells,
+            Path(args.out or "runs/table-cfer"),
+            args.seeds,
+            args.counterfactuals,
+            args.episodes,
+            product=not args.no_product,
+            backend=args.backend,
+            jobs=args.jobs,
+            address=args.address,
+        )
     emit(args, result, render(result))
     return 0
 
@@ -273,6 +306,14 @@ def add_reproduce(sub: Any) -> None:
         choices=["faithful", "corrected"],
         default="faithful",
         help="Table II: CFER's flag combinations as coded or corrected",
+    )
+    p.add_argument(
+        "--out", help="Table II: the store of its runs (default runs/table-cfer; reused)"
+    )
+    p.add_argument(
+        "--no-product",
+        action="store_true",
+        help="Table II: only the flag-state learners (not stlc's product-state ones)",
     )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_cmd_reproduce)

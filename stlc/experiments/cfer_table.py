@@ -1,47 +1,68 @@
-"""Table II: the authors' follow-up, cell by cell, next to the exact optimum.
+"""Table II: the authors' follow-up, cell by cell, next to the exact optimum, run as a sweep.
 
-Per bundled cell (specs/cfer/*.toml) and learner (naive, naiveER, cfer on the flag state with
-the authors' protocol): the exact optima (max Pr[Phi], max Pr[theta- >= delta], max Pr[flag
-criterion]; stlc.learn.flag_optimum), the exact values of the authors' saved policies
-(stlc.experiments.cfer_reference), and stlc's rerun over `seeds` seeds: the exact value of
-the final greedy policy for Problem 1 (mean, sd, IQM with a bootstrap 95% interval, and over
-the optimum), Pr[Phi] exactly and over 500 greedy rollouts, and the episodes to 0.95 of the
-optimum (the first check, every `check_every` episodes, at which the exact value reaches it;
-median over the seeds that do, with their count).
+Per bundled cell (specs/cfer/*.toml) the table runs, as cells of one sweep (stlc.sweep: every
+run seeded by its cell key and index, stored in OUT/runs.jsonl, resumable, on the local or the
+Ray backend):
+
+* the follow-up's learners on its flag state (`state = "flag"`): naive, naiveER and cfer with
+  the authors' protocol (`cfer-corrected` instead of `cfer` with corrected counterfactuals);
+* stlc's learners on the exact product state (PRODUCT_LEARNERS: `long`).
+
+Per cell it shows the exact optima (max Pr[Phi], max Pr[theta- >= delta] by Definition 2 and
+max Pr[the authors' flag criterion]), and per learner the exact value of the final greedy
+policy for Problem 1 over the seeds (mean and sd, and over the optimum: mean, and the IQM
+with a 95 % percentile-bootstrap interval from scipy.stats.bootstrap), the episodes to 0.95 of
+the optimum, Pr[sat] over 500 greedy rollouts as the follow-up tests, the #Q entries, and the
+exact values of the authors' saved policies for that cell and learner.
 """
 
 from __future__ import annotations
 
+import re
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import replace
+import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from stlc.bundled import specs_dir
 from stlc.errors import StlcError
 from stlc.experiments.cfer_reference import ALGORITHMS as SAVED_ALGORITHMS
 from stlc.experiments.cfer_reference import SAVED
-from stlc.experiments.config import build_world, load_config, load_formula
-from stlc.learn.flag import flag_machine
-from stlc.learn.flag_learn import ALGORITHMS, authors_protocol, rollouts, train_flag
-from stlc.learn.flag_optimum import flag_optimum
+from stlc.sweep.driver import run_sweep
+from stlc.sweep.seeds import cell_entropy
+from stlc.sweep.sweepfile import Sweep, sweep_of
 
-CHECK_EVERY = 100
-ROLLOUTS = 500
+#: The follow-up's learners on the flag state, as (row name, protocol) per counterfactual set.
+FLAG_LEARNERS = {
+    "faithful": (("naive", "naive"), ("naiveER", "naiveER"), ("cfer", "cfer")),
+    "corrected": (("naive", "naive"), ("naiveER", "naiveER"), ("cfer", "cfer-corrected")),
+}
+#: stlc's learners on the exact product state, as (row name, protocol).
+PRODUCT_LEARNERS: tuple[tuple[str, str], ...] = (
+    ("long", "long"),
+    # PLACE FOR stlc's counterfactual learner on the product state: once a product-state
+    # protocol for it exists, add ("cfer", "<its protocol>") here; its rows then appear under
+    # `long`'s in every cell, with the same columns.
+)
+#: The names of the bundled cells (other configs in specs/cfer/ are examples).
+CELL_NAME = re.compile(r"(reaching|charging|patrolling)-(T\d+-)?grid\d+-tau\d+-delta\d+")
+#: Bootstrap replicates of an IQM interval.
+REPLICATES = 2000
 
 
 def cell_paths(names: Sequence[str] | None = None) -> list[Path]:
     """The bundled cells, or those named (a name is a file stem, or a glob of stems)."""
     folder = specs_dir() / "cfer"
-    every = sorted(folder.glob("*.toml"))
+    every = [p for p in sorted(folder.glob("*.toml")) if CELL_NAME.fullmatch(p.stem)]
     if not names:
         return every
     chosen: list[Path] = []
     for name in names:
-        hits = sorted(folder.glob(f"{name}.toml"))
+        hits = [p for p in every if p in folder.glob(f"{name}.toml")]
         if not hits:
             known = ", ".join(p.stem for p in every[:3])
             raise StlcError(f"no bundled cell matches {name!r} (cells are named like {known})")
@@ -71,134 +92,198 @@ def authors_runs(stem: str, algorithm: str) -> dict[str, dict[str, float | None]
     return out
 
 
-def _iqm(x: np.ndarray) -> float:
-    s = np.sort(x)
-    cut = len(s) // 4
-    return float(s[cut : len(s) - cut].mean()) if len(s) > 2 * cut else float(s.mean())
-
-
-def _summary(values: np.ndarray, best: float) -> dict[str, Any]:
-    rng = np.random.default_rng(0)
-    boot = [_iqm(rng.choice(values, len(values))) for _ in range(1000)]
-    lo, hi = np.percentile(boot, [2.5, 97.5])
-    return {
-        "exact_value": float(values.mean()),
-        "exact_value_sd": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
-        "exact_value_iqm": _iqm(values),
-        "iqm_interval": [float(lo), float(hi)],
-        "ratio": float(values.mean() / best) if best > 0 else None,
-    }
-
-
-def cfer_rows(
-    path: Path,
-    seeds: int,
+def table_sweep(
+    cells: Sequence[Path],
+    seeds: int = 20,
     counterfactuals: str = "faithful",
-    check_every: int = CHECK_EVERY,
     episodes: int | None = None,
-) -> list[dict[str, Any]]:
-    """The rows of one cell: one per learner (`episodes` replaces the authors' counts)."""
-    config = load_config(path)
-    world, f = build_world(config), load_formula(config)
-    machine = flag_machine(world, f, config.delta)
-    best = flag_optimum(machine, world)
-    task, grid, T, tau, delta = _parts(path.stem)
-    rows = []
-    for algorithm in ALGORITHMS:
-        protocol = authors_protocol(algorithm, task, grid)
-        protocol = replace(
-            protocol,
-            counterfactuals=counterfactuals,
-            episodes=episodes or protocol.episodes,
-        )
-        start = time.perf_counter()
-        robust, sat, flag, sampled, to95, entries = [], [], [], [], [], []
-        for seed in range(seeds):
-            run = train_flag(machine, world, protocol, seed, check_every)
-            final = run.final
-            robust.append(final.pr_robust)
-            sat.append(final.pr_sat)
-            flag.append(final.pr_flag)
-            sampled.append(rollouts(machine, world, f, run, ROLLOUTS, seed)[0])
-            entries.append(run.q_entries)
-            goal = 0.95 * best.pr_robust
-            hit = [e for e, v in run.curve if best.pr_robust > 0 and v >= goal]
-            if hit:
-                to95.append(hit[0])
-        rows.append(
-            {
-                "cell": path.stem,
-                "task": task,
-                "grid": grid,
-                "T": T,
-                "tau": tau,
-                "delta": delta,
-                "state": "flag",
-                "algorithm": algorithm,
-                "protocol": "authors" if counterfactuals == "faithful" else counterfactuals,
-                "episodes": protocol.episodes,
-                "seeds": seeds,
-                "optimum_pr_sat": best.pr_sat,
-                "optimum_pr_robust": best.pr_robust,
-                "optimum_pr_flag": best.pr_flag,
-                **_summary(np.array(robust), best.pr_robust),
-                "pr_sat": float(np.mean(sat)),
-                "pr_flag": float(np.mean(flag)),
-                "rollout_pr_sat": float(np.mean(sampled)),
-                "q_entries": float(np.mean(entries)),
-                "episodes_to_95": float(np.median(to95)) if to95 else None,
-                "seeds_reaching_95": len(to95),
-                "authors": authors_runs(path.stem, algorithm),
-                "timing": {"seconds": time.perf_counter() - start},
-            }
-        )
-    return rows
+    product: bool = True,
+) -> tuple[Sweep, list[tuple[Path, str, str]]]:
+    """The sweep of Table II and, per sweep cell, (bundled cell, learner, state)."""
+    if counterfactuals not in FLAG_LEARNERS:
+        raise StlcError(f"counterfactuals must be one of {list(FLAG_LEARNERS)}")
+    runs, meaning = [], []
+    for path in cells:
+        for learner, protocol in FLAG_LEARNERS[counterfactuals]:
+            values: tuple[tuple[str, Any], ...] = (
+                ("learning.state", "flag"),
+                ("learning.protocol", protocol),
+            )
+            if episodes is not None:
+                values += (("learning.episodes", episodes),)
+            runs.append((path, values))
+            meaning.append((path, learner, "flag"))
+        for learner, protocol in PRODUCT_LEARNERS if product else ():
+            runs.append((path, (("learning.state", "product"), ("learning.protocol", protocol))))
+            meaning.append((path, learner, "product"))
+    return sweep_of(Path("table-cfer"), runs, seeds), meaning
 
 
 def cfer_table(
     cells: Sequence[Path],
+    out: Path,
     seeds: int = 20,
     counterfactuals: str = "faithful",
-    progress: Callable[[str], None] | None = None,
     episodes: int | None = None,
+    product: bool = True,
+    backend: str = "local",
+    jobs: int | None = None,
+    address: str | None = None,
 ) -> dict[str, Any]:
-    """Table II over `cells`: {"rows": [...], "seconds": total}."""
+    """Table II over `cells`, its runs stored in `out` (those already there are reused):
+    {"rows": [...], "cells": [...], "seconds": wall time of this call}."""
     start = time.perf_counter()
-    rows = []
-    for path in cells:
-        if progress is not None:
-            progress(path.stem)
-        rows += cfer_rows(path, seeds, counterfactuals, CHECK_EVERY, episodes)
+    sweep, meaning = table_sweep(cells, seeds, counterfactuals, episodes, product)
+    outcome = run_sweep(sweep, out, backend, jobs, address)
+    by_key: dict[str, list[dict[str, Any]]] = {c.key: [] for c in sweep.cells}
+    for row in outcome.rows:
+        if row["cell"] in by_key and row["seed_index"] < seeds:
+            by_key[row["cell"]].append(row)
+    rows = [
+        _aggregate(cell.key, path, learner, state, by_key[cell.key])
+        for cell, (path, learner, state) in zip(sweep.cells, meaning, strict=True)
+    ]
     return {
         "table": "cfer",
         "seeds": seeds,
         "counterfactuals": counterfactuals,
+        "store": str(out / "runs.jsonl"),
+        "ran": outcome.ran,
+        "cells": [_cell_summary(p.stem, rows) for p in cells],
         "rows": rows,
         "seconds": time.perf_counter() - start,
     }
 
 
-def _num(x: float | None, width: int = 6) -> str:
-    return f"{x:{width}.3f}" if x is not None else " " * (width - 3) + "n/a"
+def _aggregate(
+    key: str, path: Path, learner: str, state: str, runs: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """One table row from the runs of one sweep cell."""
+    ok = sorted((r for r in runs if "error" not in r), key=lambda r: r["seed_index"])
+    task, grid, T, tau, delta = _parts(path.stem)
+    row: dict[str, Any] = {
+        "cell": path.stem,
+        "sweep_cell": key,
+        "task": task,
+        "grid": grid,
+        "T": T,
+        "tau": tau,
+        "delta": delta,
+        "state": state,
+        "algorithm": learner,
+        "protocol": ok[0]["protocol"] if ok else None,
+        "episodes": ok[0]["episodes"] if ok else None,
+        "seeds": len(ok),
+        "failed": len(runs) - len(ok),
+        "errors": sorted({r["error"] for r in runs if "error" in r}),
+        "authors": authors_runs(path.stem, learner) if state == "flag" else {},
+        "train_seconds": float(sum(r["timing"]["wall_seconds"] for r in runs)),
+    }
+    first = ok[0] if ok else {}
+    for name in ("optimum_pr_sat", "optimum_pr_robust", "optimum_pr_flag"):
+        row[name] = first.get(name)
+    values = np.array([r["exact_value"] for r in ok if r.get("exact_value") is not None])
+    best = row["optimum_pr_robust"]
+    ratios = values / best if best else np.array([])
+    row.update(_spread("exact_value", values, key))
+    row.update(_spread("ratio", ratios, key))
+    for name, field in (("pr_sat", "exact_pr_sat"), ("rollout_pr_sat", "pr_sat")):
+        got = [r[field] for r in ok if r.get(field) is not None]
+        row[name] = float(np.mean(got)) if got else None
+    row["q_entries"] = float(np.mean([r["q_entries"] for r in ok])) if ok else None
+    reached = [r["episodes_to_095"] for r in ok if r.get("episodes_to_095") is not None]
+    row["episodes_to_95"] = float(np.median(reached)) if reached else None
+    row["seeds_reaching_95"] = len(reached)
+    return row
+
+
+def _spread(name: str, x: np.ndarray, key: str) -> dict[str, Any]:
+    """Mean, sd, IQM and the IQM's 95 % percentile-bootstrap interval of `x` (None if empty);
+    the bootstrap generator is seeded from the sweep cell's key."""
+    if not len(x):
+        return {name: None, f"{name}_sd": None, f"{name}_iqm": None, f"{name}_iqm_interval": None}
+    iqm = float(stats.trim_mean(x, 0.25))
+    if len(x) > 1 and np.ptp(x) > 0:
+        rng = np.random.default_rng(cell_entropy(f"table-cfer {name} {key}"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            boot = stats.bootstrap(
+                (x,),
+                lambda s, axis: stats.trim_mean(s, 0.25, axis=axis),
+                n_resamples=REPLICATES,
+                method="percentile",
+                rng=rng,
+            )
+        interval = [float(boot.confidence_interval.low), float(boot.confidence_interval.high)]
+    else:
+        interval = [iqm, iqm]
+    return {
+        name: float(x.mean()),
+        f"{name}_sd": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+        f"{name}_iqm": iqm,
+        f"{name}_iqm_interval": interval,
+    }
+
+
+def _cell_summary(stem: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    mine = [r for r in rows if r["cell"] == stem]
+    flag = [r for r in mine if r["state"] == "flag" and r["optimum_pr_robust"] is not None]
+    src = flag[0] if flag else (mine[0] if mine else {})
+    return {
+        "cell": stem,
+        "optimum_pr_sat": src.get("optimum_pr_sat"),
+        "optimum_pr_robust": src.get("optimum_pr_robust"),
+        "optimum_pr_flag": src.get("optimum_pr_flag"),
+        "train_seconds": float(sum(r["train_seconds"] for r in mine)),
+    }
+
+
+def _num(x: float | None, width: int = 6, digits: int = 3) -> str:
+    return f"{x:{width}.{digits}f}" if x is not None else f"{'n/a':>{width}}"
 
 
 def render(result: dict[str, Any]) -> str:
-    """Table II as text: one line per cell and learner."""
-    head = (
-        f"{'cell':36} {'learner':8} {'opt':>6} {'mean':>6} {'sd':>6} {'IQM':>6} "
-        f"{'/opt':>6} {'ep95':>6} {'Pr[Phi]':>7}  authors' saved (Pr[theta>=d])"
-    )
-    title = f"Table II ({result['seeds']} seeds per row, exact values)"
+    """Table II as text: per cell a line of optima, then one line per learner."""
+    title = f"Table II ({result['seeds']} seeds per row, exact values of the greedy policies)"
     if result.get("counterfactuals", "faithful") != "faithful":
         title += f", CFER with {result['counterfactuals']} counterfactuals"
-    lines = [title, head]
-    for r in result["rows"]:
-        saved = " ".join(f"{s}:{v['pr_robust']:.3f}" for s, v in sorted(r["authors"].items()))
-        ep = f"{r['episodes_to_95']:6.0f}" if r["episodes_to_95"] is not None else "   n/a"
-        lines.append(
-            f"{r['cell']:36} {r['algorithm']:8} {_num(r['optimum_pr_robust'])} "
-            f"{_num(r['exact_value'])} {_num(r['exact_value_sd'])} {_num(r['exact_value_iqm'])} "
-            f"{_num(r['ratio'])} {ep} {_num(r['pr_sat'], 7)}  {saved or '-'}"
-        )
-    lines.append(f"({result['seconds']:.0f} s)")
+    head = (
+        f"  {'learner':8} {'state':7} {'value':>6} {'sd':>6} {'/opt':>6} "
+        f"{'IQM/opt [95% CI]':>22} {'ep95':>11} {'Pr[sat]':>7} {'#Q':>7}  "
+        "authors' saved (Pr[theta>=d])"
+    )
+    lines = [title]
+    for cell in result["cells"]:
+        d = _parts(cell["cell"])[4]
+        lines += [
+            "",
+            f"{cell['cell']}: max Pr[Phi] {_num(cell['optimum_pr_sat'], 0, 6)}, max "
+            f"Pr[theta- >= {d}] {_num(cell['optimum_pr_robust'], 0, 6)}, max Pr[flag "
+            f"criterion] {_num(cell['optimum_pr_flag'], 0, 6)} ({cell['train_seconds']:.0f} s "
+            "of runs)",
+            head,
+        ]
+        for r in (r for r in result["rows"] if r["cell"] == cell["cell"]):
+            lines.append(_line(r))
+    lines.append(f"({result['seconds']:.0f} s, {result['ran']} runs run, store {result['store']})")
     return "\n".join(lines)
+
+
+def _line(r: dict[str, Any]) -> str:
+    if not r["seeds"]:
+        return f"  {r['algorithm']:8} {r['state']:7} every run failed: {'; '.join(r['errors'])}"
+    interval = r["ratio_iqm_interval"]
+    iqm = (
+        f"{r['ratio_iqm']:.3f} [{interval[0]:.3f}, {interval[1]:.3f}]"
+        if interval is not None
+        else "n/a"
+    )
+    reached = f"{r['seeds_reaching_95']}/{r['seeds']}"
+    ep = f"{r['episodes_to_95']:.0f}" if r["episodes_to_95"] is not None else "-"
+    saved = " ".join(f"{s}:{v['pr_robust']:.3f}" for s, v in sorted(r["authors"].items()))
+    failed = f"  ({r['failed']} failed)" if r["failed"] else ""
+    return (
+        f"  {r['algorithm']:8} {r['state']:7} {_num(r['exact_value'])} "
+        f"{_num(r['exact_value_sd'])} {_num(r['ratio'])} {iqm:>22} {ep + ' ' + reached:>11} "
+        f"{_num(r['rollout_pr_sat'], 7)} {_num(r['q_entries'], 7, 0)}  {saved or '-'}{failed}"
+    )

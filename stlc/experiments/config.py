@@ -8,7 +8,10 @@
               [world.nodes] NAME = { signal = value, ... }, [[world.edges]] from, to, action
 [task]        spec (a path relative to the config), name, problem ("1A" | "2A"), delta, beta
 [learning]    protocol ("authors" | "normalized" | "long" | "decay"), state ("tau" | "tau+time" |
-              "product"), seed, and any QLearningConfig field as an override
+              "product"), seed, and any QLearningConfig field as an override;
+              state = "flag" (the follow-up's flag state, kind = "cfer" worlds only): protocol
+              ("naive" | "naiveER" | "cfer" | "cfer-corrected"), seed, and any FlagProtocol
+              field as an override (stlc.learn.flag_protocol)
 [evaluation]  rollouts, seed
 [paper]       the paper's numbers for this row (shown beside ours by `stlc reproduce`)
 
@@ -30,6 +33,7 @@ import networkx as nx
 from stlc.errors import ConfigError, StlcError, require
 from stlc.fileio import read_limited
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
+from stlc.learn.flag_protocol import DEFAULT_FLAG_PROTOCOL, FLAG_PROTOCOLS, check_overrides
 from stlc.learn.protocols import PROTOCOLS
 from stlc.limits import MAX_CONFIG_BYTES, MAX_STEPS, check_steps
 from stlc.spec import SpecFormula, load_spec
@@ -63,6 +67,8 @@ class ExperimentConfig:
     rollouts: int
     eval_seed: int
     paper: dict[str, float] = field(default_factory=dict)
+    flag_learning: dict[str, Any] = field(default_factory=dict)
+    """state = "flag": the [learning] overrides of the flag protocol (`learning` is unused)."""
 
     @property
     def label(self) -> str:
@@ -132,7 +138,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
     spec = task.get("spec", _str, "a path")
     name = task.get("name", _str, "a formula name", None)
     task.done()
-    learning, state, protocol, seed = _learning(data.get("learning", {}), f"{p}: learning")
+    learning, state, protocol, seed, flag = _learning(data.get("learning", {}), f"{p}: learning")
     evaluation = _Section(data.get("evaluation", {}), f"{p}: evaluation")
     rollouts = evaluation.get("rollouts", lambda v: is_int(v) and v >= 1, "an integer >= 1", 1000)
     eval_seed = evaluation.get("seed", _nonneg_int, "an integer >= 0", DEFAULT_EVAL_SEED)
@@ -155,21 +161,27 @@ def load_config(path: str | Path) -> ExperimentConfig:
         rollouts=rollouts,
         eval_seed=eval_seed,
         paper={k: float(v) for k, v in numbers.items() if v is not None},
+        flag_learning=flag,
     )
     _check_world(config)
+    if state == "flag":
+        check_flag_config(config)
     return config
 
 
-def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int]:
+def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int, dict[str, Any]]:
     section = _Section(table, where)
     options = f"one of {list(STATE_OPTIONS)}"
     state = section.get("state", _one_of(STATE_OPTIONS), options, "tau")
-    protocol = section.get(
-        "protocol", _one_of(PROTOCOLS), f"one of {list(PROTOCOLS)}", default_protocol(state)
-    )
+    names = list(FLAG_PROTOCOLS) if state == "flag" else list(PROTOCOLS)
+    expected = f"one of {names}" + (" (the protocols of state 'flag')" if state == "flag" else "")
+    protocol = section.get("protocol", _one_of(names), expected, default_protocol(state))
     seed = section.get("seed", _nonneg_int, "an integer >= 0", 0)
     overrides = {k: v for k, v in section.table.items() if k not in ("state", "protocol", "seed")}
-    return QLearningConfig.from_dict(overrides, PROTOCOLS[protocol], where), state, protocol, seed
+    if state == "flag":
+        return PROTOCOLS["normalized"], state, protocol, seed, check_overrides(overrides, where)
+    learning = QLearningConfig.from_dict(overrides, PROTOCOLS[protocol], where)
+    return learning, state, protocol, seed, {}
 
 
 def _one_of(options: Iterable[str]) -> Callable[[Any], bool]:
@@ -179,8 +191,36 @@ def _one_of(options: Iterable[str]) -> Callable[[Any], bool]:
 
 
 def default_protocol(state: str) -> str:
-    """The authors' protocol for the paper's tau state, `long` for the time-indexed ones."""
+    """The authors' protocol for the paper's tau state, `long` for the time-indexed ones,
+    `cfer` for the follow-up's flag state."""
+    if state == "flag":
+        return DEFAULT_FLAG_PROTOCOL
     return "authors" if state == "tau" else "long"
+
+
+#: What `state = "flag"` runs on, for its errors.
+FLAG_SUPPORTS = (
+    'the flag state runs the follow-up\'s tasks: [world] kind = "cfer", problem "1A", and '
+    "Phi = F[0,T) phi or G[0,T) phi with phi a conjunction of F[0,tau) P / G[0,tau) P, one tau "
+    "for all, each P a state formula false at the start (specs/cfer/)"
+)
+
+
+def check_flag_config(config: ExperimentConfig) -> None:
+    """Refuse, naming the file and key, a config the flag state cannot run (the world and the
+    problem; the formula's shape is checked when it is loaded, stlc.experiments.flag_run)."""
+    if config.world.get("kind") != "cfer":
+        raise ConfigError(
+            f"{config.path}: learning.state: 'flag' needs the follow-up's world, got [world] "
+            f"kind = {config.world.get('kind')!r}",
+            hint=FLAG_SUPPORTS,
+        )
+    if config.problem != "1A":
+        raise ConfigError(
+            f"{config.path}: task.problem: the flag state learns Problem 1 (the authors' TRB "
+            f"reward), got {config.problem!r}",
+            hint=FLAG_SUPPORTS,
+        )
 
 
 def _check_world(config: ExperimentConfig) -> None:

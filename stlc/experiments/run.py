@@ -12,7 +12,9 @@ import numpy as np
 
 from stlc._arrays import Array
 from stlc.compiler.degeneracy import StlcWarning
+from stlc.errors import ConfigError
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
+from stlc.experiments.flag_run import FlagExperiment, prepare_flag
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
 from stlc.learn.evaluate import Evaluation, evaluate
@@ -58,6 +60,19 @@ def choose_learning(
     return name, learning
 
 
+def prepare_any(
+    config: ExperimentConfig,
+    state: str | None = None,
+    protocol: str | None = None,
+    episodes: int | None = None,
+) -> Experiment | FlagExperiment:
+    """The experiment of a config for any state option: the follow-up's flag state
+    (stlc.experiments.flag_run) or one of stlc's learning MDPs (`prepare`)."""
+    if (state or config.state) == "flag":
+        return prepare_flag(config, protocol, episodes)
+    return prepare(config, state, protocol, episodes)
+
+
 def prepare(
     config: ExperimentConfig,
     state: str | None = None,
@@ -67,8 +82,17 @@ def prepare(
 ) -> Experiment:
     """Build the world, load the formula and build the learner's MDP; `learning` replaces the
     protocol's configuration (as when a checkpoint is evaluated with the config it was
-    trained with)."""
+    trained with). The flag state is `prepare_any`'s."""
     state = state or config.state
+    if state == "flag":
+        raise ConfigError(
+            f"{config.path}: state 'flag' has no learning MDP", hint="prepare it with prepare_any"
+        )
+    if protocol is not None and protocol not in PROTOCOLS:
+        raise ConfigError(
+            f"{config.path}: protocol {protocol!r} is a protocol of state 'flag'; state "
+            f"{state!r} takes one of {list(PROTOCOLS)}"
+        )
     name, chosen = choose_learning(config, state, protocol, episodes)
     world, f = build_world(config), load_formula(config)
     rewards = (learning or chosen).rewards

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from stlc._version import __version__
 from stlc.errors import ConfigError, StlcError
 from stlc.fileio import write_atomic
-from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
+from stlc.learn.config import MDP_STATES, QLearningConfig, is_int, is_number
 from stlc.limits import check_memory, memory_limit
 
 FORMAT = 4  # 4: the metadata carries a seal (a sha256 over it, the generator state included)
@@ -306,8 +306,8 @@ def _check_meta(p: Path, meta: Any) -> dict[str, Any]:
     for key in ("seed", "episodes_done"):
         if not is_int(meta.get(key)) or meta[key] < 0:
             raise ConfigError(f"checkpoint {p}: '{key}' must be an integer >= 0")
-    if meta["state"] not in STATE_OPTIONS:
-        raise ConfigError(f"checkpoint {p}: 'state' must be one of {', '.join(STATE_OPTIONS)}")
+    if meta["state"] not in MDP_STATES:  # flag runs write no checkpoint
+        raise ConfigError(f"checkpoint {p}: 'state' must be one of {', '.join(MDP_STATES)}")
     schedule = meta["schedule"]
     if len(schedule) != 2 or not all(is_number(x) and 0 <= x <= 1 for x in schedule):
         raise ConfigError(f"checkpoint {p}: 'schedule' must be two numbers in [0, 1]")

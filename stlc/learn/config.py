@@ -14,7 +14,10 @@ from typing import Any
 
 from stlc.errors import ConfigError
 
-STATE_OPTIONS = ("tau", "tau+time", "product")
+STATE_OPTIONS = ("tau", "tau+time", "product", "flag")
+#: The state options of stlc's own tables (stlc.mdp); "flag" is the follow-up's flag state
+#: (stlc.learn.flag), learned by its own protocols (stlc.learn.flag_protocol).
+MDP_STATES = ("tau", "tau+time", "product")
 EPISODE_LENGTHS = ("horizon", "T+h")
 REWARDS = ("authors", "normalized")
 EXPLORE = ("untried-first", "uniform")

@@ -31,7 +31,7 @@ from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError
-from stlc.learn.config import STATE_OPTIONS, QLearningConfig
+from stlc.learn.config import MDP_STATES, STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
 from stlc.limits import check_steps
 from stlc.mdp import layout as K
@@ -183,8 +183,8 @@ def build_mdp(
     rewards: str = "normalized",
 ) -> LearningMDP:
     """The learner's MDP for one row (world, formula, problem, delta) and state option."""
-    if state not in STATE_OPTIONS:
-        raise ConfigError(f"state must be one of {', '.join(STATE_OPTIONS)}, got {state!r}")
+    if state not in MDP_STATES:  # "flag" is prepared by stlc.experiments.flag_run
+        raise ConfigError(f"state must be one of {', '.join(MDP_STATES)}, got {state!r}")
     if problem not in EXACT_OF:
         raise ConfigError(f"problem must be 1A or 2A, got {problem!r}")
     missing = [s for s in f.signals if s not in world.signals]

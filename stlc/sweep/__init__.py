@@ -5,7 +5,7 @@ or a Ray cluster into an append-only store, and summarised with bootstrap interv
 from stlc.sweep.driver import Outcome, run_sweep
 from stlc.sweep.store import read_rows
 from stlc.sweep.summary import summarize, summary_text
-from stlc.sweep.sweepfile import Cell, Sweep, load_sweep
+from stlc.sweep.sweepfile import Cell, Sweep, load_sweep, sweep_of
 
 __all__ = [
     "Cell",
@@ -16,4 +16,5 @@ __all__ = [
     "run_sweep",
     "summarize",
     "summary_text",
+    "sweep_of",
 ]

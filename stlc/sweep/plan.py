@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from stlc.experiments.run import TrainPlan, prepare, train_plan
+from stlc.experiments.flag_run import FlagExperiment
+from stlc.experiments.run import TrainPlan, prepare_any, train_plan
 from stlc.limits import size_text
 from stlc.report import train_plan_text
 from stlc.sweep.materialize import materialized
@@ -45,7 +46,10 @@ def check_cell(cell: Cell, plan: bool = False) -> CellInfo:
     """Validate a cell as a run prepares it (config, world, formula, the learner's MDP and
     episodes); errors name the cell. With `plan`, also its training plan."""
     with materialized(cell) as config:
-        experiment = prepare(config)
+        experiment = prepare_any(config)
+        if isinstance(experiment, FlagExperiment):  # no TrainPlan: not in `largest`
+            episodes = experiment.learning.episodes
+            return CellInfo(cell, episodes, experiment.machine.steps, config.rollouts)
         steps = experiment.mdp.steps(experiment.learning)
         episodes = experiment.learning.episodes
         sizes = train_plan(experiment) if plan else None

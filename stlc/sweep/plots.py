@@ -18,7 +18,7 @@ def write_plots(sweep: Sweep, rows: list[dict[str, Any]], directory: Path) -> li
     """Write the figures; return their paths (none for a group without finished runs)."""
     ok: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
-        if "error" not in r and "curve" in r:
+        if "error" not in r and "rolling_satisfied" in r.get("curve", {}):  # not flag rows
             ok.setdefault(r["cell"], []).append(r)
     written = []
     for label in dict.fromkeys(c.label for c in sweep.cells):

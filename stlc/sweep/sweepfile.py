@@ -197,3 +197,33 @@ def _cell(
                 raise ConfigError(f"cell {key}: axis {axis!r}: {spec_file} has no {hole}")
             text = text.replace(hole, value if isinstance(value, str) else _json(value))
     return Cell(key, label, str(base), values, doc, spec, text)
+
+
+def sweep_of(
+    path: Path,
+    runs: list[tuple[Path, tuple[tuple[str, Any], ...]]],
+    seeds: int,
+) -> Sweep:
+    """A sweep built in code, not read from a sweep file: one cell per (config, axis values)
+    pair, made as a sweep file makes its cells (the same keys, seeds and checks). For tables
+    whose cells are not a product of axes (`stlc reproduce --table cfer`); `path` names the
+    sweep in its summary."""
+    if not runs:
+        raise ConfigError(f"{path}: a sweep needs at least one cell")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
+        raise ConfigError(f"{path}: seeds must be an integer in [1, {MAX_SEEDS}], got {seeds!r}")
+    configs = tuple(dict.fromkeys(c for c, _ in runs))
+    names = labels(list(configs))
+    documents = {str(c): _toml(c, "config") for c in configs}
+    cells = tuple(_cell(c, names[str(c)], documents[str(c)], values) for c, values in runs)
+    keys = [c.key for c in cells]
+    if len(set(keys)) != len(keys):
+        raise ConfigError(f"{path}: a cell is given twice")
+    axes: dict[str, list[Any]] = {}
+    for _, values in runs:
+        for axis, value in values:
+            seen = axes.setdefault(axis, [])
+            if _json(value) not in map(_json, seen):
+                seen.append(value)
+    shown = tuple((a, tuple(v)) for a, v in axes.items())
+    return Sweep(path=path, configs=configs, seeds=seeds, axes=shown, cells=cells)

@@ -24,7 +24,9 @@ import numpy as np
 from stlc._version import __version__
 from stlc.errors import StlcError
 from stlc.experiments.config import ExperimentConfig, build_world, load_formula
-from stlc.experiments.run import Experiment, learning_curve, prepare, run_experiment
+from stlc.experiments.flag_run import FlagExperiment, run_flag, versus_optimum
+from stlc.experiments.run import Experiment, learning_curve, prepare_any, run_experiment
+from stlc.learn.flag_optimum import FlagValues, flag_optimum
 from stlc.learn.optimum import Optimum, optimum
 from stlc.sweep.materialize import materialized
 from stlc.sweep.sweepfile import Cell
@@ -47,6 +49,7 @@ class Chunk:
 
 
 _OPTIMA: dict[str, Optimum] = {}  # per worker process: a cell's optimum is computed once
+_FLAG_OPTIMA: dict[str, FlagValues] = {}
 
 
 def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
@@ -54,7 +57,12 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     try:
         with materialized(chunk.cell) as config:
-            experiment = prepare(config)
+            experiment = prepare_any(config)
+            if isinstance(experiment, FlagExperiment):
+                flag_best = _flag_optimum(chunk.cell, experiment)
+                for index, seed in chunk.runs:
+                    rows.append(_flag_run(chunk.cell, experiment, flag_best, index, seed))
+                return rows
             best = _optimum(chunk.cell, config)
             for index, seed in chunk.runs:
                 rows.append(_run(chunk.cell, experiment, best, index, seed))
@@ -70,6 +78,35 @@ def _optimum(cell: Cell, config: ExperimentConfig) -> Optimum:
     if key not in _OPTIMA:
         _OPTIMA[key] = optimum(build_world(config), load_formula(config), config.delta)
     return _OPTIMA[key]
+
+
+def _flag_optimum(cell: Cell, experiment: FlagExperiment) -> FlagValues:
+    """The flag state's exact optima (the flag DP; equal to `optimum`'s to 1e-9)."""
+    doc = cell.document
+    key = json.dumps([doc.get("world"), doc.get("task"), cell.spec_text], sort_keys=True)
+    if key not in _FLAG_OPTIMA:
+        _FLAG_OPTIMA[key] = flag_optimum(experiment.machine, experiment.world)
+    return _FLAG_OPTIMA[key]
+
+
+def _flag_run(
+    cell: Cell, experiment: FlagExperiment, best: FlagValues, index: int, seed: int
+) -> dict[str, Any]:
+    """A row of a flag-state run: `stlc train`'s fields, the optima, and the exact curve (the
+    episodes to 0.95 count the exact value of Problem 1, checked every `check_every`)."""
+    start = time.perf_counter()
+    try:
+        result = run_flag(experiment, seed)
+    except Exception as exc:  # any failure of one run is recorded; the rest go on
+        return failed_row(cell, index, seed, exc, time.perf_counter() - start)
+    metrics = result.row()
+    metrics.pop("seed")
+    return {
+        **_head(cell, index, seed),
+        **metrics,
+        **versus_optimum(result, best, SHARE),
+        "timing": _timing(time.perf_counter() - start),
+    }
 
 
 def _run(
