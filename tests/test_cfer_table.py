@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from stlc.cli import main
 from stlc.errors import StlcError
 from stlc.experiments.cfer_reference import OPTIMA, SAVED
-from stlc.experiments.cfer_table import authors_runs, cell_paths
+from stlc.experiments.cfer_table import authors_runs, cell_paths, table_sweep
+from stlc.sweep import read_rows
 
 
 def test_reference_data_covers_every_cell() -> None:
@@ -26,20 +28,46 @@ def test_unknown_cell_is_an_error() -> None:
         cell_paths(["charging-grid7-*"])
 
 
-def test_reproduce_table_cfer_json(capsys: pytest.CaptureFixture[str]) -> None:
+def test_reproduce_table_cfer_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["reproduce", "--table", "cfer", "--cells", "charging-grid5-tau5-delta1"]
-    code = main([*argv, "--seeds", "2", "--episodes", "300", "--json"])
+    argv += ["--seeds", "2", "--episodes", "150", "--no-product", "--jobs", "1"]
+    code = main([*argv, "--out", str(tmp_path / "store"), "--json"])
     out, _ = capsys.readouterr()
     assert code == 0
     result = json.loads(out)
     rows = result["rows"]
+    assert result["ran"] == 6 and len(read_rows(tmp_path / "store")) == 6
     assert [r["algorithm"] for r in rows] == ["naive", "naiveER", "cfer"]
     for r in rows:
-        assert r["state"] == "flag" and r["protocol"] == "authors" and r["grid"] == 5
+        assert r["state"] == "flag" and r["grid"] == 5 and r["seeds"] == 2
         assert r["optimum_pr_robust"] == pytest.approx(0.999999, abs=5e-7)
         assert 0 <= r["exact_value"] <= r["optimum_pr_robust"] + 1e-12
+        low, high = r["ratio_iqm_interval"]
+        assert low <= r["ratio_iqm"] <= high
         assert r["authors"]["0420"]["pr_robust"] <= 1
+    assert [r["protocol"] for r in rows] == ["naive", "naiveER", "cfer"]
+    assert result["cells"][0]["optimum_pr_flag"] == pytest.approx(0.999999, abs=5e-7)
+    # run again: every run is in the store, nothing is trained, the table is the same
+    assert main([*argv, "--out", str(tmp_path / "store"), "--json"]) == 0
+    again = json.loads(capsys.readouterr()[0])
+    assert again["ran"] == 0 and again["rows"] == rows
     assert main(["reproduce", "--table", "cfer", "--cells", "nope"]) == 1
+
+
+def test_table_sweep_cells() -> None:
+    cells = cell_paths(["charging-grid5-tau5-delta1", "reaching-grid5-tau5-delta0"])
+    sweep, meaning = table_sweep(cells, 3, "corrected")
+    assert [(p.stem, learner, state) for p, learner, state in meaning][:4] == [
+        ("charging-grid5-tau5-delta1", "naive", "flag"),
+        ("charging-grid5-tau5-delta1", "naiveER", "flag"),
+        ("charging-grid5-tau5-delta1", "cfer", "flag"),
+        ("charging-grid5-tau5-delta1", "long", "product"),
+    ]
+    assert sweep.cells[2].key == (
+        'charging-grid5-tau5-delta1 learning.state="flag" learning.protocol="cfer-corrected"'
+    )
+    assert sweep.runs == 8 * 3
+    assert "flag-charging" not in {p.stem for p in cell_paths()}  # the example is not a cell
 
 
 def test_table_options_are_checked(capsys: pytest.CaptureFixture[str]) -> None:

@@ -211,8 +211,8 @@ def check_flag_config(config: ExperimentConfig) -> None:
     problem; the formula's shape is checked when it is loaded, stlc.experiments.flag_run)."""
     if config.world.get("kind") != "cfer":
         raise ConfigError(
-            f"{config.path}: learning.state: 'flag' needs the follow-up's world, got [world] "
-            f"kind = {config.world.get('kind')!r}",
+            f"{config.path}: learning.state: 'flag' needs the follow-up's world ([world] "
+            f'kind = "cfer"), got kind = {config.world.get("kind")!r}',
             hint=FLAG_SUPPORTS,
         )
     if config.problem != "1A":
