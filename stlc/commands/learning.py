@@ -16,7 +16,7 @@ from stlc.commands.common import (
     positive_int,
 )
 from stlc.errors import StlcError
-from stlc.learn.config import STATE_OPTIONS
+from stlc.learn.config import MDP_STATES, STATE_OPTIONS
 from stlc.learn.flag_protocol import FLAG_PROTOCOLS
 from stlc.learn.protocols import PROTOCOLS
 
@@ -213,8 +213,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     states = tuple(s.strip() for s in args.states.split(","))
     for s in states:
-        if s not in STATE_OPTIONS:
-            raise UsageError(f"stlc reproduce: error: unknown state option {s!r}")
+        if s not in MDP_STATES:  # the flag state is Table II's
+            raise UsageError(
+                f"stlc reproduce: error: unknown state option {s!r} of Table I"
+                + (" (the flag state is Table II's: --table cfer)" if s == "flag" else "")
+            )
     configs = [Path(c) for c in args.configs] if args.configs else table_i_configs()
     if args.plots is not None:  # a directory that cannot be written is refused before any run
         output_directory(Path(args.plots))

@@ -249,7 +249,7 @@ def render(result: dict[str, Any]) -> str:
         title += f", CFER with {result['counterfactuals']} counterfactuals"
     head = (
         f"  {'learner':8} {'state':7} {'value':>6} {'sd':>6} {'/opt':>6} "
-        f"{'IQM/opt [95% CI]':>22} {'ep95':>11} {'Pr[sat]':>7} {'#Q':>7}  "
+        f"{'IQM/opt [95% CI]':>22} {'ep95':>11} {'Pr[sat]':>7} {'#Q':>7} {'time':>6}  "
         "authors' saved (Pr[theta>=d])"
     )
     lines = [title]
@@ -260,7 +260,7 @@ def render(result: dict[str, Any]) -> str:
             f"{cell['cell']}: max Pr[Phi] {_num(cell['optimum_pr_sat'], 0, 6)}, max "
             f"Pr[theta- >= {d}] {_num(cell['optimum_pr_robust'], 0, 6)}, max Pr[flag "
             f"criterion] {_num(cell['optimum_pr_flag'], 0, 6)} ({cell['train_seconds']:.0f} s "
-            "of runs)",
+            "of runs in all)",
             head,
         ]
         for r in (r for r in result["rows"] if r["cell"] == cell["cell"]):
@@ -271,7 +271,8 @@ def render(result: dict[str, Any]) -> str:
 
 def _line(r: dict[str, Any]) -> str:
     if not r["seeds"]:
-        return f"  {r['algorithm']:8} {r['state']:7} every run failed: {'; '.join(r['errors'])}"
+        why = f"every run failed: {'; '.join(r['errors'])}" if r["failed"] else "no runs"
+        return f"  {r['algorithm']:8} {r['state']:7} {why}"
     interval = r["ratio_iqm_interval"]
     iqm = (
         f"{r['ratio_iqm']:.3f} [{interval[0]:.3f}, {interval[1]:.3f}]"
@@ -285,5 +286,6 @@ def _line(r: dict[str, Any]) -> str:
     return (
         f"  {r['algorithm']:8} {r['state']:7} {_num(r['exact_value'])} "
         f"{_num(r['exact_value_sd'])} {_num(r['ratio'])} {iqm:>22} {ep + ' ' + reached:>11} "
-        f"{_num(r['rollout_pr_sat'], 7)} {_num(r['q_entries'], 7, 0)}  {saved or '-'}{failed}"
+        f"{_num(r['rollout_pr_sat'], 7)} {_num(r['q_entries'], 7, 0)} "
+        f"{r['train_seconds']:5.0f}s  {saved or '-'}{failed}"
     )
