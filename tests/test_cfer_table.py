@@ -74,3 +74,30 @@ def test_table_options_are_checked(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "--cells", "charging-grid5-tau5-delta1"]) == 2
     assert main(["reproduce", "--table", "cfer", "--ablations"]) == 2
     assert "Table I's" in capsys.readouterr().err
+
+
+def test_sweep_of_refuses_empty_and_repeated_cells() -> None:
+    from stlc.errors import ConfigError
+    from stlc.sweep import sweep_of
+
+    path = cell_paths(["charging-grid5-tau5-delta1"])[0]
+    with pytest.raises(ConfigError, match="at least one cell"):
+        sweep_of(Path("t"), [], 2)
+    once = (path, (("learning.state", "flag"),))
+    with pytest.raises(ConfigError, match="given twice"):
+        sweep_of(Path("t"), [once, once], 2)
+    with pytest.raises(ConfigError, match="seeds"):
+        sweep_of(Path("t"), [once], 0)
+
+
+def test_bundled_sweep_file_is_the_default_table() -> None:
+    from stlc.bundled import specs_dir
+    from stlc.experiments.cfer_table import TABLE_SWEEP
+    from stlc.sweep import load_sweep
+
+    bundled = load_sweep(specs_dir() / "sweeps" / TABLE_SWEEP)
+    sweep, meaning = table_sweep(cell_paths(), 20)
+    assert len(bundled.cells) == len(sweep.cells) == 4 * 69 and bundled.seeds == sweep.seeds
+    for a, b in zip(bundled.cells, sweep.cells, strict=True):
+        assert (a.key, a.document, a.spec_text) == (b.key, b.document, b.spec_text)
+    assert {learner for _, learner, _ in meaning} == {"naive", "naiveER", "cfer", "long"}

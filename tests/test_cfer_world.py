@@ -147,9 +147,9 @@ def expected_cells() -> set[str]:
 
 def test_every_cell_is_bundled_and_loads() -> None:
     found = {p.stem for p in SPECS.glob("*.toml")}
-    assert found == expected_cells()
+    assert found == expected_cells() | {"flag-charging"}  # and one example config
     worlds = {n: cfer_world(n) for n in (5, 10)}
-    for path in sorted(SPECS.glob("*.toml")):
+    for path in sorted(p for p in SPECS.glob("*.toml") if p.stem in expected_cells()):
         config = load_config(path)
         f = load_formula(config)
         task, *rest = path.stem.split("-")

@@ -247,7 +247,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_cfer_table(args: argparse.Namespace) -> int:
-    from stlc.experiments.cfer_table import cell_paths, cfer_table, render
+    from stlc.experiments.cfer_table import DEFAULT_STORE, cell_paths, cfer_table, render
 
     if args.configs or args.ablations or args.plots is not None or args.protocol:
         raise UsageError(
@@ -257,7 +257,7 @@ def _cmd_cfer_table(args: argparse.Namespace) -> int:
     with contextlib.redirect_stdout(sys.stderr):  # stdout is the table's (Ray prints)
         result = cfer_table(
             cells,
-            Path(args.out or "runs/table-cfer"),
+            Path(args.out or DEFAULT_STORE),
             args.seeds,
             args.counterfactuals,
             args.episodes,
@@ -311,7 +311,9 @@ def add_reproduce(sub: Any) -> None:
         help="Table II: CFER's flag combinations as coded or corrected",
     )
     p.add_argument(
-        "--out", help="Table II: the store of its runs (default runs/table-cfer; reused)"
+        "--out",
+        help="Table II: the store of its runs (default runs/sweep-table-cfer, the store of "
+        "`stlc sweep specs/sweeps/table-cfer.toml`; reused)",
     )
     p.add_argument(
         "--no-product",

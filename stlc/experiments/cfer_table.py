@@ -2,7 +2,8 @@
 
 Per bundled cell (specs/cfer/*.toml) the table runs, as cells of one sweep (stlc.sweep: every
 run seeded by its cell key and index, stored in OUT/runs.jsonl, resumable, on the local or the
-Ray backend):
+Ray backend; the default table's cells are those of specs/sweeps/table-cfer.toml, so
+`stlc sweep` of that file fills the same store):
 
 * the follow-up's learners on its flag state (`state = "flag"`): naive, naiveER and cfer with
   the authors' protocol (`cfer-corrected` instead of `cfer` with corrected counterfactuals);
@@ -50,6 +51,10 @@ PRODUCT_LEARNERS: tuple[tuple[str, str], ...] = (
 )
 #: The names of the bundled cells (other configs in specs/cfer/ are examples).
 CELL_NAME = re.compile(r"(reaching|charging|patrolling)-(T\d+-)?grid\d+-tau\d+-delta\d+")
+#: The bundled sweep file of the default table (the same cells, keys and seeds as
+#: `table_sweep(cell_paths())`), and the store both write by default.
+TABLE_SWEEP = "table-cfer.toml"
+DEFAULT_STORE = "runs/sweep-table-cfer"
 #: Bootstrap replicates of an IQM interval.
 REPLICATES = 2000
 
@@ -116,7 +121,7 @@ def table_sweep(
         for learner, protocol in PRODUCT_LEARNERS if product else ():
             runs.append((path, (("learning.state", "product"), ("learning.protocol", protocol))))
             meaning.append((path, learner, "product"))
-    return sweep_of(Path("table-cfer"), runs, seeds), meaning
+    return sweep_of(specs_dir() / "sweeps" / TABLE_SWEEP, runs, seeds), meaning
 
 
 def cfer_table(

@@ -16,6 +16,12 @@ seeds its runs (stlc.sweep.seeds).
 Axes name config keys, and also spec parameters: an axis "spec.NAME" replaces every `{{NAME}}`
 in the text of the cell's spec file (a templated spec such as `F[0,{{tau}}) G[0,2) Goal`); a
 spec without that placeholder is an error of the cell.
+
+A grid that is not a product of axes adds `variants`: a list of tables of axis values, each
+one value per key (`{ "learning.state" = "flag", "learning.protocol" = "cfer" }`). Every
+config and combination of axis values then makes one cell per variant, its key the axes'
+values followed by the variant's. A config entry with a glob character (`*`, `?`, `[`) stands
+for the files it matches, in sorted order.
 """
 
 from __future__ import annotations
@@ -38,7 +44,9 @@ from stlc.sweep.document import with_value
 MAX_SEEDS = 100_000
 #: Cells per sweep at most.
 MAX_CELLS = 100_000
-SWEEP_KEYS = ("configs", "seeds", "axes")
+SWEEP_KEYS = ("configs", "seeds", "axes", "variants")
+#: Characters that make a config entry a glob pattern.
+GLOB = frozenset("*?[")
 #: The section of spec parameters: "spec.tau" fills `{{tau}}` in the spec text.
 SPEC_AXIS = "spec"
 
@@ -99,10 +107,11 @@ def load_sweep(path: str | Path) -> Sweep:
     if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
         raise ConfigError(f"{where}.seeds: expected an integer in [1, {MAX_SEEDS}], got {seeds!r}")
     axes = _axes(table.get("axes", {}), f"{where}.axes")
-    paths = tuple(p.parent / c for c in configs)
+    variants = _variants(table.get("variants", [{}]), [a for a, _ in axes], f"{where}.variants")
+    paths = tuple(q for c in configs for q in _config_paths(p.parent, c, f"{where}.configs"))
     names = labels(list(paths))
     documents = {str(c): _toml(c, "config") for c in paths}
-    count = len(paths)
+    count = len(paths) * len(variants)
     for _, values in axes:
         count *= len(values)
     if count > MAX_CELLS:
@@ -112,12 +121,14 @@ def load_sweep(path: str | Path) -> Sweep:
             c,
             names[str(c)],
             documents[str(c)],
-            tuple(zip([a for a, _ in axes], combo, strict=True)),
+            tuple(zip([a for a, _ in axes], combo, strict=True)) + variant,
         )
         for c in paths
         for combo in product(*(v for _, v in axes))
+        for variant in variants
     )
-    return Sweep(path=p, configs=paths, seeds=seeds, axes=axes, cells=cells)
+    shown = _shown(axes, variants)
+    return Sweep(path=p, configs=paths, seeds=seeds, axes=shown, cells=cells)
 
 
 def _toml(path: Path, what: str) -> dict[str, Any]:
@@ -157,6 +168,49 @@ def _axes(table: Any, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
             raise ConfigError(f"{where}.{key}: a value is given twice: {values!r}")
         out.append((key, tuple(values)))
     return tuple(out)
+
+
+def _config_paths(folder: Path, entry: str, where: str) -> list[Path]:
+    """The config paths of one `configs` entry: itself, or the files its glob matches."""
+    if not GLOB & set(entry):
+        return [folder / entry]
+    pattern = folder / entry
+    base = Path(pattern.anchor) if pattern.is_absolute() else Path()
+    found = sorted(base.glob(str(pattern.relative_to(base))))
+    if not found:
+        raise ConfigError(f"{where}: {entry!r} matches no file in {folder}")
+    return found
+
+
+def _variants(table: Any, axes: list[str], where: str) -> list[tuple[tuple[str, Any], ...]]:
+    """The variants of a sweep file: (axis, value) tuples, each key an axis key not swept by
+    `axes`; [()] when the file has none."""
+    if not isinstance(table, list) or not table or not all(isinstance(v, dict) for v in table):
+        raise ConfigError(f"{where}: expected a non-empty list of tables, got {table!r}")
+    out = []
+    for n, variant in enumerate(table):
+        lists = _axes({k: [v] for k, v in variant.items()}, f"{where}[{n}]")
+        both = sorted(set(axes) & set(variant))
+        if both:
+            raise ConfigError(f"{where}[{n}]: {both} are axes already")
+        out.append(tuple((k, v[0]) for k, v in lists))
+    shown = [_json(dict(v)) for v in out]
+    if len(set(shown)) != len(shown):
+        raise ConfigError(f"{where}: a variant is given twice")
+    return out
+
+
+def _shown(
+    axes: tuple[tuple[str, tuple[Any, ...]], ...], variants: list[tuple[tuple[str, Any], ...]]
+) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    """Every axis key with the values its cells take, axes first, then the variants' keys."""
+    values: dict[str, list[Any]] = {a: list(v) for a, v in axes}
+    for variant in variants:
+        for axis, value in variant:
+            seen = values.setdefault(axis, [])
+            if _json(value) not in map(_json, seen):
+                seen.append(value)
+    return tuple((a, tuple(v)) for a, v in values.items())
 
 
 def _json(value: Any) -> str:
@@ -219,11 +273,5 @@ def sweep_of(
     keys = [c.key for c in cells]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"{path}: a cell is given twice")
-    axes: dict[str, list[Any]] = {}
-    for _, values in runs:
-        for axis, value in values:
-            seen = axes.setdefault(axis, [])
-            if _json(value) not in map(_json, seen):
-                seen.append(value)
-    shown = tuple((a, tuple(v)) for a, v in axes.items())
+    shown = _shown((), [values for _, values in runs])
     return Sweep(path=path, configs=configs, seeds=seeds, axes=shown, cells=cells)

@@ -1,0 +1,50 @@
+"""Sweep files beyond a product of axes: variants, and config entries that are globs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from stlc.errors import ConfigError
+from stlc.sweep import load_sweep
+from tests.sweep_helpers import SPECS, write_sweep
+
+TWO = (
+    'variants = [{ "learning.state" = "tau" }, '
+    '{ "learning.state" = "product", "learning.protocol" = "long" }]'
+)
+
+
+def test_variants_follow_the_axes_in_every_key(tmp_path: Path) -> None:
+    sweep = load_sweep(write_sweep(tmp_path, {"task.delta": [0, 1]}, extra=TWO))
+    keys = [c.key for c in sweep.cells]
+    assert len(keys) == 4 and keys[1] == (
+        "reach-1A learning.episodes=60 evaluation.rollouts=20 task.delta=0 "
+        'learning.state="product" learning.protocol="long"'
+    )
+    assert sweep.cells[1].document["learning"]["protocol"] == "long"
+    assert sweep.cells[0].document["learning"]["protocol"] == "authors"  # the config's own
+    assert dict(sweep.axes)["learning.state"] == ("tau", "product")
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ("variants = []", "non-empty list of tables"),
+        ('variants = [{ "task.delta" = 1 }]', r"\['task.delta'\] are axes already"),
+        ('variants = [{ "learning.state" = "tau" }, { "learning.state" = "tau" }]', "twice"),
+        ('variants = [{ "delta" = 1 }]', r"variants\[0\]: axis 'delta'"),
+    ],
+)
+def test_bad_variants_are_refused(tmp_path: Path, extra: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_sweep(write_sweep(tmp_path, {"task.delta": [0]}, extra=extra))
+
+
+def test_config_globs_expand_in_sorted_order(tmp_path: Path) -> None:
+    sweep = load_sweep(write_sweep(tmp_path, configs=("*-1A.toml",)))
+    stems = [Path(c).stem for c in sweep.configs]
+    assert stems == sorted(p.stem for p in SPECS.glob("*-1A.toml")) and len(stems) > 1
+    with pytest.raises(ConfigError, match="matches no file"):
+        load_sweep(write_sweep(tmp_path, configs=("nothing-*.toml",)))
