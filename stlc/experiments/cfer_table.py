@@ -51,6 +51,15 @@ PRODUCT_LEARNERS: tuple[tuple[str, str], ...] = (
 )
 #: The names of the bundled cells (other configs in specs/cfer/ are examples).
 CELL_NAME = re.compile(r"(reaching|charging|patrolling)-(T\d+-)?grid\d+-tau\d+-delta\d+")
+#: What the ep95 column counts, printed under the table (the two states measure it differently:
+#: an exact check every 100 episodes is affordable on the flag state's 4000, not on `long`'s
+#: million episodes).
+EP95_NOTE = (
+    "ep95: median episodes to 0.95 of the optimum over the seeds that reach it (reached/seeds);",
+    "  flag rows: the first exact check (every 100 episodes) with the greedy policy at 0.95 of",
+    "  max Pr[theta- >= d]; product rows: the first episode at which training's Pr[sat] over",
+    "  the last 100 episodes reaches 0.95 of max Pr[Phi].",
+)
 #: The bundled sweep file of the default table (the same cells, keys and seeds as
 #: `table_sweep(cell_paths())`), and the store both write by default.
 TABLE_SWEEP = "table-cfer.toml"
@@ -270,6 +279,7 @@ def render(result: dict[str, Any]) -> str:
         ]
         for r in (r for r in result["rows"] if r["cell"] == cell["cell"]):
             lines.append(_line(r))
+    lines += ["", *EP95_NOTE]
     lines.append(f"({result['seconds']:.0f} s, {result['ran']} runs run, store {result['store']})")
     return "\n".join(lines)
 
