@@ -115,3 +115,21 @@ def test_reproduce_on_ray_gives_the_local_rows(tmp_path, cluster, selected):
         seeds=3, states=("tau",), configs=[config], jobs=2, progress=False, backend="ray"
     )
     assert remote == local
+
+
+def test_table_ii_on_ray_stores_the_local_rows(tmp_path, cluster):
+    from stlc.experiments.cfer_table import cell_paths, cfer_table
+
+    cells = cell_paths(["patrolling-T5-grid5-tau5-delta0"])
+    kwargs = {"seeds": 1, "episodes": 100, "product": False}
+    local = cfer_table(cells, tmp_path / "local", jobs=1, **kwargs)
+    remote = cfer_table(cells, tmp_path / "ray", backend="ray", **kwargs)
+    assert local["ran"] == remote["ran"] == 3
+    assert stable(store_lines(tmp_path / "ray")) == stable(store_lines(tmp_path / "local"))
+
+    def timeless(result):  # the table without its times
+        rows = [{k: v for k, v in r.items() if k != "train_seconds"} for r in result["rows"]]
+        cells = [{k: v for k, v in c.items() if k != "train_seconds"} for c in result["cells"]]
+        return rows, cells
+
+    assert timeless(remote) == timeless(local)
