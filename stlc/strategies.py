@@ -91,7 +91,7 @@ def _build(
 def intervals(max_bound: int = 4) -> st.SearchStrategy[A.Interval]:
     """Intervals [a, b) with 0 <= a < b <= max_bound."""
     return st.integers(0, max_bound - 1).flatmap(
-        lambda a: st.integers(a + 1, max_bound).map(lambda b: A.Interval(a, b))
+        functools.cache(lambda a: st.integers(a + 1, max_bound).map(lambda b: A.Interval(a, b)))
     )
 
 
@@ -161,7 +161,7 @@ def expressions(
     shapes = [s for s in SHAPES if s[0] in (*ARITHMETIC, "neg")]
 
     def grow(inner: st.SearchStrategy[A.Expr]) -> st.SearchStrategy[A.Expr]:
-        shape = st.sampled_from(shapes).flatmap(lambda s: _expr_shape(s, inner))
+        shape = st.sampled_from(shapes).flatmap(functools.cache(lambda s: _expr_shape(s, inner)))
         nodes = [_expr_node(kind, inner) for kind in EXPR_OPERANDS]
         return st.one_of(*nodes, shape, *([_calls(inner)] if functions else []))
 
@@ -267,7 +267,11 @@ def _formulas(
     iv = intervals(max_bound)
 
     def grow(inner: st.SearchStrategy[A.Formula]) -> st.SearchStrategy[A.Formula]:
-        shape = st.sampled_from(shapes).flatmap(lambda s: _shape(s, inner, comparisons, iv))
+        @functools.cache  # a strategy `flatmap` draws is validated once, not at every draw
+        def make(s: tuple[str, str, str]) -> st.SearchStrategy[A.Formula]:
+            return _shape(s, inner, comparisons, iv)
+
+        shape = st.sampled_from(shapes).flatmap(make)
         return st.one_of(*(_build(kind, inner, inner, iv) for kind in kinds), shape)
 
     return st.recursive(leaves, grow, max_leaves=max_leaves)

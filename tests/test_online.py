@@ -78,9 +78,12 @@ def rows(trace):
     return [{k: float(v[i]) for k, v in trace.items()} for i in range(n)]
 
 
+FORMULAS = sst.formulas(("x", "y"), atoms=("x",), max_leaves=6, max_bound=4)
+
+
 @st.composite
 def cases(draw, extra=12):
-    phi = draw(sst.formulas(("x", "y"), atoms=("x",), max_leaves=6, max_bound=4))
+    phi = draw(FORMULAS)
     n = draw(st.integers(1, hrz(phi) + extra))
     trace = draw(sst.traces(("x", "y"), min_length=n, max_length=n))
     delta = draw(st.none() | st.integers(0, 5))

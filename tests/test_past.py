@@ -246,9 +246,9 @@ def test_reward_with_past_inside_the_window_matches_offline_rho():
         assert value == min(offline)
 
 
-def test_the_online_monitor_refuses_them_with_a_clear_error():
-    from stlc.errors import StlcError
-
-    for text in ["O[0,3) x > 0", "abs(x) < 1"]:
-        with pytest.raises(StlcError, match="the online monitor does not support"):
-            stlc.Monitor(text)
+def test_the_online_monitor_runs_them_as_offline():
+    trace = {"x": np.array([0.5, -1.0, 2.0, -0.25, 1.0])}
+    for text in ["O[0,3) x > 0", "abs(x) < 1", "H x > -2", "(x > 0) S[1,3) (x < 0)"]:
+        monitor = stlc.Monitor(text)
+        got = np.concatenate([v.robustness for v in (monitor.push_many(trace), monitor.finish())])
+        assert np.array_equal(got, stlc.robustness_signal(text, trace)), text

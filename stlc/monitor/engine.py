@@ -36,10 +36,14 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from stlc.monitor.past import past_all, past_window, since
 from stlc.monitor.scalar import (
+    ABS,
     ADD,
     CMP,
     DIV,
+    MAX,
+    MIN,
     MUL,
     NEG,
     PUSH_NUM,
@@ -53,10 +57,12 @@ from stlc.monitor.scalar import (
     _tmin,
 )
 
-__all__ = ["ADD", "CMP", "DIV", "MUL", "NEG", "PUSH_NUM", "PUSH_VAR", "SUB", "one", "run"]
+__all__ = ["ABS", "ADD", "CMP", "DIV", "MAX", "MIN", "MUL", "NEG", "PUSH_NUM", "PUSH_VAR", "SUB"]
+__all__ += ["one", "run"]
 
 # The machine (`program` compiles formulas for it). Node kinds; leaves come first in a program.
 CONST, ATOM, COMPARE, NOT, AND, OR, IMPLIES, IFF, EVENTUALLY, ALWAYS, UNTIL = range(11)
+ONCE, HISTORICALLY, ONCE_ALL, HISTORICALLY_ALL, SINCE_ALL, SINCE = range(11, 17)  # `past`
 
 # header of the integer array
 H_STEP, H_NODES, H_LEAVES, H_ROOT, H_PRE, H_DELTA, H_RUN, H_CHI = range(8)
@@ -224,6 +230,23 @@ def _until(ints: Ints, floats: Floats, i: int, e0: int, size: int) -> None:
 
 
 @njit(cache=True, inline="always")
+def _past(ints: Ints, floats: Floats, i: int, e0: int, size: int) -> None:
+    """O, H, S, bounded or not (`stlc.monitor.past`): at the times of the block, the lag of
+    their operands."""
+    b = HEADER + i * NF
+    op, start, a = ints[b + F_OP], ints[b + F_START], ints[b + F_A]
+    own, left, right = _ring(ints, i), _ring(ints, ints[b + F_LEFT]), _ring(ints, ints[b + F_RIGHT])
+    lo, hi = max(e0 - start, 0), e0 + size - start
+    if op in (ONCE, HISTORICALLY):
+        where = (ints[b + F_FST], ints[b + F_IST], ints[b + F_SMASK])
+        past_window(ints, floats, own, left, lo, hi, a, ints[b + F_B] - a, where, op == ONCE)
+    elif op == SINCE:
+        since(floats, own, left, right, lo, hi, ints[b + F_B], ints[b + F_FST])
+    else:
+        past_all(floats, own, left, right, lo, hi, ints[b + F_FST], op - ONCE_ALL)
+
+
+@njit(cache=True, inline="always")
 def _root(ints: Ints, floats: Floats, e0: int, size: int, out: Floats, count: int) -> int:
     """Take the root's new values into theta- and rho_delta; write the verdicts for t >= 0
     (and the values of the shown nodes at t)."""
@@ -293,6 +316,8 @@ def run(ints: Ints, floats: Floats, rows: Floats, out: Floats, at: int) -> int:
                 _window(ints, floats, i, e0, defined)
             elif op == UNTIL:
                 _until(ints, floats, i, e0, defined)
+            elif op >= ONCE:
+                _past(ints, floats, i, e0, defined)
             else:
                 _boolean(ints, floats, i, e0, defined)
         count = _root(ints, floats, e0, defined, out, count)

@@ -30,11 +30,11 @@ from stlc.limits import check_memory, size_text
 from stlc.monitor import engine as E
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import hrz
-from stlc.syntax.printer import short_text, to_text
+from stlc.syntax.printer import to_text
 from stlc.syntax.structure import postorder
 
 CMP_KINDS = {">": 0, ">=": 1, "<": 2, "<=": 3}
-_BINOPS = {"+": E.ADD, "-": E.SUB, "*": E.MUL, "/": E.DIV}
+_BINOPS = {"+": E.ADD, "-": E.SUB, "*": E.MUL, "/": E.DIV, "min": E.MIN, "max": E.MAX}
 #: The engine's operator of each kind of formula node.
 _KINDS: dict[type, int] = {
     A.Const: E.CONST,
@@ -49,6 +49,25 @@ _KINDS: dict[type, int] = {
     A.Always: E.ALWAYS,
     A.Until: E.UNTIL,
 }
+#: past-time operators: (bounded, unbounded) kinds
+_PAST = {
+    A.Once: (E.ONCE, E.ONCE_ALL),
+    A.Historically: (E.HISTORICALLY, E.HISTORICALLY_ALL),
+    A.Since: (E.SINCE, E.SINCE_ALL),
+}
+
+
+def _kind(node: A.Formula) -> int:
+    """The engine's operator of a (lowered) formula node."""
+    if type(node) in _PAST:
+        assert isinstance(node, A.Once | A.Historically | A.Since)
+        return _PAST[type(node)][node.interval is None]
+    if type(node) not in _KINDS:
+        raise StlcError(
+            f"the online monitor does not support {type(node).__name__} "
+            f"({to_text(node)}); the offline functions do"
+        )
+    return _KINDS[type(node)]
 
 
 @dataclass(frozen=True)
@@ -96,6 +115,17 @@ def _lower(phi: A.Formula) -> dict[A.Formula, A.Formula]:
                 )
             case A.Until():
                 new = A.Until(node.interval, *kids)
+            case A.Since(interval=A.Interval(start=a, end=b)) if a > 0:
+                left, right = kids  # the mirror image of until's rewrite
+                earlier = A.Since(A.Interval(0, b - a), left, right)
+                new = A.And(
+                    A.Historically(A.Interval(0, a), left),
+                    A.Once(A.Interval(a, a + 1), earlier),
+                )
+            case A.Since():
+                new = A.Since(node.interval, *kids)
+            case A.Once() | A.Historically():
+                new = type(node)(node.interval, kids[0])
             case A.Eventually() | A.Always():
                 new = type(node)(node.interval, kids[0])
             case A.Not():
@@ -175,9 +205,13 @@ class _Builder:
                 depth = self._expr(a)
                 self.code += [E.NEG, 0]
                 return depth
-            case A.BinOp(op=op, left=l, right=r):
+            case A.BinOp(op=op, left=l, right=r) | A.Call(func=op, args=(l, r)):
                 depth = max(self._expr(l), 1 + self._expr(r))
                 self.code += [_BINOPS[op], 0]
+                return depth
+            case A.Call(func="abs", args=(a,)):
+                depth = self._expr(a)
+                self.code += [E.ABS, 0]
                 return depth
         raise StlcError(
             f"the online monitor does not support {type(e).__name__} in an expression; "
@@ -193,14 +227,19 @@ def _lags(kind: int, node: A.Formula, kid_lags: list[int]) -> tuple[int, int]:
     if kind in (E.EVENTUALLY, E.ALWAYS, E.UNTIL):
         assert isinstance(node, A.Eventually | A.Always | A.Until)
         return start, start + node.interval.end - 1
-    return start, start
+    return start, start  # the others, past-time operators too, have the lag of their inputs
+
+
+def _reach(row: list[int]) -> int:
+    """How far back a node reads its inputs: its start, and a bounded O[a,b) / H[a,b) a more."""
+    return row[E.F_START] + (row[E.F_A] if row[E.F_OP] in (E.ONCE, E.HISTORICALLY) else 0)
 
 
 def _ring_needs(rows: list[list[int]], kids: list[list[int]], shown: list[int]) -> list[int]:
     """How many values of each node its readers need (ring buffer capacity): its parents, and
     the root's verdict rows for a shown node."""
     need = [E.BLOCK] * len(rows)
-    readers = [(row[E.F_START], children) for row, children in zip(rows, kids, strict=True)]
+    readers = [(_reach(row), children) for row, children in zip(rows, kids, strict=True)]
     readers.append((rows[-1][E.F_LAG], shown))
     for start, children in readers:
         for c in children:
@@ -214,11 +253,6 @@ def _ring_needs(rows: list[list[int]], kids: list[list[int]], shown: list[int]) 
 def compile_program(phi: A.Formula, delta: int | None, show: tuple[A.Formula, ...] = ()) -> Program:
     """Compile an expanded formula (and the delay bound of rho_delta) for the engine; each
     verdict row also carries the values of the sub-formulas `show`, in that order."""
-    for n in A.walk(phi):  # the offline semantics have these; the online engine not yet
-        if isinstance(n, A.PAST_TYPES) or any(
-            isinstance(e, A.Call) for t in getattr(n, "terms", ()) for e in A.walk_expr(t)
-        ):
-            raise StlcError(f"the online monitor does not support '{short_text(n)}' yet")
     atoms, variables = A.names(phi)
     signals = tuple(sorted(atoms | variables))
     b = _Builder(signals)
@@ -230,15 +264,11 @@ def compile_program(phi: A.Formula, delta: int | None, show: tuple[A.Formula, ..
     for node in nodes:
         row = [0] * E.NF
         children = [index[c] for c in A.children(node)]
-        if type(node) not in _KINDS:
-            raise StlcError(
-                f"the online monitor does not support {type(node).__name__} "
-                f"({to_text(node)}); the offline functions do"
-            )
-        row[E.F_OP] = _KINDS[type(node)]
+        row[E.F_OP] = _kind(node)
         row[E.F_LEFT], row[E.F_RIGHT] = [*children, 0, 0][:2]
-        if isinstance(node, A.Eventually | A.Always | A.Until):
-            row[E.F_A], row[E.F_B] = node.interval.start, node.interval.end
+        interval = getattr(node, "interval", None)
+        if interval is not None:
+            row[E.F_A], row[E.F_B] = interval.start, interval.end
         row[E.F_START], row[E.F_LAG] = _lags(
             row[E.F_OP], node, [rows[c][E.F_LAG] for c in children]
         )
@@ -258,8 +288,18 @@ def _layout(b: _Builder, row: list[int], need: int, node: A.Formula) -> None:
     if kind in (E.EVENTUALLY, E.ALWAYS):
         cap = _pow2(row[E.F_B] - row[E.F_A])  # the deque holds at most b - a entries
         row[E.F_FST], row[E.F_IST], row[E.F_SMASK] = b.floats_at(cap), b.ints_at(2 + cap), cap - 1
-    elif kind == E.UNTIL:  # l and r (then Lb and V) of one block of b steps, W, min of l
+    elif kind in (E.UNTIL, E.SINCE):  # l and r (then Lb and V, or Q) of a block, two numbers
         row[E.F_FST] = b.floats_at(2 * row[E.F_B] + 2)
+    elif kind in (E.ONCE, E.HISTORICALLY):  # the deque, then the child's value at 0
+        cap = _pow2(row[E.F_B] - row[E.F_A])
+        row[E.F_FST], row[E.F_IST], row[E.F_SMASK] = (
+            b.floats_at(cap + 1),
+            b.ints_at(2 + cap),
+            cap - 1,
+        )
+    elif kind in (E.ONCE_ALL, E.HISTORICALLY_ALL, E.SINCE_ALL):  # the running value
+        row[E.F_FST] = b.floats_at(1)
+        b.numbers.append((row[E.F_FST], np.inf if kind == E.HISTORICALLY_ALL else -np.inf))
     elif kind == E.ATOM:
         assert isinstance(node, A.Atom)
         row[E.F_ARG] = b.column[node.name]

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 # instructions of a comparison leaf, (opcode, argument) pairs in reverse Polish notation
 PUSH_VAR, PUSH_NUM, NEG, ADD, SUB, MUL, DIV, CMP = range(8)
+ABS, MIN, MAX = range(8, 11)  # the functions abs(e), min(e1, e2), max(e1, e2)
 
 Ints = NDArray[np.int64]
 Floats = NDArray[np.float64]
@@ -115,6 +116,8 @@ def _compare(
             sp += 1
         elif op == NEG:
             stack[sp - 1] = -stack[sp - 1]
+        elif op == ABS:
+            stack[sp - 1] = abs(stack[sp - 1])
         elif op == CMP:
             margin = _margin(stack[sp - 2], stack[sp - 1], arg)
             if np.isnan(margin):
@@ -131,6 +134,10 @@ def _compare(
                 stack[sp - 1] = x - y
             elif op == MUL:
                 stack[sp - 1] = x * y
+            elif op == MIN:  # as numpy's minimum: NaN if either is, y where they are equal
+                stack[sp - 1] = x if x < y or x != x else y
+            elif op == MAX:
+                stack[sp - 1] = x if x > y or x != x else y
             else:
                 stack[sp - 1] = x / y
     return value
