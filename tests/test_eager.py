@@ -13,7 +13,7 @@ from stlc import strategies as sst
 from stlc.errors import StlcError
 from stlc.monitor.online import Monitor
 from stlc.semantics.api import robustness_signal
-from stlc.syntax.horizon import hrz
+from stlc.syntax.horizon import hrz, past_depth
 
 GRID = (-1.0, 0.25, 1.0)  # the ends of the declared range [-1, 1] and a point inside
 
@@ -64,10 +64,42 @@ def test_intervals_are_exactly_what_the_stream_can_reach(text):
     _check(text, trace, exact=True)
 
 
+@pytest.mark.parametrize(
+    "text",
+    [
+        "O[0,2) x > 0.5 & F[0,2) y > 0",
+        "F[0,3) ((x > 0) S[1,3) (y > 0.5))",
+        "G[0,2) H[1,3) abs(x) < 0.5",
+        "x > 0 U[0,2) O y > 0",  # hrz 2 but the unbounded O is known at every sample
+    ],
+)
+def test_intervals_with_past_operators_are_exact(text):
+    rng = np.random.default_rng(len(text))
+    if "O y" in text:
+        with pytest.raises(StlcError, match="bounded past"):
+            Monitor(_spec(text), eager=True)
+        return
+    trace = {"x": rng.choice(GRID, 7), "y": rng.choice(GRID, 7)}
+    _check(text, trace, exact=True)
+
+
+def test_an_eager_purely_past_formula_has_nothing_pending():
+    monitor = Monitor(_spec("(x > 0) S (y > 0)"), eager=True)
+    for k in range(5):
+        assert monitor.push({"x": 1.0, "y": k - 2.0}).t.tolist() == [k]
+        assert len(monitor.pending) == 0
+
+
 @settings(max_examples=25)
-@given(sst.formulas(("x", "y"), max_leaves=4, max_bound=2), st.integers(1, 5), st.integers(0, 99))
+@given(
+    sst.formulas(("x", "y"), max_leaves=4, max_bound=2, past=True, functions=True),
+    st.integers(1, 5),
+    st.integers(0, 99),
+)
 def test_intervals_are_sound(phi, n, seed):
     if hrz(phi) > 3:  # the continuations are enumerated: keep them few
+        return
+    if hrz(phi) > 1 and past_depth(phi) is None:  # refused (test above)
         return
     rng = np.random.default_rng(seed)
     trace = {"x": rng.choice(GRID, n), "y": rng.choice(GRID, n)}

@@ -30,9 +30,15 @@ from numpy.typing import NDArray
 
 from stlc._arrays import Array
 from stlc.compiler.bounds import Bounds, rho_bounds
+from stlc.errors import StlcError
+from stlc.semantics import kernels as K
 from stlc.semantics.api import robustness_signal
 from stlc.syntax import ast as A
+from stlc.syntax.horizon import has_past, past_depth
+from stlc.syntax.printer import short_text
 from stlc.syntax.structure import postorder
+
+Bounds2 = tuple[Array, Array]  # the lows and highs of a node at every time
 
 
 @dataclass(frozen=True)
@@ -58,6 +64,32 @@ class Pending:
         return len(self.t)
 
 
+def eager_context(phi: A.Formula, h: int) -> tuple[int, int]:
+    """What an eager monitor keeps besides its pending samples: (the samples before them that
+    past-time operators read, the held copies of the first sample before the stream that
+    they read at its start); refused for a pending verdict that reads the whole past."""
+    if not has_past(phi) or h == 1:  # without past operators, or nothing is ever pending
+        return 0, 0
+    depth = past_depth(phi)
+    if depth is None:
+        raise StlcError(
+            f"eager intervals need a bounded past, but '{short_text(phi)}' reads the whole past "
+            "(an unbounded O, H or S) before it is decided",
+            hint="bound its past-time operators (O[a,b), H[a,b), S[a,b)) or monitor without eager",
+        )
+    return depth, h - 1
+
+
+def kept(recent: Array, rows: Array, h: int, context: tuple[int, int]) -> Array:
+    """The samples an eager monitor keeps after `rows` were accepted (`eager_context`)."""
+    if h == 1:
+        return recent[:0]
+    depth, pad = context
+    if not len(recent) and pad and len(rows):  # the stream starts: its first sample held
+        rows = np.concatenate([np.repeat(rows[:1], pad, axis=0), rows])
+    return np.concatenate([recent, rows])[-(h - 1 + depth) :]
+
+
 def no_pending() -> Pending:
     return Pending(np.empty(0, dtype=np.int64), np.empty(0), np.empty(0))
 
@@ -69,11 +101,13 @@ def pending(
     recent: Array,
     first: int,
     h: int,
+    context: int = 0,
 ) -> Pending:
-    """The intervals of the pending times: `recent` holds the samples first, first + 1, ...
-    up to the newest (rows x signals), all of them pending."""
+    """The intervals of the pending times: `recent` holds `context` samples that the past-time
+    operators read, then the samples first, first + 1, ... up to the newest (rows x signals),
+    all of them pending."""
     n = len(recent)
-    if not n:
+    if n <= context:
         return no_pending()
     length = n + h - 1
     known = {name: recent[:, j] for j, name in enumerate(signals)}
@@ -81,7 +115,8 @@ def pending(
     for node in postorder(phi):
         memo[id(node)] = _node(node, memo, known, ranges, n, length)
     low, high = memo[id(phi)]
-    return Pending(np.arange(first, first + n, dtype=np.int64), low[:n], high[:n])
+    times = np.arange(first, first + n - context, dtype=np.int64)
+    return Pending(times, low[context:n], high[context:n])
 
 
 def _node(
@@ -120,7 +155,25 @@ def _node(
         case A.Until(interval=i):
             (a, b), (c, d) = kids
             return _until(a, c, i.start, i.end), _until(b, d, i.start, i.end)
+        case A.Once() | A.Historically() | A.Since():
+            return _past(node, kids)
     raise TypeError(f"the eager monitor does not support {type(node).__name__}")
+
+
+def _past(node: A.Once | A.Historically | A.Since, kids: list[tuple[Array, Array]]) -> Bounds2:
+    """O, H, S over intervals: monotone in their operands, so the lows give the low."""
+    i = node.interval
+    if isinstance(node, A.Since):
+        (a, b), (c, d) = kids
+        if i is None:
+            return K.since_all(a, c), K.since_all(b, d)
+        return K.since(a, c, i.start, i.end), K.since(b, d, i.start, i.end)
+    low, high = kids[0]
+    if i is None:
+        run = K.once_all if isinstance(node, A.Once) else K.historically_all
+        return run(low), run(high)
+    window = K.once_window if isinstance(node, A.Once) else K.historically_window
+    return window(low, i.start, i.end), window(high, i.start, i.end)
 
 
 def _window(x: Array, a: int, b: int, reduce: object) -> Array:

@@ -48,7 +48,7 @@ import numpy as np
 
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError
-from stlc.monitor.eager import Pending, no_pending, pending
+from stlc.monitor.eager import Pending, eager_context, kept, no_pending, pending
 from stlc.monitor.nodes import NodesLike, shown_nodes
 from stlc.monitor.samples import bad_sample, chunk_rows, given_ranges, one_entry
 from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts, columns_of, flat_view
@@ -111,6 +111,7 @@ class Monitor:
         if not isinstance(eager, bool):
             raise ArgumentError(f"eager must be True or False, got {eager!r}")
         self._ranges = given_ranges(formula) if eager else None
+        self._context = eager_context(self.formula, self.hrz) if eager else (0, 0)
         self._recent = np.empty((0, len(self.signals)))  # eager: the pending samples
         self._finished = False
         self._final = 0  # the samples accepted, once finished
@@ -150,7 +151,7 @@ class Monitor:
 
     def __getstate__(self) -> dict[str, Any]:
         keep = ("formula", "delta", "node_names", "_program", "signals", "hrz", "_ints")
-        more = ("_floats", "_finished", "_final", "_pending", "_ranges", "_recent")
+        more = ("_floats", "_finished", "_final", "_pending", "_ranges", "_recent", "_context")
         return {k: self.__dict__[k] for k in (*keep, *more)}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -179,8 +180,17 @@ class Monitor:
             raise StlcError("pending intervals need Monitor(..., eager=True)")
         if self._finished:
             return no_pending()
-        first = self.samples - len(self._recent)
-        return pending(self.formula, self.signals, self._ranges, self._recent, first, self.hrz)
+        count = min(self.samples, self.hrz - 1)
+        context = len(self._recent) - count
+        return pending(
+            self.formula,
+            self.signals,
+            self._ranges,
+            self._recent,
+            self.samples - count,
+            self.hrz,
+            context,
+        )
 
     @property
     def finished(self) -> bool:
@@ -322,9 +332,7 @@ class Monitor:
         self._fast = bool(self._ints[E.H_STEP]) and self._ranges is None
         if self._ranges is not None:
             accepted = int(self._ints[E.H_ERROR_ROW])
-            self._recent = np.concatenate([self._recent, rows[:accepted]])[-(self.hrz - 1) :]
-            if self.hrz == 1:
-                self._recent = self._recent[:0]
+            self._recent = kept(self._recent, rows[:accepted], self.hrz, self._context)
         if rejected:
             error = self._error(rows[int(self._ints[E.H_ERROR_ROW])])
             self._pending = verdicts if len(verdicts) else None
