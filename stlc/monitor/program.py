@@ -35,22 +35,20 @@ from stlc.syntax.structure import postorder
 
 CMP_KINDS = {">": 0, ">=": 1, "<": 2, "<=": 3}
 _BINOPS = {"+": E.ADD, "-": E.SUB, "*": E.MUL, "/": E.DIV, "min": E.MIN, "max": E.MAX}
-#: The engine's operator of each kind of formula node.
-_KINDS: dict[type, int] = {
-    A.Const: E.CONST,
-    A.Atom: E.ATOM,
-    A.Compare: E.COMPARE,
-    A.Not: E.NOT,
-    A.And: E.AND,
-    A.Or: E.OR,
-    A.Implies: E.IMPLIES,
-    A.Iff: E.IFF,
-    A.Eventually: E.EVENTUALLY,
-    A.Always: E.ALWAYS,
-    A.Until: E.UNTIL,
-}
-#: past-time operators: (bounded, unbounded) kinds
-_PAST = {
+#: The engine's operator of each kind of formula node: (bounded, unbounded); only a past-time
+#: operator has an unbounded form (no interval).
+_KINDS: dict[type, tuple[int, int]] = {
+    A.Const: (E.CONST, E.CONST),
+    A.Atom: (E.ATOM, E.ATOM),
+    A.Compare: (E.COMPARE, E.COMPARE),
+    A.Not: (E.NOT, E.NOT),
+    A.And: (E.AND, E.AND),
+    A.Or: (E.OR, E.OR),
+    A.Implies: (E.IMPLIES, E.IMPLIES),
+    A.Iff: (E.IFF, E.IFF),
+    A.Eventually: (E.EVENTUALLY, E.EVENTUALLY),
+    A.Always: (E.ALWAYS, E.ALWAYS),
+    A.Until: (E.UNTIL, E.UNTIL),
     A.Once: (E.ONCE, E.ONCE_ALL),
     A.Historically: (E.HISTORICALLY, E.HISTORICALLY_ALL),
     A.Since: (E.SINCE, E.SINCE_ALL),
@@ -59,15 +57,13 @@ _PAST = {
 
 def _kind(node: A.Formula) -> int:
     """The engine's operator of a (lowered) formula node."""
-    if type(node) in _PAST:
-        assert isinstance(node, A.Once | A.Historically | A.Since)
-        return _PAST[type(node)][node.interval is None]
-    if type(node) not in _KINDS:
+    kinds = _KINDS.get(type(node))
+    if kinds is None:
         raise StlcError(
             f"the online monitor does not support {type(node).__name__} "
             f"({to_text(node)}); the offline functions do"
         )
-    return _KINDS[type(node)]
+    return kinds[isinstance(node, A.PAST_TYPES) and node.interval is None]
 
 
 @dataclass(frozen=True)
