@@ -6,8 +6,10 @@
     @given(sst.formulas(signals=("x", "y")), sst.traces(("x", "y"), min_length=30))
     def test_my_monitor(phi, trace): ...
 
-Past-time operators (`past=True`) and the functions abs/min/max (`functions=True`) are drawn
-only when asked for, so that a monitor without them can fuzz on the rest.
+Formulas cover the whole language by default: past-time operators (`past=False` leaves them
+out) and the functions abs/min/max (`functions=False`), so that a monitor that lacks them can
+fuzz on the rest. `fragment_formulas` and `spec_texts` draw the reward fragment, whose phi has
+no past-time operator unless asked for.
 
 Formulas are bounded (`max_leaves`, `max_bound`) so that their horizon stays small; every
 generated AST obeys the parser's invariants, so `parse(to_text(phi)) == phi`. Every pair of
@@ -150,11 +152,11 @@ def _expr_shape(
 
 
 def expressions(
-    signals: Sequence[str], max_leaves: int = 4, functions: bool = False
+    signals: Sequence[str], max_leaves: int = 4, functions: bool = True
 ) -> st.SearchStrategy[A.Expr]:
     """Arithmetic over the signals and quarter numbers: +, -, unary minus, products by a number
     and quotients by a power of two (so that the values stay exact), in every shape of SHAPES;
-    with `functions`, also abs, min and max."""
+    with `functions` (the default), also abs, min and max."""
     leaves: st.SearchStrategy[A.Expr] = st.one_of(
         st.sampled_from(list(signals)).map(A.Var), _numbers()
     )
@@ -188,7 +190,15 @@ def _comparisons(signals: Sequence[str], functions: bool = False) -> st.SearchSt
         st.sampled_from(list(signals)),
         _numbers(),
     )
-    return st.one_of(simple, simple, linear, chain)
+    if not functions:
+        return st.one_of(simple, simple, linear, chain)
+    called = st.builds(  # abs/min/max at the top: a function nested in `linear` is rare
+        lambda call, op, num: A.Compare((call, num), (op,)),
+        _calls(expressions(signals, 2, functions)),
+        ops,
+        _numbers(),
+    )
+    return st.one_of(simple, simple, linear, chain, called)
 
 
 def _shape(
@@ -230,8 +240,8 @@ def formulas(
     max_bound: int = 4,
     temporal: bool = True,
     constants: bool = True,
-    past: bool = False,
-    functions: bool = False,
+    past: bool = True,
+    functions: bool = True,
 ) -> st.SearchStrategy[A.Formula]:
     """Random formulas over comparisons of `signals` and bare `atoms`, in every shape of SHAPES:
     the Boolean operators, the future-time ones (unless `temporal` is false), the past-time ones
@@ -280,7 +290,10 @@ def _formulas(
 def fragment_formulas(
     signals: Sequence[str] = ("x", "y"), max_horizon: int = 6, **kwargs: object
 ) -> st.SearchStrategy[A.Formula]:
-    """Formulas of the compiler's fragment: F[0,H) phi or G[0,H) phi."""
+    """Formulas of the compiler's fragment: F[0,H) phi or G[0,H) phi. phi has no past-time
+    operator unless `past=True` is passed: the fragment accepts one only where it reads
+    nothing before the window, which a random past operator rarely does."""
+    kwargs.setdefault("past", False)
     inner = formulas(signals, **kwargs)  # type: ignore[arg-type]
     h = st.integers(1, max_horizon)
     return st.one_of(
@@ -316,10 +329,10 @@ def _traces(
 
 
 def spec_texts(signals: Sequence[str] = ("x", "y"), max_specs: int = 3) -> st.SearchStrategy[str]:
-    """Whole spec files: signal declarations, a predicate, and named fragment formulas."""
-
+    """Whole spec files: signal declarations, a predicate, and named fragment formulas (the
+    predicate without temporal operators, past ones included: it is read inside phi)."""
     # built once: a recursive strategy costs far more to construct than to draw from
-    preds = formulas(signals, temporal=False, max_leaves=3)
+    preds = formulas(signals, temporal=False, max_leaves=3, past=False)
     bodies = fragment_formulas(signals, atoms=("P",), max_leaves=4)
 
     @st.composite

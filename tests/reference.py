@@ -225,4 +225,19 @@ def synchronous(phi: A.Formula, s: Sample, t: int, side: str, limit: int) -> flo
                 )
                 for k in range(t + i.start, t + i.end)
             )
+        case A.Once(interval=i, arg=a):
+            return max(synchronous(a, s, k, side, limit) for k in past(i, t, min(t, PAST_START)))
+        case A.Historically(interval=i, arg=a):
+            return min(synchronous(a, s, k, side, limit) for k in past(i, t, min(t, PAST_START)))
+        case A.Since(interval=i, left=l, right=r):
+            return max(
+                min(
+                    synchronous(r, s, k, side, limit),
+                    min(
+                        (synchronous(l, s, j, side, limit) for j in range(k + 1, t + 1)),
+                        default=math.inf,
+                    ),
+                )
+                for k in past(i, t, min(t, PAST_START))
+            )
     raise TypeError(phi)

@@ -187,8 +187,8 @@ def mirror(phi):
     return done[id(phi)]
 
 
-@given(
-    sst.formulas(("x", "y"), max_leaves=5, max_bound=4),
+@given(  # future-only: the mirror of an unbounded past operator would be an unbounded future one
+    sst.formulas(("x", "y"), max_leaves=5, max_bound=4, past=False),
     st.data(),
 )
 def test_since_and_until_mirror_on_reversed_traces(phi, data):

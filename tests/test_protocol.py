@@ -49,7 +49,8 @@ def tiny_rows(draw):
     edges = draw(st.lists(pairs, max_size=6, unique_by=lambda e: (e[0], e[2])))
     slip = draw(st.sampled_from([0.0, 0.3]))
     world = graph_world(labels, edges, actions, uniform_slip(slip, actions))
-    inner = draw(sst.formulas(("x",), max_leaves=3, max_bound=2, constants=False))
+    # the reward fragment: a past-time operator inside phi would read before the window
+    inner = draw(sst.formulas(("x",), max_leaves=3, max_bound=2, constants=False, past=False))
     outer = draw(st.sampled_from([A.Eventually, A.Always]))
     phi = outer(A.Interval(0, draw(st.integers(1, 3))), inner)
     f = stlc.loads_spec(stlc.to_text(phi)).select()

@@ -96,8 +96,8 @@ def _no_iff(phi: A.Formula) -> bool:
     return not any(isinstance(node, A.Iff) for node in A.walk(phi))
 
 
-@given(
-    sst.formulas(("x", "y"), atoms=("x",), max_leaves=6, max_bound=4, constants=False),
+@given(  # no past: rtamt truncates the past where stlc holds it (the test below compares them)
+    sst.formulas(("x", "y"), atoms=("x",), max_leaves=6, max_bound=4, constants=False, past=False),
     st.data(),
 )
 def test_rho_agrees_with_rtamt(phi, data):

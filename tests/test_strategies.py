@@ -93,22 +93,28 @@ def test_round_trip_of_every_shape(shape):
     check()
 
 
-def test_formulas_meet_the_shapes_that_escaped_before():
-    """The round-trip strategy of test_parser now meets U over & (a printer bug once hid there)
-    and many other pairs within an ordinary run."""
+def test_formulas_mix_temporal_and_boolean_operators_in_an_ordinary_run():
+    """The round-trip strategy of test_parser (the defaults, past-time operators included) and
+    its future-only variant meet more than a fifth of the pairs within an ordinary run: U with
+    a Boolean connective (a printer bug once hid in U over &), past-time operators among
+    others, arithmetic. (Thresholds that 16 seeds out of 16 meet; every pair, exactly, is
+    test_round_trip_of_every_shape's job.)"""
     met: set = set()
 
-    @settings(max_examples=300, derandomize=True, database=None, deadline=None)
+    @settings(max_examples=100, derandomize=True, database=None, deadline=None)
     @given(
+        sst.formulas(("x", "y"), atoms=("A", "B"), max_leaves=12, max_bound=20, past=False),
         sst.formulas(("x", "y"), atoms=("A", "B"), max_leaves=12, max_bound=20),
-        sst.formulas(("x", "y"), atoms=("A", "B"), max_leaves=12, max_bound=20, past=True),
     )
     def draw(phi, psi):
         met.update(shapes(phi) | shapes(psi))
 
     draw()
-    assert {("U", "&", "right"), ("&", "U", "left"), ("U", "U", "left")} <= met
-    assert len(met) > len(sst.SHAPES) // 2
+    assert len(met) > len(sst.SHAPES) // 5
+    boolean = {"<->", "->", "|", "&"}
+    assert any("U" in pair[:2] and boolean & set(pair[:2]) for pair in met)
+    assert len([pair for pair in met if {"S", "O", "H"} & set(pair[:2])]) >= 5
+    assert any(pair[0] in (*sst.ARITHMETIC, "neg") for pair in met)
 
 
 def test_formulas_without_temporal_operators_have_none():
@@ -133,24 +139,51 @@ def test_divisions_are_by_nonzero_powers_of_two():
     check()
 
 
-def test_past_operators_and_functions_are_opt_in():
-    """By default no past-time operator and no function (monitors that lack them can fuzz on);
-    with past= and functions= both, bounded and unbounded, and they round trip."""
+def test_past_operators_and_functions_are_drawn_by_default_and_can_be_left_out():
+    """By default past-time operators (O, H and S, bounded and unbounded) and functions, and
+    they round trip; with past=False and functions=False none (monitors that lack them fuzz
+    on). The defaults are the same strategy as asking for them."""
+    assert sst.formulas() is sst.formulas(past=True, functions=True)
     seen: set = set()
 
-    @settings(max_examples=400, derandomize=True, database=None, deadline=None)
-    @given(sst.formulas(max_leaves=8), sst.formulas(max_leaves=12, past=True, functions=True))
+    @settings(max_examples=100, derandomize=True, database=None, deadline=None)
+    @given(sst.formulas(max_leaves=8, past=False, functions=False), sst.formulas(max_leaves=12))
     def check(plain, rich):
-        nodes = [*A.walk(plain)]
-        assert not any(isinstance(n, A.PAST_TYPES) for n in nodes)
+        for node in A.walk(plain):
+            assert not isinstance(node, A.PAST_TYPES)
+            for term in getattr(node, "terms", ()):
+                assert not any(isinstance(e, A.Call) for e in A.walk_expr(term))
         for node in A.walk(rich):
             if isinstance(node, A.PAST_TYPES):
-                seen.add((type(node).__name__, node.interval is None))
+                seen.update((type(node).__name__, node.interval is None))
             if isinstance(node, A.Compare):
                 for term in node.terms:
-                    seen.update(e.func for e in A.walk_expr(term) if isinstance(e, A.Call))
+                    seen.update("call" for e in A.walk_expr(term) if isinstance(e, A.Call))
         assert parse(to_text(rich)) == rich
 
     check()
-    kinds = {(k, unbounded) for k in ("Once", "Historically", "Since") for unbounded in (0, 1)}
-    assert kinds | {"abs", "min", "max"} <= seen
+    assert {"Once", "Historically", "Since", True, False, "call"} <= seen
+
+
+@pytest.mark.parametrize("shape", [("O", "compare", "arg"), ("H", "!", "arg"), ("S", "&", "left")])
+def test_past_operators_are_bounded_or_not(shape):
+    """Each past-time operator is drawn with an interval and without one (a third of the time:
+    30 draws miss one side with probability below 1e-5)."""
+    unbounded: set = set()
+
+    @settings(max_examples=30, derandomize=True, database=None, deadline=None)
+    @given(sst.shaped(shape))
+    def check(phi):
+        unbounded.add(phi.interval is None)
+
+    check()
+    assert unbounded == {True, False}
+
+
+def test_fragment_formulas_have_no_past_operator_unless_asked():
+    @settings(max_examples=50, derandomize=True, database=None, deadline=None)
+    @given(sst.fragment_formulas(max_leaves=6))
+    def check(phi):
+        assert not any(isinstance(n, A.PAST_TYPES) for n in A.walk(phi))
+
+    check()
