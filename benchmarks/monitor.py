@@ -37,8 +37,10 @@ mstlo (mstlo-python, Rust), in the same run, on the F/G formula and on `x > 0 U[
 - mstlo takes one sample of one signal per `update(signal, value, t)`: a sample of x and y is
   two calls; each loop reads the robustness of the verdicts a call returns, as stlc's does;
   `update_batch` takes the whole trace at once;
-- every figure of this table is CPU time per sample (time.process_time, best of `--repeat`):
-  on a loaded machine wall-clock time mostly measures the wait for a core.
+- every figure of this table is CPU time per sample (time.process_time): on a loaded machine
+  wall-clock time mostly measures the wait for a core. The tools take turns, one run each per
+  round, for `--peer-repeat` rounds, and each figure is its best round: one tool's runs all
+  in a row would meet a different load than the other's.
 Goals: push <= 2 us on F/G and <= 5 us on U[0,1000), and no more than mstlo's update per
 sample on both; push_many >= 10^7 samples/s on F/G.
 """
@@ -104,6 +106,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--chunk", type=int, default=10_000, help="push_many chunk size")
     parser.add_argument("--no-mstlo", action="store_true", help="skip mstlo-python")
     parser.add_argument("--mstlo-samples", type=int, default=20_000, help="mstlo, per sample")
+    parser.add_argument("--peer-repeat", type=int, default=7, help="rounds of the mstlo table")
     args = parser.parse_args(argv)
     phi = stlc.parse(FORMULA)
     header = (
@@ -316,7 +319,10 @@ def stlc_values(formula: str, xs: list[float], ys: list[float]) -> list[float]:
 def peers(args: argparse.Namespace) -> None:
     """stlc against mstlo: verdicts checked equal, then CPU time per sample."""
     n = args.mstlo_samples
-    print(f"mstlo-python: {n} samples, CPU time per sample (best of {args.repeat})")
+    print(
+        f"mstlo-python: {n} samples, CPU time per sample (best of {args.peer_repeat} rounds, "
+        "the tools taking turns)"
+    )
     print(f"  {'formula':<40} {'tool':<34} {'us/sample':>9}")
     for ours, theirs, same in PEER_FORMULAS:
         rng = np.random.default_rng(22)
@@ -337,12 +343,16 @@ def peers(args: argparse.Namespace) -> None:
             ("mstlo update (x, then y)", partial(mstlo_update, theirs, xs, ys)),
             ("mstlo update_batch", partial(mstlo_batch, theirs, xs, ys)),
         ]
-        cost = {}
-        for name, fn in runs:
-            seconds, result = cpu_best(fn, args.repeat)
-            if name.startswith("stlc"):
-                assert np.array_equal(result, mine[: len(result)]), "online and offline disagree"
-            cost[name] = seconds / n * 1e6
+        best = dict.fromkeys((name for name, _ in runs), float("inf"))
+        for _ in range(args.peer_repeat):  # round robin: every tool meets the same load
+            for name, fn in runs:
+                seconds, result = cpu_best(fn, 1)
+                if name.startswith("stlc"):
+                    same = np.array_equal(result, mine[: len(result)])
+                    assert same, "online and offline disagree"
+                best[name] = min(best[name], seconds)
+        cost = {name: seconds / n * 1e6 for name, seconds in best.items()}
+        for name, _ in runs:
             print(f"  {ours:<40} {name:<34} {cost[name]:9.2f}")
         ratio = cost["mstlo update (x, then y)"] / cost["stlc Monitor.push (dict)"]
         print(f"  {ours:<40} {'push vs mstlo update':<34} {ratio:8.2f}x  (goal >= 1x)")
