@@ -1,11 +1,10 @@
 """stlc: Signal Temporal Logic specs, monitors and temporally-robust reward plug-ins."""
 
 from stlc._version import __version__
-from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import compile_exact
 from stlc.compiler.plugin import load_plugin
 from stlc.compiler.reward import compile_reward
-from stlc.errors import StlcError
+from stlc.errors import StlcError, StlcWarning
 from stlc.monitor.csvfile import load_csv
 from stlc.monitor.online import Monitor, Verdicts
 from stlc.semantics.api import (

@@ -1,14 +1,18 @@
-"""The one error hierarchy of stlc and its diagnostic formatter.
+"""The one error hierarchy of stlc, its warning, its diagnostic formatter and its argument
+check.
 
-Every error a user can cause is an `StlcError`. Errors about a spec carry the file, line and
-column; `format()` renders ``file:line:col: error: message`` followed by the source line and a
-caret, the way compilers do.
+Every error a user can cause is an `StlcError`; a legal but degenerate result is an
+`StlcWarning`. Errors about a spec carry the file, line and column; `format()` renders
+``file:line:col: error: message`` followed by the source line and a caret, the way compilers
+do. `require` is the one type check of the public entry points.
 """
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+import warnings
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -62,6 +66,53 @@ class SpecWarning(StlcError):
 
     def __str__(self) -> str:
         return self.format("warning")
+
+
+class StlcWarning(UserWarning):
+    """A result that is legal but degenerate (a compiled reward whose float64 values stop
+    carrying the signal); `hint` says what to do. Raised with `warnings.warn`, so
+    `warnings.simplefilter("error", StlcWarning)` turns it into an error."""
+
+    def __init__(self, message: str, hint: str = "", location: Location | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.hint = hint
+        self.location = location
+        self.detail = message
+
+    def __str__(self) -> str:
+        return f"{self.message} ({self.hint})" if self.hint else self.message
+
+    def format(self, kind: str = "warning") -> str:
+        """The diagnostic as `stlc check` prints its warnings: position, message, hint."""
+        return StlcError(self.message, self.location, self.hint).format(kind)
+
+
+def warn(found: Iterable[StlcWarning], stacklevel: int = 3) -> None:
+    """Raise each warning with `warnings.warn` (stacklevel 3: the caller of the function that
+    calls this)."""
+    for w in found:
+        warnings.warn(w, stacklevel=stacklevel)
+
+
+@contextmanager
+def collected() -> Iterator[list[StlcWarning]]:
+    """Collect the `StlcWarning`s raised inside into the list it yields (filled on the way
+    out), for a caller that prints them itself; other warnings pass through unchanged."""
+    found: list[StlcWarning] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StlcWarning)
+        try:
+            yield found
+        finally:
+            others = []
+            for w in caught:
+                if isinstance(w.message, StlcWarning):
+                    found.append(w.message)
+                else:
+                    others.append(w)
+    for w in others:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 class SpecSyntaxError(StlcError):

@@ -13,11 +13,10 @@ import pytest
 
 import stlc
 from stlc.cli import main
-from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.emit import emit_plugin
 from stlc.compiler.plugin import load_plugin, write_plugin
 from stlc.compiler.reward import compile_reward
-from stlc.errors import PluginError, StlcError
+from stlc.errors import PluginError, StlcError, StlcWarning
 
 REACH = stlc.load_spec("specs/reach.stl")
 UNRANGED_G = "spec s := G[0,3) x > 0"
@@ -160,6 +159,13 @@ def test_check_and_compile_print_the_warnings(tmp_path, capsys):
     spec.write_text(UNRANGED_G + "\n")
     code, _, err = run(capsys, "check", spec, "--delta", 1)
     assert code == 0 and "`stlc compile` refuses it unless --normalize none" in err
+
+
+def test_stlc_warning_is_one_class_under_its_public_names():
+    from stlc import errors
+
+    assert stlc.StlcWarning is errors.StlcWarning
+    assert issubclass(StlcWarning, UserWarning)
 
 
 # ---------------------------------------------------------------- the bundled specs

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from stlc.compiler import degeneracy
-from stlc.compiler.degeneracy import EPS32, TINY32, StlcWarning
+from stlc.compiler.degeneracy import EPS32, TINY32
 from stlc.compiler.exact import ProductTracker, compile_exact
 from stlc.compiler.reward import compile_reward
-from stlc.errors import ConfigError, StlcError
+from stlc.errors import ConfigError, StlcError, StlcWarning
 from stlc.gym import CASE_STUDIES, TemporalRobustReward
 from stlc.gym.world_env import WorldEnv
 from stlc.worlds.grid import grid_world

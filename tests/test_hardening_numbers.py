@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 
 import stlc
-from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.reward import compile_reward
-from stlc.errors import StlcError
+from stlc.errors import StlcError, StlcWarning
 from stlc.limits import check_memory, memory_limit
 from tests.cli_helpers import run
 

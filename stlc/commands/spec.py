@@ -19,7 +19,7 @@ from stlc.errors import StlcError
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from stlc.compiler.bounds import reward_ranges
-    from stlc.compiler.degeneracy import collected
+    from stlc.errors import collected
     from stlc.report import check_report
     from stlc.spec import load_spec
 
@@ -54,9 +54,9 @@ def add_check(sub: Any) -> None:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-    from stlc.compiler.degeneracy import collected
     from stlc.compiler.plugin import write_plugin
     from stlc.compiler.reward import compile_reward
+    from stlc.errors import collected
     from stlc.report import compile_report
     from stlc.spec import load_spec
 

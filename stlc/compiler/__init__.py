@@ -1,5 +1,7 @@
-"""The reward compiler: Problems 1A/2A (and the exact Problems 1/2) from a checked spec."""
+"""The reward compiler: Problems 1A/2A (and the exact Problems 1/2) from a checked spec.
 
-from stlc.compiler.degeneracy import StlcWarning
-
-__all__ = ["StlcWarning"]
+The modules: `bounds` (rho's bounds and the normalisation), `degeneracy` (rewards that stop
+carrying the signal in float64 or float32), `reward` (the `Reward` and `compile_reward`),
+`runtime` (the window-reward pipeline every plug-in embeds), `emit` and `plugin` (a plug-in
+written and loaded back), `exact` (the exact objectives over the product state).
+"""

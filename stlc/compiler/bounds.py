@@ -17,7 +17,7 @@ from typing import Any
 
 from stlc.compiler import degeneracy
 from stlc.compiler.runtime import reward_range
-from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean
+from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean, warn
 from stlc.semantics.forms import fits_float64, is_number, shown
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
@@ -290,7 +290,7 @@ def reward_ranges(
         norm = normalization_for(lo, hi, "auto") if finite else "none"
         offset = shift_offset(fragment.outer, norm, lo, hi)
         shape = degeneracy.RewardShape(f.name, problem, fragment.outer, beta, lo, hi, offset, norm)
-        degeneracy.warn(degeneracy.findings(shape, unranged, "auto", f.location))
+        warn(degeneracy.findings(shape, unranged, "auto", f.location))
         r_lo, r_hi = reward_range(problem, fragment.outer, beta, lo, hi, offset)
         out[problem] = {
             "low": r_lo,

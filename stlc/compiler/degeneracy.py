@@ -12,22 +12,20 @@ clipped to [low, high] (2A). In float64 it degenerates four ways, each an `StlcW
               same float64 reward: exp underflows to 0 (or to equal subnormals) below some
               rho, or beta is too small to tell rewards near 1 apart.
 
-The rewards are computed by `runtime.step_rewards`, the code every plug-in runs.
+The rewards are computed by `runtime.step_rewards`, the code every plug-in runs; the warnings
+are `stlc.errors.StlcWarning`s.
 """
 
 from __future__ import annotations
 
 import math
 import sys
-import warnings
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from stlc.compiler import runtime
-from stlc.errors import Location, StlcError
+from stlc.errors import Location, StlcError, StlcWarning
 
 #: ln of the largest float64: exp overflows to inf above it.
 LOG_MAX = math.log(sys.float_info.max)
@@ -46,24 +44,6 @@ def bounds_hint(unranged: tuple[str, ...] = ()) -> str:
     if not unranged:
         return BOUNDS_HINT
     return BOUNDS_HINT.replace("signal NAME in", f"signal {unranged[0]} in")
-
-
-class StlcWarning(UserWarning):
-    """A compiled reward that is legal but degenerate in float64; `hint` says what to do."""
-
-    def __init__(self, message: str, hint: str = "", location: Location | None = None) -> None:
-        super().__init__(message)
-        self.message = message
-        self.hint = hint
-        self.location = location
-        self.detail = message
-
-    def __str__(self) -> str:
-        return f"{self.message} ({self.hint})" if self.hint else self.message
-
-    def format(self, kind: str = "warning") -> str:
-        """The diagnostic as `stlc check` prints its warnings: position, message, hint."""
-        return StlcError(self.message, self.location, self.hint).format(kind)
 
 
 @dataclass(frozen=True)
@@ -132,11 +112,6 @@ def refusal(name: str, low: float, high: float, unranged: tuple[str, ...]) -> St
         hint=f"{fix} (rho_bounds=(low, high) in Python), or ask for the raw, possibly "
         "infinite rewards with --normalize none (normalize='none')",
     )
-
-
-def warn(found: list[StlcWarning], stacklevel: int = 3) -> None:
-    for w in found:
-        warnings.warn(w, stacklevel=stacklevel)
 
 
 def _num(x: float) -> str:
@@ -252,26 +227,6 @@ def _collapse(shape: RewardShape) -> StlcWarning | None:
     found = StlcWarning(f"{shape.prefix}: {detail}: {example}; {cause}", fix)
     found.detail = detail
     return found
-
-
-@contextmanager
-def collected() -> Iterator[list[StlcWarning]]:
-    """Collect the `StlcWarning`s raised inside into the list it yields (filled on the way
-    out), for a caller that prints them itself; other warnings pass through unchanged."""
-    found: list[StlcWarning] = []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", StlcWarning)
-        try:
-            yield found
-        finally:
-            others = []
-            for w in caught:
-                if isinstance(w.message, StlcWarning):
-                    found.append(w.message)
-                else:
-                    others.append(w)
-    for w in others:
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 # ---- float32: where the consumer stores rewards in float32 (SB3's buffers, the gym wrapper)

@@ -46,7 +46,7 @@ from stlc.compiler.bounds import (
     normalization_for,
     shift_offset,
 )
-from stlc.errors import ArgumentError, StlcError
+from stlc.errors import ArgumentError, StlcError, StlcWarning, warn
 from stlc.semantics.forms import real, shown
 from stlc.semantics.robustness import evaluate
 from stlc.spec import Fragment, FragmentView, Spec, SpecFormula, load_spec, loads_spec
@@ -170,7 +170,7 @@ class RewardHeader(Compiled):
             self.normalization,
         )
 
-    def degeneracies(self) -> list[degeneracy.StlcWarning]:
+    def degeneracies(self) -> list[StlcWarning]:
         """Every way the rewards degenerate in float64 (those compile_reward warns about)."""
         return degeneracy.findings(self.shape())
 
@@ -324,5 +324,5 @@ def compile_reward(
         normalization=norm,
         offset=offset,
     )
-    degeneracy.warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
+    warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
     return reward

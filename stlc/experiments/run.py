@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from stlc._arrays import Array
-from stlc.compiler.degeneracy import StlcWarning
+from stlc.errors import StlcWarning
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig

@@ -50,10 +50,9 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.compiler import degeneracy
 from stlc.compiler.bounds import Bounds
-from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, ProductTracker, compile_exact
 from stlc.compiler.reward import Reward, compile_reward, spec_formula
-from stlc.errors import ArgumentError, StlcError
+from stlc.errors import ArgumentError, StlcError, StlcWarning, warn
 from stlc.gym import options as O
 from stlc.gym.labels import LabelsArg, label_source, signal_bounds
 from stlc.gym.observe import OBSERVE, Layout
@@ -241,7 +240,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
                 f"[{low}, {high}], which are not finite",
                 hint="lower beta, or tighten the signal ranges / rho_bounds",
             )
-        degeneracy.warn(degeneracy.findings32(reward.shape(), self.horizon), stacklevel=4)
+        warn(degeneracy.findings32(reward.shape(), self.horizon), stacklevel=4)
         return reward
 
     # ---- copies: the product state is rebuilt from the episode's samples

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stlc.errors import SpecWarning
+from stlc.errors import SpecWarning, StlcWarning
 from stlc.limits import size_text
 from stlc.monitor.verdicts import Verdicts
 from stlc.report.tables import ablation_report as ablation_report  # re-exported
@@ -23,7 +23,6 @@ from stlc.spec import Spec, SpecFormula
 from stlc.syntax.printer import to_text
 
 if TYPE_CHECKING:  # types only: `stlc check` must not import the learning stack
-    from stlc.compiler.degeneracy import StlcWarning
     from stlc.compiler.reward import Reward
     from stlc.experiments.config import ExperimentConfig
     from stlc.experiments.run import RunResult, TrainPlan
