@@ -1,6 +1,7 @@
 """Rewards that degenerate in float64 say so: warnings, the refusal of unbounded 2A plug-ins,
 the --normalize none escape, and the bundled specs staying quiet."""
 
+import json
 import math
 import re
 import tomllib
@@ -159,6 +160,26 @@ def test_check_and_compile_print_the_warnings(tmp_path, capsys):
     spec.write_text(UNRANGED_G + "\n")
     code, _, err = run(capsys, "check", spec, "--delta", 1)
     assert code == 0 and "`stlc compile` refuses it unless --normalize none" in err
+
+
+def test_check_reports_the_ranges_compile_gives(tmp_path, capsys):
+    """`stlc check --delta` normalises as `stlc compile` does: the same reward ranges, and the
+    raw ones (normalization 'none') where 'auto' refuses."""
+    spec = tmp_path / "s.stl"
+    for text in ("signal x in [-1, 3]\nspec s := F[0,3) x > 0\n", UNRANGED_G + "\n"):
+        spec.write_text(text)
+        code, out, _ = run(capsys, "check", spec, "--delta", 1, "--beta", 2, "--json")
+        assert code == 0
+        reported = json.loads(out)["specs"][0]["reward_range"]
+        for problem in ("1A", "2A"):
+            try:
+                reward, _ = compiled(stlc.load_spec(spec), problem, 1, 2.0)
+            except StlcError:  # refused: check reports the raw rewards
+                reward, _ = compiled(stlc.load_spec(spec), problem, 1, 2.0, normalize="none")
+            low, high = reward.reward_range()
+            assert reported[problem]["normalization"] == reward.normalization
+            shown = (float(reported[problem]["low"]), float(reported[problem]["high"]))
+            assert shown == (low, high)  # JSON writes an infinity as the string "-inf"
 
 
 def test_stlc_warning_is_one_class_under_its_public_names():

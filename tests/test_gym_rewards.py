@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from stlc.compiler import degeneracy
-from stlc.compiler.degeneracy import EPS32, TINY32
+from stlc.compiler.degeneracy import TINY32
 from stlc.compiler.exact import ProductTracker, compile_exact
+from stlc.compiler.normalize import EPS32
 from stlc.compiler.reward import compile_reward
 from stlc.errors import ConfigError, StlcError, StlcWarning
 from stlc.gym import CASE_STUDIES, TemporalRobustReward

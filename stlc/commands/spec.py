@@ -18,7 +18,7 @@ from stlc.errors import StlcError
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from stlc.compiler.bounds import reward_ranges
+    from stlc.compiler.reward import check_rewards
     from stlc.errors import collected
     from stlc.report import check_report
     from stlc.spec import load_spec
@@ -28,7 +28,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with collected() as degenerate:  # rewards that degenerate in float64
         if args.delta is not None:
             ranges = {
-                f.name: reward_ranges(f, args.delta, args.beta, f.signal_ranges())
+                f.name: {
+                    problem: _reward_range(reward)
+                    for problem, reward in check_rewards(f, args.delta, args.beta).items()
+                }
                 for f in spec
                 if f.fragment is not None
             }
@@ -39,6 +42,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(degeneracy.format("warning"), file=sys.stderr)
     emit(args, payload, text)
     return 0
+
+
+def _reward_range(reward: Any) -> dict[str, Any]:
+    """What `stlc check --delta` reports of a reward: its range and its normalisation."""
+    low, high = reward.reward_range()
+    return {
+        "low": low,
+        "high": high,
+        "rho_low": reward.rho_low,
+        "rho_high": reward.rho_high,
+        "normalization": reward.normalization,
+    }
 
 
 def add_check(sub: Any) -> None:

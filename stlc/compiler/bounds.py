@@ -1,25 +1,19 @@
-"""Bounds of rho by interval arithmetic over signal ranges, and the reward ranges they imply.
+"""Bounds of rho by interval arithmetic over signal ranges.
 
 The bounds are sound: every value rho can take on signals inside their ranges lies in
 [low, high]. They are tight where an expression is linear (affine) in the signals: such an
 expression, and the margin `lhs - rhs` of a comparison of two, is first collected into
 c0 + sum c_i x_i, so that `x - x` is exactly 0 and `x + y - x` is y. Elsewhere (products of
 signals, quotients by a signal, abs, min, max) interval arithmetic on the operands' bounds is
-sound, not tight in general (its dependency problem). The bounds fix the normalisation of the 2A
-reward, so that exp(beta * rho) neither overflows nor collapses.
+sound, not tight in general (its dependency problem). The normalisation of the 2A reward
+(stlc.compiler.normalize) and the eager verdicts of the online monitor read them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
 
-from stlc.compiler import degeneracy
-from stlc.compiler.runtime import reward_range
-from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean, warn
-from stlc.semantics.forms import fits_float64, is_number, shown
-from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
 
 Bounds = tuple[float, float]
@@ -175,128 +169,3 @@ def rho_bounds(phi: A.Formula, ranges: Mapping[str, Bounds]) -> Bounds:
                 return (r_lo, r_hi)
             return (min(l_lo, r_lo), min(l_hi, r_hi))
     raise TypeError(phi)
-
-
-def argument_bounds(f: SpecFormula, problem: str, ranges: Mapping[str, Bounds]) -> Bounds:
-    """Bounds of what the reward exponentiates: rb in {0, 1} (1A) or min_d rho of phi (2A);
-    bounds that come out undefined (inf - inf in the interval arithmetic) are an error at the
-    formula."""
-    if problem == "1A":
-        return (0.0, 1.0)
-    lo, hi = rho_bounds(f.require_fragment().inner_expanded, ranges)
-    if math.isnan(lo) or math.isnan(hi):
-        raise SpecError(
-            f"the bounds of rho for '{f.name}' are undefined (inf - inf): the declared signal "
-            "ranges are too large for its arithmetic",
-            f.location,
-            hint="declare tighter signal ranges, or give the bounds: --rho-bounds LOW HIGH",
-        )
-    return lo, hi
-
-
-NORMALIZATIONS = ("auto", "shift", "none")
-
-
-def normalization_for(
-    lo: float, hi: float, requested: str, name: str = "", unranged: tuple[str, ...] = ()
-) -> str:
-    """The normalisation used: `auto` is `shift`, and refused (never a silent `none`) when a
-    bound is infinite; `name` and `unranged` (signals without a range) go into that error."""
-    if requested not in NORMALIZATIONS:
-        raise StlcError(f"normalize must be one of {', '.join(NORMALIZATIONS)}, got {requested!r}")
-    finite = math.isfinite(lo) and math.isfinite(hi)
-    if requested == "auto":
-        if not finite:
-            raise degeneracy.refusal(name, lo, hi, unranged)
-        return "shift"
-    if requested == "shift" and not finite:
-        raise StlcError(
-            f"normalize='shift' needs finite bounds of rho, got [{lo}, {hi}]",
-            hint="declare signal ranges (signal NAME in [LOW, HIGH]) or pass rho_bounds=(lo, hi)",
-        )
-    return requested
-
-
-def shift_offset(outer: str, normalization: str, lo: float, hi: float) -> float:
-    """The offset of the step reward: under 'shift' the bound of rho the reward is taken
-    from (hi under F, lo under G), so that the rewards stay in float64's range; else 0."""
-    return (hi if outer == "F" else lo) if normalization == "shift" else 0.0
-
-
-def check_bounds(
-    bounds: Mapping[str, Any], what: str, names: tuple[str, ...] | None = None
-) -> dict[str, Bounds]:
-    """User-given (low, high) pairs as floats, each a pair of numbers with low <= high. With
-    `names` (a formula's signals), each key must be one of them and the pairs finite, as a
-    declared range is (`signal x in [lo, hi]`)."""
-    if not isinstance(bounds, Mapping):
-        raise StlcError(f"{what} must map names to (low, high), got {type(bounds).__name__}")
-    out: dict[str, Bounds] = {}
-    for name, pair in bounds.items():
-        label = what if name == what else f"{what}: {name!r}"
-        if names is not None:
-            _check_name(name, what, names)
-        try:
-            if isinstance(pair, str) or any(isinstance(v, bool) or not is_number(v) for v in pair):
-                raise TypeError
-            lo, hi = (float(v) for v in pair)
-        except (TypeError, ValueError):
-            raise StlcError(f"{label} needs (low, high) numbers, got {pair!r:.80}") from None
-        except OverflowError:
-            big = next(shown(v) for v in pair if not fits_float64(v))
-            raise StlcError(f"{label} holds a number too large for float64: {big}") from None
-        if math.isnan(lo) or math.isnan(hi):
-            raise StlcError(f"{label} needs numbers, got NaN in [{lo}, {hi}]")
-        if not lo <= hi:
-            raise StlcError(f"{label} needs low <= high, got [{lo}, {hi}]")
-        if names is not None and not (math.isfinite(lo) and math.isfinite(hi)):
-            raise StlcError(
-                f"{label} needs a finite range, got [{lo}, {hi}]",
-                hint="leave an unbounded signal out; a signal without a range is unbounded",
-            )
-        out[str(name)] = (lo, hi)
-    return out
-
-
-def _check_name(name: object, what: str, names: tuple[str, ...]) -> None:
-    if isinstance(name, str) and name in names:
-        return
-    known = ", ".join(names) or "none"
-    if not isinstance(name, str):
-        raise ArgumentError(
-            f"{what} must map signal names (str) to (low, high), got the key "
-            f"{type(name).__name__} {name!r} (the formula reads: {known})"
-        )
-    raise StlcError(
-        f"{what}: the formula reads no signal {name!r} (it reads: {known})",
-        hint=did_you_mean(name, names),
-    )
-
-
-def reward_ranges(
-    f: SpecFormula, delta: int, beta: float, ranges: Mapping[str, Bounds] | None = None
-) -> dict[str, Any]:
-    """Per-step reward ranges of Problems 1A and 2A, as `stlc check --delta` reports them:
-    those `stlc compile` gives with normalize 'auto' (the raw ones where it refuses). Rewards
-    that degenerate in float64 are reported as `StlcWarning`s (stlc.compiler.degeneracy)."""
-    fragment = f.require_fragment()
-    fragment.tau(delta)
-    ranges = ranges if ranges is not None else {}
-    unranged = tuple(s for s in f.signals if s not in ranges)
-    out: dict[str, Any] = {}
-    for problem in ("1A", "2A"):
-        lo, hi = argument_bounds(f, problem, ranges)
-        finite = math.isfinite(lo) and math.isfinite(hi)
-        norm = normalization_for(lo, hi, "auto") if finite else "none"
-        offset = shift_offset(fragment.outer, norm, lo, hi)
-        shape = degeneracy.RewardShape(f.name, problem, fragment.outer, beta, lo, hi, offset, norm)
-        warn(degeneracy.findings(shape, unranged, "auto", f.location))
-        r_lo, r_hi = reward_range(problem, fragment.outer, beta, lo, hi, offset)
-        out[problem] = {
-            "low": r_lo,
-            "high": r_hi,
-            "rho_low": lo,
-            "rho_high": hi,
-            "normalization": norm,
-        }
-    return out

@@ -12,8 +12,10 @@ clipped to [low, high] (2A). In float64 it degenerates four ways, each an `StlcW
               same float64 reward: exp underflows to 0 (or to equal subnormals) below some
               rho, or beta is too small to tell rewards near 1 apart.
 
+`findings32` finds the same once the rewards are stored as float32 (a learner's buffers).
 The rewards are computed by `runtime.step_rewards`, the code every plug-in runs; the warnings
-are `stlc.errors.StlcWarning`s.
+are `stlc.errors.StlcWarning`s, and the normalisation they are about is
+`stlc.compiler.normalize`.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from stlc.compiler import runtime
-from stlc.errors import Location, StlcError, StlcWarning
+from stlc.compiler.normalize import EPS32, bounds_hint
+from stlc.errors import Location, StlcWarning
 
 #: ln of the largest float64: exp overflows to inf above it.
 LOG_MAX = math.log(sys.float_info.max)
@@ -36,19 +39,10 @@ GRID = 4097
 #: Beyond this |beta (x - c)|, every float64 reward is 0 or infinite: the grid stops there.
 SATURATED = 800.0
 
-BOUNDS_HINT = "declare signal ranges (signal NAME in [LOW, HIGH]) or pass --rho-bounds LOW HIGH"
-
-
-def bounds_hint(unranged: tuple[str, ...] = ()) -> str:
-    """What to do about unbounded rho, naming a signal without a range when there is one."""
-    if not unranged:
-        return BOUNDS_HINT
-    return BOUNDS_HINT.replace("signal NAME in", f"signal {unranged[0]} in")
-
 
 @dataclass(frozen=True)
 class RewardShape:
-    """What fixes the float64 values of a step reward (the fields of a `RewardHeader`)."""
+    """What fixes the float64 values of a step reward (fields of a `RewardHeader`)."""
 
     name: str
     problem: str
@@ -97,21 +91,6 @@ def findings(
     for w in out:
         w.location = location
     return out
-
-
-def refusal(name: str, low: float, high: float, unranged: tuple[str, ...]) -> StlcError:
-    """The error for normalize='auto' on a 2A reward whose rho has no finite bounds."""
-    if unranged:
-        which, fix = f"no range declared for {', '.join(unranged)}", bounds_hint(unranged)
-    else:  # every signal has a range: the bounds given are what is infinite
-        which, fix = "the rho bounds given are not finite", "pass finite --rho-bounds LOW HIGH"
-    return StlcError(
-        f"cannot normalise the Problem 2A reward of '{name}': rho of phi is unbounded "
-        f"([{low:g}, {high:g}]; {which}), so exp(beta * rho) can be infinite and a plug-in "
-        "would return +-inf",
-        hint=f"{fix} (rho_bounds=(low, high) in Python), or ask for the raw, possibly "
-        "infinite rewards with --normalize none (normalize='none')",
-    )
 
 
 def _num(x: float) -> str:
@@ -231,58 +210,8 @@ def _collapse(shape: RewardShape) -> StlcWarning | None:
 
 # ---- float32: where the consumer stores rewards in float32 (SB3's buffers, the gym wrapper)
 
-#: ln of float32's smallest normal and largest finite number: a reward exp(u) is a normal,
-#: finite float32 exactly when LOG_TINY32 <= u <= LOG_MAX32.
-LOG_TINY32 = math.log(float(np.finfo(np.float32).tiny))
-LOG_MAX32 = math.log(float(np.finfo(np.float32).max))
+#: float32's smallest normal number.
 TINY32 = float(np.finfo(np.float32).tiny)
-#: float32's machine epsilon: 1 + EPS32 is the next float32 after 1.
-EPS32 = float(np.finfo(np.float32).eps)
-Bounds2 = tuple[float, float]
-
-
-def exponent_range(problem: str, outer: str, low: float, high: float, offset: float) -> Bounds2:
-    """[umin, umax] of the exponent u = s (x - c) of the reward's magnitude exp(beta u), over
-    x in [low, high] (x = rb in {0, 1} for 1A): s = 1 for F, -1 for G."""
-    if problem == "1A":
-        low, high = 0.0, 1.0
-    sign = 1.0 if outer == "F" else -1.0
-    ends = (sign * (low - offset), sign * (high - offset))
-    return min(ends), max(ends)
-
-
-def auto_beta(
-    problem: str, outer: str, low: float, high: float, offset: float, steps: int = 1
-) -> float:
-    """The largest beta, rounded down to 3 significant digits, for which the step rewards over
-    [low, high] stay finite, normal and distinct in float32 in a return of `steps` of them:
-
-        beta * umax <= ln(float32 max / steps)            the return stays finite
-        beta * umin >= ln(float32 smallest normal)        no reward underflows
-        beta * (umax - umin) <= ln(1 / (eps32 * steps))   the smallest reward still changes a
-                                                          float32 sum of `steps` largest ones
-
-    for the exponent range [umin, umax] of `exponent_range` (eps32 = 2^-23, float32's
-    machine epsilon). Under the 'shift' normalisation that is beta = (15.94 - ln steps) /
-    (high - low) (1A: high - low = 1). With a single value (low = high) every beta gives one
-    reward: beta = 1."""
-    if not (math.isfinite(low) and math.isfinite(high)):
-        raise StlcError(
-            f"beta='auto' needs finite bounds of {'rb' if problem == '1A' else 'min_d rho'}, "
-            f"got [{low:g}, {high:g}]",
-            hint=BOUNDS_HINT + ", or give a number for beta",
-        )
-    steps = max(int(steps), 1)
-    umin, umax = exponent_range(problem, outer, low, high, offset)
-    limits = [(LOG_MAX32 - math.log(steps)) / umax] if umax > 0 else []
-    limits += [LOG_TINY32 / umin] if umin < 0 else []
-    if umax > umin and EPS32 * steps < 1:
-        limits.append(-math.log(EPS32 * steps) / (umax - umin))
-    if not limits:
-        return 1.0
-    beta = min(limits)
-    step = 10.0 ** (math.floor(math.log10(beta)) - 2)
-    return float(f"{math.floor(beta / step) * step:.3g}")
 
 
 def findings32(shape: RewardShape, steps: int = 1) -> list[StlcWarning]:

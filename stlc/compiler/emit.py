@@ -17,7 +17,8 @@ import math
 from typing import Any
 
 from stlc._version import __version__
-from stlc.compiler import degeneracy, runtime
+from stlc.compiler import runtime
+from stlc.compiler.normalize import BOUNDS_HINT
 from stlc.compiler.reward import Reward
 from stlc.errors import PluginError
 from stlc.semantics import kernels
@@ -230,7 +231,7 @@ def emit_plugin(reward: Reward) -> str:
             f"refusing to emit a plug-in for '{reward.name}' that can return +-inf: its "
             f"Problem {reward.problem} rewards span [{low:g}, {high:g}] with normalization "
             f"{reward.normalization!r}",
-            hint=f"{degeneracy.BOUNDS_HINT}, or ask for the raw rewards with --normalize none",
+            hint=f"{BOUNDS_HINT}, or ask for the raw rewards with --normalize none",
         )
     constants: dict[str, Any] = {"STLC_PLUGIN_VERSION": PLUGIN_VERSION, "STLC_VERSION": __version__}
     constants.update(reward.metadata())

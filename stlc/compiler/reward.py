@@ -17,9 +17,10 @@ distinguishable as long as beta * (hi - lo) < ~700. `beta="auto"` takes the larg
 which every reward over [lo, hi] is a normal, finite float32 (what a deep-RL learner's buffers
 hold) that still changes a float32 return of an episode's T = H + h - 2 rewards: under "shift"
 beta = (ln(2^23) - ln T) / (hi - lo), rounded down to 3 digits (1A: hi - lo = 1). The bounds
-come from `rho_bounds` (given) or from signal ranges by interval arithmetic (compiler.bounds).
-Without finite bounds "auto" refuses 2A rather than fall back to the raw rewards, and rewards
-that degenerate in float64 are reported as warnings (compiler.degeneracy).
+come from `rho_bounds` (given) or from signal ranges by interval arithmetic (compiler.bounds);
+the normalisation is compiler.normalize. Without finite bounds "auto" refuses 2A rather than
+fall back to the raw rewards, and rewards that degenerate in float64 are reported as warnings
+(compiler.degeneracy).
 
 The computation itself is stlc.compiler.runtime, the code every plug-in embeds: a `Reward`
 hands it phi evaluated by stlc's semantics, a plug-in its generated straight-line phi, so the
@@ -39,13 +40,8 @@ from numpy.typing import NDArray
 
 from stlc._arrays import Array
 from stlc.compiler import degeneracy, runtime
-from stlc.compiler.bounds import (
-    Bounds,
-    argument_bounds,
-    check_bounds,
-    normalization_for,
-    shift_offset,
-)
+from stlc.compiler.bounds import Bounds
+from stlc.compiler.normalize import auto_beta, normalise
 from stlc.errors import ArgumentError, StlcError, StlcWarning, warn
 from stlc.semantics.forms import real, shown
 from stlc.semantics.robustness import evaluate
@@ -295,34 +291,57 @@ def compile_reward(
     silent 'none'). Rewards that degenerate in float64 (infinite, or distinct rb / rho mapping
     to one float) raise a `StlcWarning` (stlc.compiler.degeneracy). `beta="auto"` picks the
     largest beta whose rewards over the bounds are normal, finite float32 numbers that still
-    change a float32 return of one episode's rewards (`degeneracy.auto_beta`); the chosen
+    change a float32 return of one episode's rewards (`normalize.auto_beta`); the chosen
     value is the Reward's `beta`.
     """
+    reward, f, unranged = _compile(
+        spec, problem, delta, beta, name, normalize, rho_bounds, signal_ranges
+    )
+    warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
+    return reward
+
+
+def check_rewards(f: SpecFormula, delta: int, beta: float) -> dict[str, Reward]:
+    """The rewards of Problems 1A and 2A that `stlc check --delta` reports: those
+    `compile_reward` gives with normalize 'auto' (the raw ones where it refuses), with the
+    same `StlcWarning`s."""
+    out = {}
+    for problem in PROBLEMS:
+        reward, f, unranged = _compile(f, problem, delta, beta, None, "auto", refuse=False)
+        warn(degeneracy.findings(reward.shape(), unranged, "auto", f.location))
+        out[problem] = reward
+    return out
+
+
+def _compile(
+    spec: SpecLike,
+    problem: str,
+    delta: int,
+    beta: float | str,
+    name: str | None,
+    normalize: str,
+    rho_bounds: Bounds | None = None,
+    signal_ranges: Mapping[str, Bounds] | None = None,
+    refuse: bool = True,
+) -> tuple[Reward, SpecFormula, tuple[str, ...]]:
+    """The reward, its formula and the signals it reads without a range: the one compile of
+    `compile_reward` and `check_rewards`."""
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     check_beta(beta)
     f, common = compiled_from(spec, delta, name)
     fragment = common["fragment"]
-    ranges = {**f.signal_ranges(), **check_bounds(signal_ranges or {}, "signal_ranges", f.signals)}
-    unranged: tuple[str, ...] = ()
-    if problem == "2A" and rho_bounds is not None:
-        lo, hi = check_bounds({"rho_bounds": rho_bounds}, "rho_bounds")["rho_bounds"]
-    else:
-        lo, hi = argument_bounds(f, problem, ranges)
-        unranged = tuple(s for s in f.signals if s not in ranges)
-    norm = normalization_for(lo, hi, normalize, f.name, unranged)
-    offset = shift_offset(fragment.outer, norm, lo, hi)
+    n = normalise(f, problem, normalize, rho_bounds, signal_ranges, refuse)
     if beta == "auto":
-        steps = fragment.H + fragment.hrz_inner - 2  # the rewards of one episode
-        beta = degeneracy.auto_beta(problem, fragment.outer, lo, hi, offset, steps)
+        steps = fragment.last  # the rewards of one episode
+        beta = auto_beta(problem, fragment.outer, n.rho_low, n.rho_high, n.offset, steps)
     reward = Reward(
         problem=problem,
         **common,
         beta=float(beta),
-        rho_low=lo,
-        rho_high=hi,
-        normalization=norm,
-        offset=offset,
+        rho_low=n.rho_low,
+        rho_high=n.rho_high,
+        normalization=n.normalization,
+        offset=n.offset,
     )
-    warn(degeneracy.findings(reward.shape(), unranged, normalize, f.location))
-    return reward
+    return reward, f, n.unranged

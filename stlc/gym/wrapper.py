@@ -80,7 +80,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
     "tau", "tau+time" or "product" (`stlc.gym.observe`); `objective` "auto" means "exact"
     for the product state with problem 1A/2A and "step" otherwise. `beta` is a number or
     "auto" (the largest beta whose rewards are normal float32 numbers, see
-    `stlc.compiler.degeneracy.auto_beta`). `rho_bounds` bounds rho(phi) where the signal
+    `stlc.compiler.normalize.auto_beta`). `rho_bounds` bounds rho(phi) where the signal
     ranges (declared and the Box's, intersected) do not, or too loosely: 2A and the product
     state need finite bounds. `shaping="rho"` adds gamma * P(w') - P(w) to 1A/2A step rewards,
     P = min_d rho of the window clipped to rho's bounds; `shaping_gamma` is that gamma and the

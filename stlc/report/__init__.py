@@ -37,7 +37,7 @@ def check_report(
     degenerate: Sequence[StlcWarning] = (),
 ) -> tuple[dict[str, Any], str]:
     """The `stlc check` JSON payload and its text; `ranges`: each fragment formula's reward
-    ranges (stlc.compiler.bounds.reward_ranges), `degenerate`: its degeneracy warnings."""
+    ranges (stlc.compiler.reward.check_rewards), `degenerate`: its degeneracy warnings."""
     entries = [_entry(f, delta, ranges.get(f.name)) for f in spec]
     warned: list[SpecWarning | StlcWarning] = [*spec.warnings, *degenerate]
     payload = {
