@@ -391,3 +391,17 @@ def test_compile_cli_writes_a_plugin(tmp_path, capsys):
         ]
     )
     assert code == 1 and "does not exist" in capsys.readouterr().err
+
+
+def test_plugin_constants_are_the_header_fields_and_load_back(tmp_path):
+    from dataclasses import fields
+
+    from stlc.compiler.header import RewardHeader, header_of
+
+    reward = compile_reward(PATROL, "2A", 1, rho_bounds=(-1, 2))
+    tree = ast.parse(emit_plugin(reward))
+    names = [t.id for s in tree.body if isinstance(s, ast.Assign) for t in s.targets]
+    wanted = [f.name.upper() for f in fields(RewardHeader)]
+    assert names[2 : 2 + len(wanted)] == wanted  # after STLC_PLUGIN_VERSION, STLC_VERSION
+    plugin = load_plugin(write_plugin(reward, tmp_path / "p.py"))
+    assert header_of(plugin) == header_of(reward)

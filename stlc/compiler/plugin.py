@@ -7,7 +7,8 @@ writes: the allowed imports, constants and function definitions, with no call an
 evaluated at load time, no top-level dunder name (a module `__getattr__` would run on every
 lookup of a missing name) and no name bound twice. The metadata constants are read from the
 syntax tree as literals and checked before the module is executed, so no code of a refused file
-runs. The checksum detects damage and edits, not forgery: anyone can
+runs. The constants are the fields of the `RewardHeader` (compiler.header), each read back by
+its field's type. The checksum detects damage and edits, not forgery: anyone can
 recompute a sha256.
 """
 
@@ -24,12 +25,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.compiler.emit import HEADER, PLUGIN_VERSION, checksum, emit_plugin
-from stlc.compiler.reward import PROBLEMS, Reward, RewardHeader, SingleWindow
-from stlc.errors import PluginError, StlcError
+from stlc.compiler.header import FIELDS, RewardHeader, decoded
+from stlc.compiler.reward import PROBLEMS, Reward, single_window
+from stlc.errors import PluginError
 from stlc.fileio import write_atomic
-from stlc.spec import Fragment
 from stlc.syntax.horizon import hrz
-from stlc.syntax.parser import parse
 
 #: The largest plug-in file read (a generated one is tens of kB).
 MAX_PLUGIN_BYTES = 8 << 20
@@ -57,31 +57,22 @@ def write_plugin(reward: Reward, path: str | Path) -> Path:
     return write_atomic(path, emit_plugin(reward))
 
 
-_FIELDS: dict[str, type | tuple[type, ...]] = {
-    "PROBLEM": str,
-    "NAME": str,
-    "FORMULA": str,
-    "INNER": str,
-    "OUTER": str,
-    "H": int,
-    "HRZ_INNER": int,
-    "TAU": int,
-    "DELTA": int,
-    "BETA": float,
-    "SIGNALS": tuple,
-    "RHO_LOW": (int, float),
-    "RHO_HIGH": (int, float),
-    "NORMALIZATION": str,
-    "OFFSET": (int, float),
-}
-
-
 @dataclass(frozen=True)
-class Plugin(RewardHeader, SingleWindow):
-    """A reward plug-in loaded from disk, checked for version, checksum and metadata."""
+class Plugin(RewardHeader):
+    """A reward plug-in loaded from disk, checked for version, checksum and metadata: its
+    header and its module's window functions."""
 
     path: Path
     module: types.ModuleType
+
+    def reward(self, window: Any) -> float:
+        return float(self.reward_batch(single_window(window))[0])
+
+    def rb(self, window: Any) -> int:
+        return int(self.rb_batch(single_window(window))[0])
+
+    def rho_delayed(self, window: Any) -> float:
+        return float(self.rho_delayed_batch(single_window(window))[0])
 
     def _call(self, fn: str, windows: Any) -> Any:
         try:
@@ -268,43 +259,32 @@ def _functions(tree: ast.Module) -> set[str]:
     return {s.name for s in tree.body if isinstance(s, ast.FunctionDef)}
 
 
+#: The functions a plug-in defines: those of a `Reward`.
+FUNCTIONS = ("reward", "reward_batch", "rb", "rb_batch", "rho_delayed", "rho_delayed_batch")
+
+
 def _metadata(constants: dict[str, object], functions: set[str], p: Path) -> dict[str, Any]:
+    """The header's fields from the plug-in's constants, each checked by its field's type, and
+    checked against each other."""
     meta: dict[str, Any] = {}
-    for key, kind in _FIELDS.items():
+    for key, field in FIELDS.items():
         if key not in constants:
             raise PluginError(f"{p} lacks the constant {key}")
-        value = constants[key]
-        if value is _MISSING:
+        if constants[key] is _MISSING:
             raise PluginError(f"{p}: {key} is not a literal constant")
-        if isinstance(value, bool) or not isinstance(value, kind):
-            raise PluginError(f"{p}: {key} has the wrong type {type(value).__name__}")
-        meta[key] = value
-    if meta["PROBLEM"] not in PROBLEMS or meta["OUTER"] not in ("F", "G"):
-        raise PluginError(f"{p}: unknown PROBLEM {meta['PROBLEM']!r} or OUTER {meta['OUTER']!r}")
-    if not (0 < meta["BETA"] < math.inf) or not all(isinstance(s, str) for s in meta["SIGNALS"]):
-        raise PluginError(f"{p}: BETA or SIGNALS is malformed")
-    try:
-        inner = parse(meta["INNER"])
-    except StlcError as exc:
-        raise PluginError(f"{p}: INNER is not a formula ({exc.message})") from None
-    fragment = Fragment(meta["OUTER"], meta["H"], inner, inner, hrz(inner))
-    if fragment.hrz_inner != meta["HRZ_INNER"] or min(meta["H"], meta["DELTA"] + 1) < 1:
-        raise PluginError(f"{p}: HRZ_INNER = {meta['HRZ_INNER']} is not hrz(INNER)")
-    if meta["TAU"] != meta["HRZ_INNER"] + meta["DELTA"]:
-        raise PluginError(f"{p}: inconsistent TAU = {meta['TAU']} (HRZ_INNER + DELTA expected)")
-    for fn in ("reward", "reward_batch", "rb", "rb_batch", "rho_delayed", "rho_delayed_batch"):
+        try:
+            meta[field.name] = decoded(key, constants[key])
+        except ValueError as exc:
+            raise PluginError(f"{p}: {exc}") from None
+    if meta["problem"] not in PROBLEMS or meta["outer"] not in ("F", "G"):
+        raise PluginError(f"{p}: unknown PROBLEM {meta['problem']!r} or OUTER {meta['outer']!r}")
+    if not 0 < meta["beta"] < math.inf:
+        raise PluginError(f"{p}: BETA = {meta['beta']!r} is not a finite number > 0")
+    if hrz(meta["inner"]) != meta["hrz_inner"] or min(meta["H"], meta["delta"] + 1) < 1:
+        raise PluginError(f"{p}: HRZ_INNER = {meta['hrz_inner']} is not hrz(INNER)")
+    if meta["tau"] != meta["hrz_inner"] + meta["delta"]:
+        raise PluginError(f"{p}: inconsistent TAU = {meta['tau']} (HRZ_INNER + DELTA expected)")
+    for fn in FUNCTIONS:
         if fn not in functions:
             raise PluginError(f"{p} lacks the function {fn}()")
-    return {
-        "problem": meta["PROBLEM"],
-        "name": meta["NAME"],
-        "formula": meta["FORMULA"],
-        "fragment": fragment,
-        "delta": meta["DELTA"],
-        "beta": float(meta["BETA"]),
-        "signals": meta["SIGNALS"],
-        "rho_low": float(meta["RHO_LOW"]),
-        "rho_high": float(meta["RHO_HIGH"]),
-        "normalization": meta["NORMALIZATION"],
-        "offset": float(meta["OFFSET"]),
-    }
+    return meta

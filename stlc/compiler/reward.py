@@ -20,7 +20,7 @@ beta = (ln(2^23) - ln T) / (hi - lo), rounded down to 3 digits (1A: hi - lo = 1)
 come from `rho_bounds` (given) or from signal ranges by interval arithmetic (compiler.bounds);
 the normalisation is compiler.normalize. Without finite bounds "auto" refuses 2A rather than
 fall back to the raw rewards, and rewards that degenerate in float64 are reported as warnings
-(compiler.degeneracy).
+(compiler.degeneracy). A `Reward` is its header (compiler.header) with the window functions.
 
 The computation itself is stlc.compiler.runtime, the code every plug-in embeds: a `Reward`
 hands it phi evaluated by stlc's semantics, a plug-in its generated straight-line phi, so the
@@ -41,39 +41,27 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.compiler import degeneracy, runtime
 from stlc.compiler.bounds import Bounds
+from stlc.compiler.header import RewardHeader
 from stlc.compiler.normalize import auto_beta, normalise
-from stlc.errors import ArgumentError, StlcError, StlcWarning, warn
+from stlc.errors import ArgumentError, StlcError, warn
 from stlc.semantics.forms import real, shown
 from stlc.semantics.robustness import evaluate
-from stlc.spec import Fragment, FragmentView, Spec, SpecFormula, load_spec, loads_spec
+from stlc.spec import (
+    Fragment,
+    FragmentView,
+    Spec,
+    SpecFormula,
+    check_delta,
+    load_spec,
+    loads_spec,
+)
 from stlc.syntax.printer import to_text
 
 PROBLEMS = ("1A", "2A")
 
 
-class SingleWindow:
-    """reward / rb / rho_delayed of one window (TAU, len(SIGNALS)), from the batched forms."""
-
-    def reward_batch(self, windows: Any) -> Array:
-        raise NotImplementedError
-
-    def rb_batch(self, windows: Any) -> NDArray[np.int64]:
-        raise NotImplementedError
-
-    def rho_delayed_batch(self, windows: Any) -> Array:
-        raise NotImplementedError
-
-    def reward(self, window: Any) -> float:
-        return float(self.reward_batch(_single(window))[0])
-
-    def rb(self, window: Any) -> int:
-        return int(self.rb_batch(_single(window))[0])
-
-    def rho_delayed(self, window: Any) -> float:
-        return float(self.rho_delayed_batch(_single(window))[0])
-
-
-def _single(window: Any) -> Array:
+def single_window(window: Any) -> Array:
+    """One window (TAU, len(SIGNALS)) as a float array: a batch of one."""
     w = _numbers(window, "window")
     if w.ndim != 2:
         raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
@@ -105,9 +93,9 @@ def _short(value: Any, width: int = 60) -> str:
 
 @dataclass(frozen=True)
 class Compiled(FragmentView):
-    """What every object compiled from a formula for a problem holds first (a step reward, a
-    plug-in, an exact objective): the problem, the formula's name and text, its fragment and
-    delta (see `compiled_from`)."""
+    """What an exact objective holds first (stlc.compiler.exact): the problem, the formula's
+    name and text, its fragment and delta (see `compiled_from`). A step reward holds its
+    `RewardHeader` instead."""
 
     problem: str
     name: str
@@ -117,63 +105,19 @@ class Compiled(FragmentView):
 
 
 @dataclass(frozen=True)
-class RewardHeader(Compiled):
-    """What defines a compiled step reward: the header of a plug-in, the fields of a Reward."""
+class Reward(RewardHeader):
+    """A compiled step reward of Problem 1A or 2A over tau-windows of the signals: its header
+    and the window functions, batched (`*_batch`, windows (n, tau, len(signals))) and of one
+    window (tau, len(signals))."""
 
-    beta: float
-    signals: tuple[str, ...]
-    rho_low: float
-    rho_high: float
-    normalization: str
-    offset: float
+    def reward(self, window: Any) -> float:
+        return float(self.reward_batch(single_window(window))[0])
 
-    def metadata(self) -> dict[str, Any]:
-        """The constants of the plug-in module."""
-        return {
-            "PROBLEM": self.problem,
-            "NAME": self.name,
-            "FORMULA": self.formula,
-            "INNER": to_text(self.inner),
-            "OUTER": self.outer,
-            "H": self.H,
-            "HRZ_INNER": self.hrz_inner,
-            "TAU": self.tau,
-            "DELTA": self.delta,
-            "BETA": self.beta,
-            "SIGNALS": self.signals,
-            "RHO_LOW": self.rho_low,
-            "RHO_HIGH": self.rho_high,
-            "NORMALIZATION": self.normalization,
-            "OFFSET": self.offset,
-        }
+    def rb(self, window: Any) -> int:
+        return int(self.rb_batch(single_window(window))[0])
 
-    def reward_range(self) -> Bounds:
-        """[low, high] of the step reward."""
-        return runtime.reward_range(
-            self.problem, self.outer, self.beta, self.rho_low, self.rho_high, self.offset
-        )
-
-    def shape(self) -> degeneracy.RewardShape:
-        """What fixes the float64 values of the reward (for stlc.compiler.degeneracy)."""
-        return degeneracy.RewardShape(
-            self.name,
-            self.problem,
-            self.outer,
-            self.beta,
-            self.rho_low,
-            self.rho_high,
-            self.offset,
-            self.normalization,
-        )
-
-    def degeneracies(self) -> list[StlcWarning]:
-        """Every way the rewards degenerate in float64 (those compile_reward warns about)."""
-        return degeneracy.findings(self.shape())
-
-
-@dataclass(frozen=True)
-class Reward(RewardHeader, SingleWindow):
-    """A compiled step reward of Problem 1A or 2A over tau-windows of the signals."""
+    def rho_delayed(self, window: Any) -> float:
+        return float(self.rho_delayed_batch(single_window(window))[0])
 
     def windows(self, windows: Any) -> Array:
         """`windows` as a float array of shape (n, tau, len(signals)), validated."""
@@ -262,7 +206,7 @@ def compiled_from(
     objectives take any bounded formula as G[0,1) Phi), delta and signals."""
     f = spec_formula(spec, name)
     fragment = f.exact_fragment() if exact else f.require_fragment()
-    fragment.tau(delta)  # validates delta
+    delta = check_delta(delta)
     common = {
         "name": f.name,
         "formula": to_text(f.formula),
@@ -329,16 +273,25 @@ def _compile(
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     check_beta(beta)
-    f, common = compiled_from(spec, delta, name)
-    fragment = common["fragment"]
+    f = spec_formula(spec, name)
+    fragment = f.require_fragment()
+    delta = check_delta(delta)
     n = normalise(f, problem, normalize, rho_bounds, signal_ranges, refuse)
     if beta == "auto":
         steps = fragment.last  # the rewards of one episode
         beta = auto_beta(problem, fragment.outer, n.rho_low, n.rho_high, n.offset, steps)
     reward = Reward(
         problem=problem,
-        **common,
+        name=f.name,
+        formula=to_text(f.formula),
+        inner=fragment.inner_expanded,
+        outer=fragment.outer,
+        H=fragment.H,
+        hrz_inner=fragment.hrz_inner,
+        tau=fragment.tau(delta),
+        delta=delta,
         beta=float(beta),
+        signals=f.signals,
         rho_low=n.rho_low,
         rho_high=n.rho_high,
         normalization=n.normalization,
