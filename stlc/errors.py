@@ -16,6 +16,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TypeVar
 
+import numpy as np
+
 T = TypeVar("T")
 
 
@@ -144,15 +146,36 @@ class ArgumentError(StlcError, TypeError):
     message names the argument. Also a `TypeError`, as Python's own argument errors are."""
 
 
-def require(value: T, kind: type | tuple[type, ...], argument: str) -> T:
+def require(
+    value: T,
+    kind: type | tuple[type, ...],
+    argument: str,
+    error: type[StlcError] = ArgumentError,
+) -> T:
     """`value` if it is an instance of `kind` (never a bool where a number is asked for), else an
-    `ArgumentError` that names the argument: the one type check of the public entry points."""
+    `error` (an `ArgumentError` unless said) that names the argument: the one type check of the
+    public entry points."""
     numeric = kind in (int, float) or (isinstance(kind, tuple) and int in kind)
     if isinstance(value, kind) and not (numeric and isinstance(value, bool)):
         return value
     kinds = kind if isinstance(kind, tuple) else (kind,)
     expected = " or ".join(k.__name__ for k in kinds)
-    raise ArgumentError(f"{argument} must be a {expected}, got {type(value).__name__}")
+    raise error(f"{argument} must be a {expected}, got {type(value).__name__}")
+
+
+def require_int(
+    value: object,
+    argument: str,
+    low: int = 0,
+    error: type[StlcError] = ArgumentError,
+    shown: str | None = None,
+) -> int:
+    """`value` as an int if it is an integer (a Python or numpy one, never a bool) >= `low`,
+    else an `error` (an `ArgumentError` unless said) that names the argument and shows the
+    value (`shown`, or its repr): the one integer check of the public entry points."""
+    if isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= low:
+        return int(value)
+    raise error(f"{argument} must be an integer >= {low}, got {shown or repr(value)}")
 
 
 def escape(text: str) -> str:

@@ -18,13 +18,13 @@ from pathlib import Path
 from types import MappingProxyType
 
 from stlc.errors import (
-    ArgumentError,
     FragmentError,
     Location,
     SpecError,
     SpecWarning,
     StlcError,
     did_you_mean,
+    require,
 )
 from stlc.fileio import read_limited
 from stlc.limits import MAX_NODES, MAX_SPEC_BYTES
@@ -98,8 +98,8 @@ class Spec:
 
     def select(self, name: str | None = None) -> SpecFormula:
         """The formula called `name`, or the only one when `name` is None."""
-        if name is not None and not isinstance(name, str):
-            raise ArgumentError(f"a formula name must be a str or None, got {type(name).__name__}")
+        if name is not None:
+            require(name, str, "a formula name")
         known = ", ".join(self.formulas) or "none"
         if name is None:
             if len(self.formulas) == 1:
@@ -117,17 +117,14 @@ class Spec:
 
 def loads_spec(text: str, filename: str = "<string>") -> Spec:
     """Parse and check spec text."""
-    if not isinstance(text, str):
-        raise ArgumentError(f"loads_spec: text must be a str, got {type(text).__name__}")
-    if not isinstance(filename, str):
-        raise ArgumentError(f"loads_spec: filename must be a str, got {type(filename).__name__}")
+    require(text, str, "loads_spec: text")
+    require(filename, str, "loads_spec: filename")
     return check_module(parse_module(text, filename))
 
 
 def load_spec(path: str | Path) -> Spec:
     """Read, parse and check a spec file."""
-    if not isinstance(path, str | Path):
-        raise ArgumentError(f"load_spec: path must be a str or Path, got {type(path).__name__}")
+    require(path, (str, Path), "load_spec: path")
     data = read_limited(path, MAX_SPEC_BYTES, "spec file")
     try:
         text = data.decode("utf-8")

@@ -579,6 +579,27 @@ def test_wrong_types_are_also_type_errors():
             call()
 
 
+def test_the_one_validator_names_the_argument_and_refuses_bools():
+    from stlc.errors import ConfigError, require, require_int
+
+    assert require("a", str, "text") == "a"
+    assert require_int(np.int64(3), "delta") == 3 and type(require_int(np.int64(3), "d")) is int
+    for bad in (True, 1.0, "1", None, -1, np.int8(-2)):
+        with pytest.raises(ArgumentError, match="delta must be an integer >= 0, got "):
+            require_int(bad, "delta")
+    with pytest.raises(ConfigError, match=r"horizon must be an integer >= 1, got 0$"):
+        require_int(0, "horizon", 1, ConfigError)
+    with pytest.raises(ArgumentError, match=r"n must be a int or float, got bool$"):
+        require(True, (int, float), "n")
+    for call in (  # numpy integers are integers at every entry point that takes one
+        lambda: stlc.delayed_robustness_signal("x > 2", {"x": [1.0, 3.0]}, np.int64(1)),
+        lambda: stlc.compile_reward(SPEC, "1A", np.int64(1)),
+        lambda: stlc.gym.grid_env("reach", horizon=np.int32(5)),
+    ):
+        call()
+    assert type(stlc.compile_reward(SPEC, "1A", np.int64(1)).delta) is int
+
+
 def test_large_delays_cost_what_the_trace_does():
     """rho_delta reads delays past t + hrz - 1 as the held first sample, so a delta up to
     MAX_DELTA pads the trace by at most n + hrz samples: exact, and instant."""

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from stlc.compiler.emit import HEADER, PLUGIN_VERSION, checksum, emit_plugin
 from stlc.compiler.header import FIELDS, RewardHeader, decoded
 from stlc.compiler.reward import PROBLEMS, Reward, single_window
-from stlc.errors import PluginError
+from stlc.errors import PluginError, require
 from stlc.fileio import write_atomic
 from stlc.syntax.horizon import hrz
 
@@ -96,8 +96,7 @@ class Plugin(RewardHeader):
 def load_plugin(path: str | Path) -> Plugin:
     """Load a plug-in written by `stlc compile`; corrupt, edited or foreign files are refused
     before any of their code runs. Loading runs the plug-in: load only files you trust."""
-    if not isinstance(path, str | Path):
-        raise PluginError(f"a plug-in path must be a str or Path, got {type(path).__name__}")
+    require(path, (str, Path), "a plug-in path", PluginError)
     p = Path(path)
     try:
         if p.stat().st_size > MAX_PLUGIN_BYTES:

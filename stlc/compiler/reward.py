@@ -43,7 +43,7 @@ from stlc.compiler import degeneracy, runtime
 from stlc.compiler.bounds import Bounds
 from stlc.compiler.header import RewardHeader
 from stlc.compiler.normalize import auto_beta, normalise
-from stlc.errors import ArgumentError, StlcError, warn
+from stlc.errors import ArgumentError, StlcError, require, warn
 from stlc.semantics.forms import real, shown
 from stlc.semantics.robustness import evaluate
 from stlc.spec import (
@@ -193,8 +193,8 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
         raise StlcError(
             f"expected a spec (Spec, SpecFormula, text or path), got {type(spec).__name__}"
         )
-    if name is not None and not isinstance(name, str):
-        raise StlcError(f"a formula name must be a str, got {type(name).__name__}")
+    if name is not None:
+        require(name, str, "a formula name")
     return spec.select(name)
 
 

@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, require_int
 
 
 def default_noop(env: gym.Env[Any, Any]) -> Any:
@@ -44,8 +44,7 @@ class ActionDelay(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorAr
     """Hold every action back by `d` >= 0 steps; the first d steps execute `noop`."""
 
     def __init__(self, env: gym.Env[Any, Any], d: int, noop: Any = None) -> None:
-        if isinstance(d, bool) or not isinstance(d, int) or d < 0:
-            raise ConfigError(f"the delay d must be an integer >= 0, got {d!r}")
+        d = require_int(d, "the delay d", 0, ConfigError)
         gym.utils.RecordConstructorArgs.__init__(self, d=d, noop=noop)
         gym.Wrapper.__init__(self, env)
         self.d = d

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from stlc.compiler.reward import check_beta
-from stlc.errors import ConfigError, StlcError
+from stlc.errors import ConfigError, StlcError, require_int
 from stlc.limits import check_memory
 from stlc.spec import SpecFormula
 from stlc.syntax.structure import size_and_depth
@@ -49,9 +49,7 @@ def number(what: str, value: object, low: float, high: float, open_low: bool = F
 
 
 def delta_of(value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise ConfigError(f"delta must be an integer >= 0, got {short(value)}")
-    return value
+    return require_int(value, "delta", 0, ConfigError, short(value))
 
 
 def beta_of(value: object) -> float | str:
@@ -116,8 +114,7 @@ def horizon_of(horizon: object, last: int, observe: str) -> int:
     """The episode's steps: T = hrz(Phi) - 1 (`last`) unless given."""
     if horizon is None:
         return last
-    if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-        raise ConfigError(f"horizon must be an integer >= 1, got {horizon!r}")
+    horizon = require_int(horizon, "horizon", 1, ConfigError)
     if observe == "product" and horizon > last:
         raise ConfigError(
             f"observe='product' tracks the formula's {last + 1} samples, so horizon "

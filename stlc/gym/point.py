@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, require_int
 
 Obs = NDArray[np.float32]
 SIGNALS = ("x", "y")
@@ -49,9 +49,7 @@ class PointEnv(gym.Env[Obs, Obs]):
         self.size = _positive("size", size)
         self.step_size = _positive("step", step)
         self.noise = _positive("noise", noise, allow_zero=True)
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-            raise ConfigError(f"horizon must be an integer >= 1, got {horizon!r}")
-        self.horizon = horizon
+        self.horizon = require_int(horizon, "horizon", 1, ConfigError)
         x0, y0 = (float(start[0]), float(start[1]))
         if not (0 <= x0 <= self.size and 0 <= y0 <= self.size):
             raise ConfigError(f"the start {[x0, y0]} is outside the square [0, {self.size}]^2")

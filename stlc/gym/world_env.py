@@ -18,7 +18,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from stlc.compiler.plugin import RewardFunction
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, require_int
 from stlc.worlds.world import World
 
 
@@ -26,10 +26,8 @@ class WorldEnv(gym.Env[np.int64, np.int64]):
     metadata = {"render_modes": []}  # noqa: RUF012 - the Gymnasium convention
 
     def __init__(self, world: World, horizon: int) -> None:
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
-            raise ConfigError(f"horizon must be an integer >= 1, got {horizon!r}")
         self.world = world
-        self.horizon = horizon
+        self.horizon = require_int(horizon, "horizon", 1, ConfigError)
         self.observation_space = spaces.Discrete(world.n_nodes)
         self.action_space = spaces.Discrete(world.n_actions)
         self._node = world.start

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
-from stlc.errors import ArgumentError, StlcError, TraceError
+from stlc.errors import StlcError, TraceError, require_int
 from stlc.semantics import kernels as K
 from stlc.semantics.forms import shown
 from stlc.semantics.robustness import rho_signal, sat_signal
@@ -245,10 +245,8 @@ def _check_theta_options(side: str, variant: str, max_shift: int | None) -> None
         raise StlcError(f"side must be 'left' or 'right', got {side!r}")
     if variant not in VARIANTS:
         raise StlcError(f"variant must be one of {', '.join(VARIANTS)}, got {variant!r}")
-    if max_shift is not None and (
-        isinstance(max_shift, bool) or not isinstance(max_shift, int) or max_shift < 0
-    ):
-        raise StlcError(f"max_shift must be None or an integer >= 0, got {max_shift!r}")
+    if max_shift is not None:
+        require_int(max_shift, "max_shift")
 
 
 def _cap(theta: Array, max_shift: int | None) -> Array:
@@ -322,14 +320,6 @@ def temporal_robustness(
 # ---------------------------------------------------------------- delayed robustness
 
 
-def _check_delta(delta: int) -> int:
-    """`delta` as an int (numpy integers too), if it is a delay bound: an integer in
-    [0, stlc.limits.MAX_DELTA] (stlc.spec.check_delta)."""
-    if isinstance(delta, bool) or not isinstance(delta, int | np.integer) or delta < 0:
-        raise ArgumentError(f"delta must be an integer >= 0, got {delta!r}")
-    return check_delta(int(delta))
-
-
 def _delayed(phi: A.Formula, cols: Mapping[str, Array], delta: int) -> Array:
     """rho of the trace with `delta` copies of its first sample prepended: its entry t + delta - d
     is rho at t of the trace delayed by d (hold padding before the start)."""
@@ -347,7 +337,7 @@ def _enough(delta: int, last: int, h: int) -> int:
 def _delayed_at(
     formula: FormulaLike, trace: TraceLike, delta: int, t: int, signals: Names, batched: bool
 ) -> Array:
-    delta = _check_delta(delta)
+    delta = check_delta(delta)
     phi, cols, t = _prepared(formula, trace, t, signals, batched)
     delta = _enough(delta, t, hrz(phi))
     window, at = _window(phi, cols, t, before=delta)
@@ -378,7 +368,7 @@ def delayed_robustness_signal(
     trace, delta, t)`, and past the last t that function accepts (t + hrz > n) the windows hold
     the last sample, as `robustness_signal`'s do. Cost: one rho pass over n + delta samples and
     a sliding minimum, whatever delta."""
-    delta = _check_delta(delta)
+    delta = check_delta(delta)
     phi, cols, _ = _prepared(formula, trace, 0, signals)
     n = trace_length(cols)
     delta = _enough(delta, n - 1, hrz(phi))

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from stlc.errors import ArgumentError, FragmentError, Location, StlcError
+from stlc.errors import FragmentError, Location, StlcError, require_int
 from stlc.limits import MAX_DELTA
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import past_depth
@@ -21,10 +21,10 @@ Locate = Callable[[A.Span | None], Location | None]
 
 
 def check_delta(delta: object) -> int:
-    """`delta` if it is a delay bound: an integer in [0, MAX_DELTA]."""
-    if isinstance(delta, bool) or not isinstance(delta, int):
-        raise ArgumentError(f"delta must be an integer >= 0, got {delta!r}")
-    if not 0 <= delta <= MAX_DELTA:
+    """`delta` as an int if it is a delay bound: an integer (numpy integers too) in
+    [0, MAX_DELTA]."""
+    delta = require_int(delta, "delta")
+    if delta > MAX_DELTA:
         raise StlcError(
             f"delta must be an integer in [0, {MAX_DELTA}], got {_shown(delta)}",
             hint="delta counts samples of delay, as interval bounds do (stlc.limits.MAX_DELTA)",

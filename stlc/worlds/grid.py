@@ -11,7 +11,7 @@ from collections.abc import Iterable
 
 import networkx as nx
 
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, require_int
 from stlc.worlds.slip import COMPASS, SlipModel, paper_slip
 from stlc.worlds.world import World, check_world_size, world_from_graph
 
@@ -30,8 +30,7 @@ STEPS = {
 
 def grid_graph(n: int, obstacles: Iterable[tuple[int, int]] = ()) -> nx.MultiDiGraph:
     """The grid as a graph: nodes (i, j) labelled with their centre, one edge per action."""
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"grid size must be an integer >= 1, got {n!r}")
+    n = require_int(n, "grid size", 1, ConfigError)
     check_world_size(n * n, len(STEPS))  # before building a graph of that size
     blocked = {tuple(c) for c in obstacles}
     for c in blocked:
