@@ -147,3 +147,41 @@ def test_monitor_bad_input_exit_1_nothing_on_stdout(capsys, tmp_path, csv, extra
     assert code == 1 and out == ""
     assert message in err
     assert "Traceback" not in err
+
+
+def _choices(parser, command, option):
+    sub = next(a for a in parser._actions if a.dest == "command").choices[command]
+    return next(a for a in sub._actions if option in a.option_strings).choices
+
+
+def test_cli_choices_are_the_tables_they_name():
+    from stlc.cli import build_parser
+    from stlc.commands.learning import _TABLES
+    from stlc.compiler.normalize import NORMALIZATIONS
+    from stlc.compiler.reward import PROBLEMS
+    from stlc.learn.flag_learn import COUNTERFACTUALS
+    from stlc.learn.protocols import PROTOCOLS
+    from stlc.sweep.backends import BACKENDS
+
+    parser = build_parser()
+    assert _choices(parser, "compile", "--problem") is PROBLEMS
+    assert _choices(parser, "compile", "--normalize") is NORMALIZATIONS
+    assert list(_choices(parser, "train", "--protocol")) == list(PROTOCOLS)
+    for command in ("reproduce", "sweep"):
+        assert list(_choices(parser, command, "--backend")) == list(BACKENDS)
+    assert list(_choices(parser, "reproduce", "--counterfactuals")) == list(COUNTERFACTUALS)
+    assert list(_choices(parser, "reproduce", "--table")) == list(_TABLES)
+
+
+def test_a_table_choice_imports_its_module_only_when_it_is_read(tmp_path, monkeypatch):
+    import sys
+
+    from stlc.commands.common import TableChoices
+
+    (tmp_path / "choices_table.py").write_text('KINDS = {"a": 1, "b": 2}\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "choices_table", raising=False)
+    choices = TableChoices("choices_table", "KINDS")
+    assert "choices_table" not in sys.modules
+    assert "b" in choices and "c" not in choices and list(choices) == ["a", "b"]
+    assert "choices_table" in sys.modules

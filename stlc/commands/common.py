@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import functools
+import importlib
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 
 class UsageError(Exception):
@@ -49,3 +51,26 @@ def same_file(a: str, b: str) -> bool:
         return os.path.samefile(a, b)
     except OSError:
         return Path(a).resolve() == Path(b).resolve()
+
+
+class TableChoices(Sequence[str]):
+    """The keys of a table in another module as an argparse `choices`, read on first use: the
+    CLI takes its choices from the table they name without importing that module (the learning
+    stack, Ray's driver) until a command line uses the option or shows its help."""
+
+    def __init__(self, module: str, table: str) -> None:
+        self.module, self.table = module, table
+
+    @functools.cached_property
+    def _names(self) -> tuple[str, ...]:
+        return tuple(getattr(importlib.import_module(self.module), self.table))
+
+    @overload
+    def __getitem__(self, index: int) -> str: ...
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[str]: ...
+    def __getitem__(self, index: int | slice) -> str | Sequence[str]:
+        return self._names[index]
+
+    def __len__(self) -> int:
+        return len(self._names)

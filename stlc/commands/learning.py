@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from stlc.commands.common import (
+    TableChoices,
     UsageError,
     emit,
     nonneg_int,
@@ -173,8 +174,10 @@ def add_optimum(sub: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    if args.table == "cfer":
-        return _cmd_cfer_table(args)
+    return _TABLES[args.table](args)
+
+
+def _cmd_table_i(args: argparse.Namespace) -> int:
     if args.cells or args.episodes or args.counterfactuals != "faithful":
         raise UsageError(
             "stlc reproduce: error: --cells, --episodes and --counterfactuals need --table cfer"
@@ -234,13 +237,17 @@ def _cmd_cfer_table(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The tables `stlc reproduce --table` makes: the paper's Table I, the follow-up's Table II.
+_TABLES = {"I": _cmd_table_i, "cfer": _cmd_cfer_table}
+
+
 def add_reproduce(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per row (default 20)")
     p.add_argument(
         "--states",
         default="tau,product",
-        help="state options, comma-separated (tau, tau+time, product)",
+        help=f"state options, comma-separated ({', '.join(STATE_OPTIONS)})",
     )
     p.add_argument(
         "--protocol",
@@ -248,7 +255,12 @@ def add_reproduce(sub: Any) -> None:
         help="one learning protocol for every row (default: authors for tau, long else)",
     )
     p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local", help="where runs go")
+    p.add_argument(
+        "--backend",
+        choices=TableChoices("stlc.sweep.backends", "BACKENDS"),
+        default="local",
+        help="where runs go",
+    )
     p.add_argument(
         "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
     )
@@ -262,7 +274,7 @@ def add_reproduce(sub: Any) -> None:
         help="also the authors' protocol with one choice changed at a time (tau state)",
     )
     p.add_argument(
-        "--table", choices=["I", "cfer"], default="I", help="the paper's Table I or Table II (cfer)"
+        "--table", choices=list(_TABLES), default="I", help="the paper's Table I or Table II (cfer)"
     )
     p.add_argument("--cells", nargs="+", help="Table II: bundled cells (names or globs)")
     p.add_argument(
@@ -270,7 +282,7 @@ def add_reproduce(sub: Any) -> None:
     )
     p.add_argument(
         "--counterfactuals",
-        choices=["faithful", "corrected"],
+        choices=TableChoices("stlc.learn.flag_learn", "COUNTERFACTUALS"),
         default="faithful",
         help="Table II: CFER's flag combinations as coded or corrected",
     )

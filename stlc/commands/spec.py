@@ -12,6 +12,8 @@ from stlc.commands.common import (
     positive_float,
     same_file,
 )
+from stlc.compiler.normalize import NORMALIZATIONS
+from stlc.compiler.reward import PROBLEMS
 from stlc.errors import StlcError
 
 # ---------------------------------------------------------------- stlc check
@@ -109,7 +111,7 @@ def _beta(text: str) -> float | str:
 def add_compile(sub: Any) -> None:
     p = sub.add_parser("compile", help="emit the reward of Problem 1A or 2A as a plug-in module")
     p.add_argument("file", help="spec file (.stl)")
-    p.add_argument("--problem", required=True, choices=["1A", "2A"], help="the paper's problem")
+    p.add_argument("--problem", required=True, choices=PROBLEMS, help="the paper's problem")
     p.add_argument("--delta", required=True, type=nonneg_int, help="delay bound delta")
     p.add_argument(
         "--beta",
@@ -120,7 +122,7 @@ def add_compile(sub: Any) -> None:
     p.add_argument("--spec", help="the formula to compile (when the file has several)")
     p.add_argument(
         "--normalize",
-        choices=["auto", "shift", "none"],
+        choices=NORMALIZATIONS,
         default="auto",
         help="reward normalisation (default auto: shift; for 2A it needs bounded rho, "
         "else it is refused; none: the paper's raw rewards, possibly infinite)",
