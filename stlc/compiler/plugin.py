@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from stlc.compiler.emit import HEADER, PLUGIN_VERSION, checksum, emit_plugin
 from stlc.compiler.header import FIELDS, RewardHeader, decoded
-from stlc.compiler.reward import PROBLEMS, Reward, single_window
+from stlc.compiler.reward import PROBLEMS, OneWindow, Reward
 from stlc.errors import PluginError, require
 from stlc.fileio import write_atomic
 from stlc.syntax.horizon import hrz
@@ -58,21 +58,12 @@ def write_plugin(reward: Reward, path: str | Path) -> Path:
 
 
 @dataclass(frozen=True)
-class Plugin(RewardHeader):
+class Plugin(RewardHeader, OneWindow):
     """A reward plug-in loaded from disk, checked for version, checksum and metadata: its
     header and its module's window functions."""
 
     path: Path
     module: types.ModuleType
-
-    def reward(self, window: Any) -> float:
-        return float(self.reward_batch(single_window(window))[0])
-
-    def rb(self, window: Any) -> int:
-        return int(self.rb_batch(single_window(window))[0])
-
-    def rho_delayed(self, window: Any) -> float:
-        return float(self.rho_delayed_batch(single_window(window))[0])
 
     def _call(self, fn: str, windows: Any) -> Any:
         try:

@@ -104,11 +104,18 @@ class Compiled(FragmentView):
     delta: int
 
 
-@dataclass(frozen=True)
-class Reward(RewardHeader):
-    """A compiled step reward of Problem 1A or 2A over tau-windows of the signals: its header
-    and the window functions, batched (`*_batch`, windows (n, tau, len(signals))) and of one
-    window (tau, len(signals))."""
+class OneWindow:
+    """reward / rb / rho_delayed of one window (TAU, len(SIGNALS)) from the batched forms, for
+    a `Reward` and a loaded plug-in alike."""
+
+    def reward_batch(self, windows: Any) -> Array:
+        raise NotImplementedError
+
+    def rb_batch(self, windows: Any) -> NDArray[np.int64]:
+        raise NotImplementedError
+
+    def rho_delayed_batch(self, windows: Any) -> Array:
+        raise NotImplementedError
 
     def reward(self, window: Any) -> float:
         return float(self.reward_batch(single_window(window))[0])
@@ -118,6 +125,13 @@ class Reward(RewardHeader):
 
     def rho_delayed(self, window: Any) -> float:
         return float(self.rho_delayed_batch(single_window(window))[0])
+
+
+@dataclass(frozen=True)
+class Reward(RewardHeader, OneWindow):
+    """A compiled step reward of Problem 1A or 2A over tau-windows of the signals: its header
+    and the window functions, batched (`*_batch`, windows (n, tau, len(signals))) and of one
+    window (tau, len(signals))."""
 
     def windows(self, windows: Any) -> Array:
         """`windows` as a float array of shape (n, tau, len(signals)), validated."""
