@@ -74,3 +74,17 @@ class TableChoices(Sequence[str]):
 
     def __len__(self) -> int:
         return len(self._names)
+
+
+def add_backend_options(p: argparse.ArgumentParser) -> None:
+    """--backend (the sweep driver's BACKENDS) and --address, as every command that runs
+    experiments takes them."""
+    p.add_argument(
+        "--backend",
+        choices=TableChoices("stlc.sweep.backends", "BACKENDS"),
+        default="local",
+        help="where runs go",
+    )
+    p.add_argument(
+        "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
+    )

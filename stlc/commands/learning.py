@@ -11,6 +11,7 @@ from typing import Any
 from stlc.commands.common import (
     TableChoices,
     UsageError,
+    add_backend_options,
     emit,
     nonneg_int,
     positive_int,
@@ -255,15 +256,7 @@ def add_reproduce(sub: Any) -> None:
         help="one learning protocol for every row (default: authors for tau, long else)",
     )
     p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
-    p.add_argument(
-        "--backend",
-        choices=TableChoices("stlc.sweep.backends", "BACKENDS"),
-        default="local",
-        help="where runs go",
-    )
-    p.add_argument(
-        "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
-    )
+    add_backend_options(p)
     p.add_argument(
         "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
     )

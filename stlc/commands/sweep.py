@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from stlc.commands.common import TableChoices, emit, positive_int
+from stlc.commands.common import add_backend_options, emit, positive_int
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -53,15 +53,7 @@ def add_sweep(sub: Any) -> None:
     p = sub.add_parser("sweep", help="run a grid of experiments over configs, axes and seeds")
     p.add_argument("sweep", help="sweep file (.toml), e.g. specs/sweeps/small.toml")
     p.add_argument("--out", help="the store's directory (default runs/sweep-NAME)")
-    p.add_argument(
-        "--backend",
-        choices=TableChoices("stlc.sweep.backends", "BACKENDS"),
-        default="local",
-        help="where runs go",
-    )
-    p.add_argument(
-        "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
-    )
+    add_backend_options(p)
     p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
     p.add_argument(
         "--chunk", type=positive_int, help="seeds per task (default: about a second of work)"
