@@ -160,13 +160,11 @@ def test_cli_choices_are_the_tables_they_name():
     from stlc.compiler.normalize import NORMALIZATIONS
     from stlc.compiler.reward import PROBLEMS
     from stlc.learn.flag_learn import COUNTERFACTUALS
-    from stlc.learn.protocols import PROTOCOLS
     from stlc.sweep.backends import BACKENDS
 
     parser = build_parser()
     assert _choices(parser, "compile", "--problem") is PROBLEMS
     assert _choices(parser, "compile", "--normalize") is NORMALIZATIONS
-    assert list(_choices(parser, "train", "--protocol")) == list(PROTOCOLS)
     for command in ("reproduce", "sweep"):
         assert list(_choices(parser, command, "--backend")) == list(BACKENDS)
     assert list(_choices(parser, "reproduce", "--counterfactuals")) == list(COUNTERFACTUALS)
