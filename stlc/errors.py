@@ -1,16 +1,22 @@
-"""The one error hierarchy of stlc and its diagnostic formatter.
+"""The one error hierarchy of stlc, its warning, its diagnostic formatter and its argument
+check.
 
-Every error a user can cause is an `StlcError`. Errors about a spec carry the file, line and
-column; `format()` renders ``file:line:col: error: message`` followed by the source line and a
-caret, the way compilers do.
+Every error a user can cause is an `StlcError`; a legal but degenerate result is an
+`StlcWarning`. Errors about a spec carry the file, line and column; `format()` renders
+``file:line:col: error: message`` followed by the source line and a caret, the way compilers
+do. `require` is the one type check of the public entry points.
 """
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+import warnings
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TypeVar
+
+import numpy as np
 
 T = TypeVar("T")
 
@@ -64,6 +70,53 @@ class SpecWarning(StlcError):
         return self.format("warning")
 
 
+class StlcWarning(UserWarning):
+    """A result that is legal but degenerate (a compiled reward whose float64 values stop
+    carrying the signal); `hint` says what to do. Raised with `warnings.warn`, so
+    `warnings.simplefilter("error", StlcWarning)` turns it into an error."""
+
+    def __init__(self, message: str, hint: str = "", location: Location | None = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.hint = hint
+        self.location = location
+        self.detail = message
+
+    def __str__(self) -> str:
+        return f"{self.message} ({self.hint})" if self.hint else self.message
+
+    def format(self, kind: str = "warning") -> str:
+        """The diagnostic as `stlc check` prints its warnings: position, message, hint."""
+        return StlcError(self.message, self.location, self.hint).format(kind)
+
+
+def warn(found: Iterable[StlcWarning], stacklevel: int = 3) -> None:
+    """Raise each warning with `warnings.warn` (stacklevel 3: the caller of the function that
+    calls this)."""
+    for w in found:
+        warnings.warn(w, stacklevel=stacklevel)
+
+
+@contextmanager
+def collected() -> Iterator[list[StlcWarning]]:
+    """Collect the `StlcWarning`s raised inside into the list it yields (filled on the way
+    out), for a caller that prints them itself; other warnings pass through unchanged."""
+    found: list[StlcWarning] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StlcWarning)
+        try:
+            yield found
+        finally:
+            others = []
+            for w in caught:
+                if isinstance(w.message, StlcWarning):
+                    found.append(w.message)
+                else:
+                    others.append(w)
+    for w in others:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 class SpecSyntaxError(StlcError):
     """The spec text does not follow the grammar."""
 
@@ -93,15 +146,36 @@ class ArgumentError(StlcError, TypeError):
     message names the argument. Also a `TypeError`, as Python's own argument errors are."""
 
 
-def require(value: T, kind: type | tuple[type, ...], argument: str) -> T:
+def require(
+    value: T,
+    kind: type | tuple[type, ...],
+    argument: str,
+    error: type[StlcError] = ArgumentError,
+) -> T:
     """`value` if it is an instance of `kind` (never a bool where a number is asked for), else an
-    `ArgumentError` that names the argument: the one type check of the public entry points."""
+    `error` (an `ArgumentError` unless said) that names the argument: the one type check of the
+    public entry points."""
     numeric = kind in (int, float) or (isinstance(kind, tuple) and int in kind)
     if isinstance(value, kind) and not (numeric and isinstance(value, bool)):
         return value
     kinds = kind if isinstance(kind, tuple) else (kind,)
     expected = " or ".join(k.__name__ for k in kinds)
-    raise ArgumentError(f"{argument} must be a {expected}, got {type(value).__name__}")
+    raise error(f"{argument} must be a {expected}, got {type(value).__name__}")
+
+
+def require_int(
+    value: object,
+    argument: str,
+    low: int = 0,
+    error: type[StlcError] = ArgumentError,
+    shown: str | None = None,
+) -> int:
+    """`value` as an int if it is an integer (a Python or numpy one, never a bool) >= `low`,
+    else an `error` (an `ArgumentError` unless said) that names the argument and shows the
+    value (`shown`, or its repr): the one integer check of the public entry points."""
+    if isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= low:
+        return int(value)
+    raise error(f"{argument} must be an integer >= {low}, got {shown or repr(value)}")
 
 
 def escape(text: str) -> str:

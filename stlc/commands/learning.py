@@ -11,13 +11,14 @@ from typing import Any
 
 from stlc.commands.common import (
     UsageError,
+    add_backend_options,
     emit,
     nonneg_int,
     positive_int,
 )
 from stlc.errors import StlcError
 from stlc.learn.config import MDP_STATES, STATE_OPTIONS
-from stlc.learn.flag_protocol import FLAG_PROTOCOLS
+from stlc.learn.flag_protocol import COUNTERFACTUALS, FLAG_PROTOCOLS
 from stlc.learn.protocols import PROTOCOLS
 
 # ---------------------------------------------------------------- learning commands
@@ -193,8 +194,10 @@ def add_optimum(sub: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    if args.table == "cfer":
-        return _cmd_cfer_table(args)
+    return _TABLES[args.table](args)
+
+
+def _cmd_table_i(args: argparse.Namespace) -> int:
     if (
         args.cells
         or args.episodes
@@ -270,13 +273,17 @@ def _cmd_cfer_table(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The tables `stlc reproduce --table` makes: the paper's Table I, the follow-up's Table II.
+_TABLES = {"I": _cmd_table_i, "cfer": _cmd_cfer_table}
+
+
 def add_reproduce(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
     p.add_argument("--seeds", type=positive_int, default=20, help="seeds per row (default 20)")
     p.add_argument(
         "--states",
         default="tau,product",
-        help="state options, comma-separated (tau, tau+time, product)",
+        help=f"state options, comma-separated ({', '.join(MDP_STATES)})",
     )
     p.add_argument(
         "--protocol",
@@ -284,10 +291,7 @@ def add_reproduce(sub: Any) -> None:
         help="one learning protocol for every row (default: authors for tau, long else)",
     )
     p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local", help="where runs go")
-    p.add_argument(
-        "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
-    )
+    add_backend_options(p)
     p.add_argument(
         "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
     )
@@ -298,7 +302,7 @@ def add_reproduce(sub: Any) -> None:
         help="also the authors' protocol with one choice changed at a time (tau state)",
     )
     p.add_argument(
-        "--table", choices=["I", "cfer"], default="I", help="the paper's Table I or Table II (cfer)"
+        "--table", choices=list(_TABLES), default="I", help="the paper's Table I or Table II (cfer)"
     )
     p.add_argument("--cells", nargs="+", help="Table II: bundled cells (names or globs)")
     p.add_argument(
@@ -306,7 +310,7 @@ def add_reproduce(sub: Any) -> None:
     )
     p.add_argument(
         "--counterfactuals",
-        choices=["faithful", "corrected"],
+        choices=COUNTERFACTUALS,
         default="faithful",
         help="Table II: CFER's flag combinations as coded or corrected",
     )

@@ -12,14 +12,16 @@ from stlc.commands.common import (
     positive_float,
     same_file,
 )
+from stlc.compiler.normalize import NORMALIZATIONS
+from stlc.compiler.reward import PROBLEMS
 from stlc.errors import StlcError
 
 # ---------------------------------------------------------------- stlc check
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from stlc.compiler.bounds import reward_ranges
-    from stlc.compiler.degeneracy import collected
+    from stlc.compiler.reward import check_rewards
+    from stlc.errors import collected
     from stlc.report import check_report
     from stlc.spec import load_spec
 
@@ -28,7 +30,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     with collected() as degenerate:  # rewards that degenerate in float64
         if args.delta is not None:
             ranges = {
-                f.name: reward_ranges(f, args.delta, args.beta, f.signal_ranges())
+                f.name: {
+                    problem: _reward_range(reward)
+                    for problem, reward in check_rewards(f, args.delta, args.beta).items()
+                }
                 for f in spec
                 if f.fragment is not None
             }
@@ -39,6 +44,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(degeneracy.format("warning"), file=sys.stderr)
     emit(args, payload, text)
     return 0
+
+
+def _reward_range(reward: Any) -> dict[str, Any]:
+    """What `stlc check --delta` reports of a reward: its range and its normalisation."""
+    low, high = reward.reward_range()
+    return {
+        "low": low,
+        "high": high,
+        "rho_low": reward.rho_low,
+        "rho_high": reward.rho_high,
+        "normalization": reward.normalization,
+    }
 
 
 def add_check(sub: Any) -> None:
@@ -54,9 +71,9 @@ def add_check(sub: Any) -> None:
 
 
 def _cmd_compile(args: argparse.Namespace) -> int:
-    from stlc.compiler.degeneracy import collected
     from stlc.compiler.plugin import write_plugin
     from stlc.compiler.reward import compile_reward
+    from stlc.errors import collected
     from stlc.report import compile_report
     from stlc.spec import load_spec
 
@@ -94,7 +111,7 @@ def _beta(text: str) -> float | str:
 def add_compile(sub: Any) -> None:
     p = sub.add_parser("compile", help="emit the reward of Problem 1A or 2A as a plug-in module")
     p.add_argument("file", help="spec file (.stl)")
-    p.add_argument("--problem", required=True, choices=["1A", "2A"], help="the paper's problem")
+    p.add_argument("--problem", required=True, choices=PROBLEMS, help="the paper's problem")
     p.add_argument("--delta", required=True, type=nonneg_int, help="delay bound delta")
     p.add_argument(
         "--beta",
@@ -105,7 +122,7 @@ def add_compile(sub: Any) -> None:
     p.add_argument("--spec", help="the formula to compile (when the file has several)")
     p.add_argument(
         "--normalize",
-        choices=["auto", "shift", "none"],
+        choices=NORMALIZATIONS,
         default="auto",
         help="reward normalisation (default auto: shift; for 2A it needs bounded rho, "
         "else it is refused; none: the paper's raw rewards, possibly infinite)",

@@ -11,8 +11,7 @@ from typing import Any
 import numpy as np
 
 from stlc._arrays import Array
-from stlc.compiler.degeneracy import StlcWarning
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, StlcWarning
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.experiments.flag_run import FlagExperiment, prepare_flag
 from stlc.fileio import write_atomic
