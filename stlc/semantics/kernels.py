@@ -54,9 +54,10 @@ def _running(x: Array, w: int, ufunc: np.ufunc) -> Array:
     longer than they are many or at least 64 samples long (measured faster there): at most
     ~sqrt(n) Python-level steps either way.
     """
+    n = x.shape[-1]
+    w = min(w, max(n, 1))  # a window past the end holds x[n - 1]: as wide as the trace
     if w == 1:
         return x
-    n = x.shape[-1]
     batch = x.shape[:-1]
     blocks = -(-(n + w - 1) // w)
     pad = blocks * w - n

@@ -10,7 +10,9 @@ formula without past-time operators needs nothing more (the kernels hold the las
 every robustness signal, which is exact). A formula with them is evaluated on the trace
 extended by hrz - 1 held first samples in front and `settle` held last samples behind
 (stlc.syntax.horizon), so that every sub-formula is constant beyond both ends and the kernels'
-paddings are exact; the extension is cut off again.
+paddings are exact; fewer are enough where the root at t reads less, no sample before
+t - past depth nor after t + hrz - 1 (and a value nothing reads need not be exact). The
+extension is cut off again, and its size is checked against the memory budget first.
 
 Boolean satisfaction runs the same recursion over values in {-1, +1}: a comparison is +1 where it
 holds (so `x >= 1` holds at x = 1), a bare atom where its value is > 0; negation, min and max are
@@ -27,10 +29,12 @@ from numpy.typing import NDArray
 
 from stlc._arrays import Array
 from stlc.errors import TraceError
+from stlc.limits import check_memory
 from stlc.semantics import kernels as K
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import has_past, hrz, past_depth, settle
 from stlc.syntax.printer import short_text
+from stlc.syntax.structure import postorder
 
 
 def rho_signal(
@@ -71,7 +75,17 @@ def _evaluate_extended(
 ) -> Array:
     """A formula with past-time operators: evaluated on the trace extended at both ends by held
     samples (the module docstring), then cut back to its samples."""
-    front, back, n = hrz(formula) - 1, settle(formula), shape[-1]
+    # The root at t in [0, n) reads no sample outside [t - past depth, t + hrz - 1], so more
+    # held samples than the past depth in front and hrz - 1 behind change nothing (and a bound
+    # of 10^9 must not make 10^9 of them).
+    ahead, depth, n = hrz(formula) - 1, past_depth(formula), shape[-1]
+    front = ahead if depth is None else min(ahead, depth)
+    back = min(settle(formula), ahead)
+    check_memory(
+        f"evaluating '{short_text(formula)}' on the trace extended by {front + back} held samples",
+        _extended_bytes(formula, len(columns), shape, front + n + back, ahead + (depth or 0)),
+        "use smaller time bounds",
+    )
     extended = {}
     for name, x in columns.items():
         x = np.broadcast_to(x, shape)
@@ -80,6 +94,18 @@ def _evaluate_extended(
         extended[name] = np.concatenate([head, x, tail], axis=-1)
     wide = (*shape[:-1], front + n + back)
     return _evaluate(formula, extended, boolean, wide, front)[..., front : front + n]
+
+
+def _extended_bytes(
+    formula: A.Formula, n_columns: int, shape: tuple[int, ...], length: int, reach: int
+) -> float:
+    """What `_evaluate_extended` holds at once: the extended columns, and every sub-formula's
+    values on one block of `_evaluate` (of about CHUNK samples, more for a wide `reach`, or
+    the whole trace under an unbounded past operator)."""
+    rows = int(np.prod(shape[:-1]))
+    block = length if past_depth(formula) is None else min(length, CHUNK + 5 * reach)
+    at_once = min(rows, 2 * max(1, CHUNK // max(length, 1))) * block
+    return 8.0 * (n_columns * rows * length + len(postorder(formula)) * at_once)
 
 
 def _evaluate(

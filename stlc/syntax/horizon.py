@@ -8,8 +8,9 @@ hrz(phi), hrz(phi S[a,b) psi) = max(hrz(phi), hrz(psi)), bounded or not.
 
 The past depth counts the samples a formula reads *before* the instant: 0 for a formula without
 past-time operators; O[a,b) and H[a,b) add b - 1 to their argument's, S[a,b) adds b - 1 to
-the larger of its operands'; a future operator F[a,b) / G[a,b) / U[a,b) starts its reads a
-samples later, so it takes a off (never below 0); the unbounded O, H and S read the whole past
+the larger of its operands'; a future operator F[a,b) / G[a,b) starts its reads a samples
+later, so it takes a off (never below 0), and so does U[a,b) off its right operand's (its left
+one is read from the instant on); the unbounded O, H and S read the whole past
 (None). So `O[0,3) x > 0` has past depth 2 and `F[2,5) O[0,3) x > 0` past depth 0: at t it
 reads samples t .. t + 4. At t, a formula reads samples [t - past depth, t + hrz - 1].
 
@@ -58,7 +59,11 @@ def _depths(formula: A.Formula, unbounded_adds: int | None) -> dict[int, int | N
                     deepest = None
                 else:
                     deepest += unbounded_adds
-            elif isinstance(node, A.Eventually | A.Always | A.Until):
+            elif isinstance(node, A.Until):  # left is read from the instant on, right from a
+                left, right = memo[id(node.left)], memo[id(node.right)]
+                assert left is not None and right is not None
+                deepest = max(left, right - node.interval.start, 0)
+            elif isinstance(node, A.Eventually | A.Always):
                 deepest = max(deepest - node.interval.start, 0)
         memo[id(node)] = deepest
     return memo
