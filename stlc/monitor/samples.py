@@ -11,6 +11,7 @@ import numpy as np
 from stlc._arrays import Array
 from stlc.errors import TraceError, did_you_mean
 from stlc.semantics.api import FormulaLike
+from stlc.semantics.forms import shown
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula
 
@@ -50,14 +51,14 @@ def bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
         if name not in sample:
             return missing(sample, name, "sample")
         if isinstance(sample[name], str | bytes):  # text is never read as a number
-            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
+            return TraceError(f"signal '{name}' is not a number: {shown(sample[name])}")
         try:
             float(sample[name])
         except (TypeError, ValueError):
-            return TraceError(f"signal '{name}' is not a number: {sample[name]!r}")
+            return TraceError(f"signal '{name}' is not a number: {shown(sample[name])}")
         except OverflowError:
-            return TraceError(f"signal '{name}' is too large for a float64: {sample[name]!r}")
-    return TraceError(f"the sample could not be read: {sample!r}")
+            return TraceError(f"signal '{name}' is too large for a float64: {shown(sample[name])}")
+    return TraceError(f"the sample could not be read: {shown(sample)}")
 
 
 def chunk_rows(columns: TraceLike, signals: tuple[str, ...], names: Sequence[str] | None) -> Array:

@@ -9,6 +9,7 @@ rollouts in one vectorised call.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc.errors import ArgumentError, TraceError, did_you_mean
+from stlc.limits import check_memory
 from stlc.semantics.forms import (
     TraceLike,
     check_finite,
@@ -63,6 +65,7 @@ def as_trace(
                 f"the {what} has no signal '{name}' (it has: {', '.join(columns)})",
                 hint=did_you_mean(name, columns),
             )
+    _check_size(columns, wanted, what)
     if needed is not None and not wanted:
         return _length_only(columns, batched, what, allow_empty)
     out: dict[str, NDArray[np.float64]] = {}
@@ -80,6 +83,22 @@ def as_trace(
             check_finite(name, arr)
         out[name] = arr
     return out
+
+
+def _check_size(columns: Mapping[str, Any], wanted: list[str], what: str) -> None:
+    """Refuse a trace whose values would not fit the memory budget once converted and
+    evaluated (a broadcast view holds 10^10 samples in no memory at all): 8 bytes a sample for
+    each column that is not float64 yet, and 9 for the result and the checks."""
+    name = wanted[0] if wanted else next(iter(columns))
+    samples = math.prod(column_shape(columns[name]))
+    converted = sum(
+        not (isinstance(columns[n], np.ndarray) and columns[n].dtype == np.float64) for n in wanted
+    )
+    check_memory(
+        f"the {what}'s {samples} samples",
+        samples * (9.0 + 8.0 * converted),
+        f"evaluate the {what} in pieces",
+    )
 
 
 def _length_only(

@@ -1,0 +1,75 @@
+"""Hostile inputs to the trace functions and the online monitor: every malformed value or
+shape is a precise StlcError that names it briefly, and nothing is allocated past the budget."""
+
+import re
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import stlc
+from stlc.errors import StlcError, TraceError
+from stlc.semantics import api
+
+HUGE = 10**400
+
+
+@pytest.mark.parametrize("value", [HUGE, -HUGE, Fraction(HUGE, 3)])
+@pytest.mark.parametrize("how", ["push", "push_values", "second push", "eager"])
+def test_a_pushed_number_too_large_for_float64_is_named_by_its_size(value, how):
+    if how == "eager":
+        spec = stlc.loads_spec("signal x in [-1, 1]\nspec s := F[0,3) x > 0")["s"]
+        m = stlc.Monitor(spec, eager=True)
+    else:
+        m = stlc.Monitor("F[0,3) x > 0")
+    if how == "second push":
+        m.push({"x": 1.0})
+    with pytest.raises(TraceError, match="signal 'x' is too large for a float64") as info:
+        if how == "push_values":
+            m.push_values(value)
+        else:
+            m.push({"x": value})
+    assert len(str(info.value)) < 150  # never the 401 digits
+    if isinstance(value, int):
+        assert "an integer of about" in str(info.value)
+
+
+def test_a_sample_that_cannot_be_read_is_shown_briefly():
+    m = stlc.Monitor("F[0,3) x > 0")
+    with pytest.raises(TraceError, match="is not a number: 'aaaa") as info:
+        m.push({"x": "a" * 1000})
+    assert len(str(info.value)) < 150
+
+
+TRACES = {
+    "a broadcast view of 10^10 samples": {"x": np.broadcast_to(0.0, (10**5, 10**5))},
+    "10^10 samples not yet float64": {"x": np.broadcast_to(np.int8(1), (10**5, 10**5))},
+}
+
+
+@pytest.mark.parametrize("name", list(TRACES))
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda t: api.robustness_signal("x > 0", t),
+        lambda t: api.satisfied_signal("x > 0", t),
+        lambda t: api.temporal_robustness_signal("x > 0", t),
+        lambda t: api.delayed_robustness_signal("x > 0", t, 2),
+        lambda t: api.robustness("x > 0", t),
+        lambda t: api.robustness_signal("true", t),
+        lambda t: stlc.Monitor("x > 0").push_many(t),
+    ],
+)
+def test_a_trace_too_large_for_the_budget_is_refused_before_it_is_read(name, call, monkeypatch):
+    monkeypatch.setenv("STLC_MAX_MEMORY", "1G")
+    with pytest.raises(StlcError, match=re.escape("10000000000 samples would need about")):
+        call(TRACES[name])
+
+
+def test_a_trace_within_the_budget_is_read_as_before(monkeypatch):
+    """9 bytes a sample for the result and the checks, 8 more for each column converted."""
+    monkeypatch.setenv("STLC_MAX_MEMORY", "100K")
+    trace = {"x": np.broadcast_to(1.0, (100, 100))}  # 10^4 samples: 87.9 KiB
+    assert api.robustness_signal("x > 0", trace).shape == (100, 100)
+    with pytest.raises(StlcError, match=re.escape("10000 samples would need about 166.0 KiB")):
+        api.robustness_signal("x > 0", {"x": np.ones((100, 100), dtype=np.int64)})
