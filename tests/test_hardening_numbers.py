@@ -51,7 +51,8 @@ def test_wide_finite_bounds_warn_instead_of_crashing(capsys, tmp_path):
     path = tmp_path / "wide.stl"
     path.write_text(spec)
     assert run(capsys, "check", path)[0] == 0
-    code, _, err = run(capsys, "compile", path, "--problem", "2A", "--delta", "1", "-o", "-")
+    plugin = tmp_path / "wide.py"  # never a file in the working directory
+    code, _, err = run(capsys, "compile", path, "--problem", "2A", "--delta", "1", "-o", plugin)
     assert code == 0 and "exceeds float64's exponent range" in err
 
 
