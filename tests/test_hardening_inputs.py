@@ -10,6 +10,7 @@ import pytest
 import stlc
 from stlc.errors import StlcError, TraceError
 from stlc.semantics import api
+from tests.cli_helpers import run
 
 HUGE = 10**400
 
@@ -73,3 +74,35 @@ def test_a_trace_within_the_budget_is_read_as_before(monkeypatch):
     assert api.robustness_signal("x > 0", trace).shape == (100, 100)
     with pytest.raises(StlcError, match=re.escape("10000 samples would need about 166.0 KiB")):
         api.robustness_signal("x > 0", {"x": np.ones((100, 100), dtype=np.int64)})
+
+
+@pytest.mark.parametrize(
+    ("cell", "message"),
+    [
+        ("9" * 400, "is 9999999999999999999999999999999999999... (400 characters) (too large"),
+        ("a" * 500, "is not a number: 'aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa... (500 characters)'"),
+        ("nan", "is nan (NaN or infinite)"),
+    ],
+)
+@pytest.mark.parametrize("follow", [False, True])
+def test_a_csv_cell_that_is_no_float64_is_named_briefly(cell, message, follow, capsys, tmp_path):
+    (tmp_path / "s.stl").write_text("spec s := F[0,2) x > 0\n")
+    (tmp_path / "t.csv").write_text(f"x\n1\n{cell}\n2\n")
+    flags = ["--follow"] if follow else []
+    code, _, err = run(capsys, "monitor", tmp_path / "s.stl", tmp_path / "t.csv", *flags)
+    assert code == 1 and f"t.csv:3: column 'x' {message}" in err and len(err) < 200
+
+
+def test_theta_plus_under_a_past_bound_of_a_billion_is_refused_by_the_budget(capsys, tmp_path):
+    """After the end of the trace, O[0,10^9) keeps changing for 10^9 samples: theta+ would hold
+    the trace that long, so it is estimated and refused; rho and theta- need no such thing."""
+    trace = {"x": [1.0, -1.0, -1.0]}
+    f = "O[0,1000000000) x > 0"
+    assert api.robustness(f, trace, 2) == 1.0
+    assert api.temporal_robustness(f, trace, 2) == np.inf
+    with pytest.raises(StlcError, match=r"theta\+ of 'O\[0,1000000000\) x > 0', whose past-time"):
+        api.temporal_robustness(f, trace, 0, side="right")
+    (tmp_path / "s.stl").write_text(f"spec s := {f}\n")
+    (tmp_path / "t.csv").write_text("x\n1\n-1\n-1\n")
+    code, _, err = run(capsys, "monitor", tmp_path / "s.stl", tmp_path / "t.csv")
+    assert code == 1 and "held for 999999999 samples past its end" in err

@@ -105,15 +105,19 @@ class Header:
                     f"{source}:{line}: column '{self.names[j]}' is not a number: {_clean(cell)!r}"
                 ) from None
             if not math.isfinite(value) and (self.read is None or j in self.read):
+                word = cell.strip().lstrip("+-")[:1].isalpha()  # nan, inf, infinity
+                what = "NaN or infinite" if word else "too large for float64"
                 raise TraceError(
-                    f"{source}:{line}: column '{self.names[j]}' is {_clean(cell)} (NaN or infinite)"
+                    f"{source}:{line}: column '{self.names[j]}' is {_clean(cell)} ({what})"
                 )
             out.append(value)
         return out
 
 
 def _clean(text: str) -> str:
-    return text.strip()
+    """A cell as an error shows it: stripped, and at most 40 characters of it."""
+    text = text.strip()
+    return text if len(text) <= 40 else f"{text[:37]}... ({len(text)} characters)"
 
 
 def parses_as_number(text: str) -> bool:

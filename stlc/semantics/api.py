@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError
+from stlc.limits import check_memory
 from stlc.semantics import kernels as K
 from stlc.semantics.forms import shown
 from stlc.semantics.robustness import rho_signal, sat_signal
@@ -212,6 +213,13 @@ def _theta_signal(
     # after the end chi is constant from n - 1 + settle on (hold: with past-time operators a
     # formula still reads real samples there), or from n + hrz - 1 + settle (zero padding)
     n, after = trace_length(cols), settle(phi)
+    rows = int(np.prod(next(iter(cols.values())).shape[:-1]))
+    check_memory(
+        f"theta+ of '{short_text(phi)}', whose past-time bounds need the trace held for "
+        f"{after} samples past its end,",
+        8.0 * rows * (n + after + pad) * (len(cols) + 3),
+        "use smaller past-time bounds, or theta- (side='left')",
+    )
     ext = _pad_back_zeros(cols, pad + after) if first_change else _pad_back_hold(cols, after)
     return theta_from_chi(chi(sat_signal(phi, ext)), "right", first_change)[..., :n]
 
