@@ -13,6 +13,7 @@ import numpy as np
 from stlc._arrays import Array
 from stlc.compiler.degeneracy import StlcWarning
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
+from stlc.experiments.visited import warn_constant_reward
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
 from stlc.learn.evaluate import Evaluation, evaluate
@@ -197,6 +198,7 @@ def run_experiment(
         progress=progress,
         curve=curve,
     )
+    warn_constant_reward(experiment.mdp, trained.table)
     config = experiment.config
     ev = evaluate(
         experiment.mdp,
