@@ -91,13 +91,22 @@ def write_atomic(path: str | Path, data: str | bytes | Callable[[BinaryIO], obje
 
 def read_limited(path: str | Path, limit: int, what: str) -> bytes:
     """The bytes of a file a user names, at most `limit` of them: a larger file, or a device such
-    as /dev/zero that never ends, is refused after reading limit + 1 bytes, never read whole."""
+    as /dev/zero that never ends, is refused after reading limit + 1 bytes, never read whole; a
+    FIFO that no process writes to is refused at once, never waited on."""
     p = Path(path)
+    fifo = False
     try:
-        with p.open("rb") as fh:
+        # a FIFO is opened without waiting for a writer (which may never come); one that has a
+        # writer, such as bash's <(...), is then read as usual, one without ends at once
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as fh:
+            fifo = stat.S_ISFIFO(os.fstat(fd).st_mode)
+            os.set_blocking(fd, True)
             data = fh.read(limit + 1)
     except (OSError, ValueError) as exc:
         raise StlcError(f"cannot read {what} {p}: {_why(exc)}") from None
+    if fifo and not data:
+        raise StlcError(f"cannot read {what} {p}: it is a FIFO that no process writes to")
     if len(data) > limit:
         raise StlcError(
             f"cannot read {what} {p}: it is larger than {limit} bytes",

@@ -34,6 +34,11 @@ MAX_TOKENS = 2 * MAX_NODES
 #: (stlc.syntax.parser.MAX_BOUND). An experiment's delta is at most MAX_STEPS.
 MAX_DELTA = 10**9
 
+#: Seeds of a row or a sweep's cell at most (a typo such as 10000000 is refused, not planned).
+MAX_SEEDS = 100_000
+#: Worker processes at most.
+MAX_JOBS = 1024
+
 _UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
 
 

@@ -9,6 +9,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from stlc.learn.config import MAX_EPISODES
+from stlc.limits import MAX_JOBS, MAX_SEEDS
+
 
 class UsageError(Exception):
     """A usage error found after parsing: exit code 2, like argparse's own."""
@@ -21,18 +24,22 @@ def emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
     print(json_text(payload) if args.json else text)
 
 
-def number(kind: type, low: float, strict: bool) -> Callable[[str], Any]:
-    """An argparse type: a finite number of `kind` (int or float) >= low (> low if strict)."""
+def number(kind: type, low: float, strict: bool, high: float = math.inf) -> Callable[[str], Any]:
+    """An argparse type: a finite number of `kind` (int or float) >= low (> low if strict), and
+    at most `high`."""
     noun = "an integer" if kind is int else "a finite number"
     words = f"{noun} {'>' if strict else '>='} {low:g}"
+    if high < math.inf:
+        top = str(int(high)) if kind is int else f"{high:g}"
+        words = f"{noun} in [{low:g}, {top}]"
 
     def convert(text: str) -> Any:
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {words}, got {text!r}") from None
-        if not math.isfinite(value) or value < low or (strict and value == low):
-            raise argparse.ArgumentTypeError(f"expected {words}, got {text}")
+        if not math.isfinite(value) or value < low or (strict and value == low) or value > high:
+            raise argparse.ArgumentTypeError(f"expected {words}, got {text:.40}")
         return value
 
     return convert
@@ -41,6 +48,16 @@ def number(kind: type, low: float, strict: bool) -> Callable[[str], Any]:
 nonneg_int = number(int, 0, False)
 positive_int = number(int, 1, False)
 positive_float = number(float, 0, True)
+#: Counts of seeds, worker processes and episodes, which a typo must not turn into 10^30.
+seeds_int = number(int, 1, False, MAX_SEEDS)
+jobs_int = number(int, 1, False, MAX_JOBS)
+episodes_int = number(int, 1, False, MAX_EPISODES)
+
+
+def check_backend(args: argparse.Namespace, command: str) -> None:
+    """--address names a Ray cluster: with the local backend it would be silently unused."""
+    if args.address is not None and args.backend != "ray":
+        raise UsageError(f"stlc {command}: error: --address needs --backend ray")
 
 
 def same_file(a: str, b: str) -> bool:

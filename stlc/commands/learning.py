@@ -10,13 +10,20 @@ from typing import Any
 
 from stlc.commands.common import (
     UsageError,
+    check_backend,
     emit,
+    episodes_int,
+    jobs_int,
     nonneg_int,
     positive_int,
+    seeds_int,
 )
 from stlc.errors import StlcError
 from stlc.learn.config import STATE_OPTIONS
 from stlc.learn.protocols import PROTOCOLS
+
+#: The state options `stlc reproduce` runs Table I with by default.
+STATES = "tau,product"
 
 # ---------------------------------------------------------------- learning commands
 
@@ -184,6 +191,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from stlc.fileio import output_directory
     from stlc.report import ablation_report, reproduce_report
 
+    check_backend(args, "reproduce")
     states = tuple(s.strip() for s in args.states.split(","))
     for s in states:
         if s not in STATE_OPTIONS:
@@ -219,9 +227,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_cfer_table(args: argparse.Namespace) -> int:
     from stlc.experiments.cfer_table import cell_paths, cfer_table, render
 
-    if args.configs or args.ablations or args.plots is not None or args.protocol:
+    table_i = args.configs or args.ablations or args.plots is not None or args.protocol
+    if table_i or args.states != STATES or args.jobs or args.backend != "local" or args.address:
         raise UsageError(
-            "stlc reproduce: error: --configs, --ablations, --plots and --protocol are Table I's"
+            "stlc reproduce: error: --configs, --ablations, --plots, --protocol, --states, "
+            "--jobs, --backend and --address are Table I's"
         )
     cells = cell_paths(args.cells)
     result = cfer_table(
@@ -229,6 +239,7 @@ def _cmd_cfer_table(args: argparse.Namespace) -> int:
         args.seeds,
         args.counterfactuals,
         lambda c: print(f"table cfer: {c}", file=sys.stderr),
+        args.episodes,
     )
     emit(args, result, render(result))
     return 0
@@ -236,10 +247,10 @@ def _cmd_cfer_table(args: argparse.Namespace) -> int:
 
 def add_reproduce(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
-    p.add_argument("--seeds", type=positive_int, default=20, help="seeds per row (default 20)")
+    p.add_argument("--seeds", type=seeds_int, default=20, help="seeds per row (default 20)")
     p.add_argument(
         "--states",
-        default="tau,product",
+        default=STATES,
         help="state options, comma-separated (tau, tau+time, product)",
     )
     p.add_argument(
@@ -247,7 +258,7 @@ def add_reproduce(sub: Any) -> None:
         choices=list(PROTOCOLS),
         help="one learning protocol for every row (default: authors for tau, long else)",
     )
-    p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=jobs_int, help="worker processes (default: all cores)")
     p.add_argument("--backend", choices=("local", "ray"), default="local", help="where runs go")
     p.add_argument(
         "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
@@ -266,7 +277,7 @@ def add_reproduce(sub: Any) -> None:
     )
     p.add_argument("--cells", nargs="+", help="Table II: bundled cells (names or globs)")
     p.add_argument(
-        "--episodes", type=positive_int, help="Table II: episodes instead of the authors' counts"
+        "--episodes", type=episodes_int, help="Table II: episodes instead of the authors' counts"
     )
     p.add_argument(
         "--counterfactuals",

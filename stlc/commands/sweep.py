@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from stlc.commands.common import emit, positive_int
+from stlc.commands.common import check_backend, emit, jobs_int, seeds_int
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -18,6 +18,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from stlc.sweep.plan import check_cells, dry_run, dry_run_text
     from stlc.sweep.store import RUNS
 
+    check_backend(args, "sweep")
     sweep = load_sweep(args.sweep)
     out = Path(args.out or f"runs/sweep-{Path(args.sweep).stem}")
     if args.plot is not None:  # refused before any run
@@ -57,9 +58,9 @@ def add_sweep(sub: Any) -> None:
     p.add_argument(
         "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"
     )
-    p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=jobs_int, help="worker processes (default: all cores)")
     p.add_argument(
-        "--chunk", type=positive_int, help="seeds per task (default: about a second of work)"
+        "--chunk", type=seeds_int, help="seeds per task (default: about a second of work)"
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument(

@@ -41,6 +41,11 @@ def cell_paths(names: Sequence[str] | None = None) -> list[Path]:
         return every
     chosen: list[Path] = []
     for name in names:
+        if not name or "/" in name or "\\" in name or name.startswith("."):
+            raise StlcError(
+                f"a bundled cell is named by its file stem or a glob of stems, got {name!r:.60}",
+                hint=f"e.g. {every[0].stem}, or 'charging-*'" if every else "",
+            )
         hits = sorted(folder.glob(f"{name}.toml"))
         if not hits:
             known = ", ".join(p.stem for p in every[:3])

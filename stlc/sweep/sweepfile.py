@@ -31,11 +31,9 @@ from stlc.errors import ConfigError, StlcError
 from stlc.experiments.config import SECTIONS
 from stlc.experiments.reproduce import labels
 from stlc.fileio import read_limited
-from stlc.limits import MAX_CONFIG_BYTES
+from stlc.limits import MAX_CONFIG_BYTES, MAX_SEEDS
 from stlc.sweep.document import with_value
 
-#: Runs per cell at most (a typo such as 10000000 is refused, not planned).
-MAX_SEEDS = 100_000
 #: Cells per sweep at most.
 MAX_CELLS = 100_000
 SWEEP_KEYS = ("configs", "seeds", "axes")
