@@ -106,3 +106,20 @@ def test_theta_plus_under_a_past_bound_of_a_billion_is_refused_by_the_budget(cap
     (tmp_path / "t.csv").write_text("x\n1\n-1\n-1\n")
     code, _, err = run(capsys, "monitor", tmp_path / "s.stl", tmp_path / "t.csv")
     assert code == 1 and "held for 999999999 samples past its end" in err
+
+
+@pytest.mark.parametrize(
+    "text", ["F[0,200000) x > 0", "G[0,200000) x > 0", "x > -1 U[0,200000) x > 0"]
+)
+def test_eager_intervals_over_a_wide_window_are_linear_in_it(text):
+    """200000 pending samples: the windows by the offline kernels (the sliding views they
+    replaced took 4 x 10^10 steps, minutes, per call), with the same intervals."""
+    spec = stlc.loads_spec(f"signal x in [-1, 1]\nspec s := {text}")["s"]
+    m = stlc.Monitor(spec, eager=True)
+    m.push_many({"x": np.full(1000, 0.5)})
+    pending = m.pending
+    assert len(pending) == 1000
+    if text.startswith("G"):  # x may still fall to -1: undecided, rho in [-1, 0.5]
+        assert np.all(pending.low == -1.0) and np.all(pending.high == 0.5)
+    else:  # x > 0 already held at every pending sample: satisfied, rho in [0.5, 1]
+        assert np.all(pending.low == 0.5) and np.all(pending.high == 1.0)

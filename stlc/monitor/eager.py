@@ -15,21 +15,21 @@ continuation lies in it) and exact when no leaf is read twice in opposite polari
 under `<->`), where the interval can be wider than what the stream can reach. When low > 0 the
 verdict is satisfied, when high < 0 violated, before it is final.
 
-Cost: O(hrz x window x nodes) numbers per call, in numpy; the plain monitor stays O(1).
+Cost: O(hrz x nodes) numbers per call (the windows by the offline kernels, an until in
+O(hrz log hrz)), in numpy; the plain monitor stays O(1).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
 from stlc.compiler.bounds import Bounds, rho_bounds
+from stlc.semantics import kernels as K
 from stlc.semantics.api import robustness_signal
 from stlc.syntax import ast as A
 from stlc.syntax.structure import postorder
@@ -124,19 +124,12 @@ def _node(
 
 
 def _window(x: Array, a: int, b: int, reduce: object) -> Array:
-    """max / min of x over [s + a, s + b) at every s (the end held: those values are unused)."""
-    padded = np.concatenate([x, np.repeat(x[-1:], b)])
-    return reduce(sliding_window_view(padded, b - a)[a : a + len(x)], axis=1)  # type: ignore[operator]
+    """max / min of x over [s + a, s + b) at every s (the end held: those values are unused),
+    in O(len(x)) whatever b - a (stlc.semantics.kernels)."""
+    return (K.window_max if reduce is np.max else K.window_min)(x, a, b)
 
 
 def _until(left: Array, right: Array, a: int, b: int) -> Array:
-    """max over t' in [s + a, s + b) of min(right(t'), min of left on [s, t'))."""
-    n = len(left)
-    lp = np.concatenate([left, np.repeat(left[-1:], b)])
-    rp = np.concatenate([right, np.repeat(right[-1:], b)])
-    best, running = np.full(n, -math.inf), np.full(n, math.inf)
-    for d in range(b):
-        if d >= a:
-            best = np.maximum(best, np.minimum(rp[d : d + n], running))
-        running = np.minimum(running, lp[d : d + n])
-    return best
+    """max over t' in [s + a, s + b) of min(right(t'), min of left on [s, t')), the end held:
+    the kernels' strict until, in O(len(x) log(b - a))."""
+    return K.until(left, right, a, b)
