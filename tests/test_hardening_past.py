@@ -46,7 +46,7 @@ def test_a_past_bound_of_a_billion_allocates_no_billion_samples(wide, narrow, mo
 def test_a_wide_bound_under_an_unbounded_past_is_refused_by_the_budget(monkeypatch):
     """O (F[0,b) ...) needs b - 1 held samples before the trace (and one behind): estimated
     first, then refused."""
-    monkeypatch.setenv("STLC_MAX_MEMORY", "64M")
+    monkeypatch.setenv("STLC_MAX_MEMORY", "128M")  # room for the trace (86 MiB) itself
     trace = {"x": np.zeros(10**7)}
     _, peak = _peak(lambda: api.robustness_signal("O F[0,1000) x > 0", {"x": np.zeros(2000)}))
     assert peak < 8 << 20
