@@ -12,14 +12,21 @@ from typing import Any
 from stlc.commands.common import (
     UsageError,
     add_backend_options,
+    check_backend,
     emit,
+    episodes_int,
+    jobs_int,
     nonneg_int,
     positive_int,
+    seeds_int,
 )
 from stlc.errors import StlcError
 from stlc.learn.config import MDP_STATES, STATE_OPTIONS
 from stlc.learn.flag_protocol import COUNTERFACTUALS, FLAG_PROTOCOLS
 from stlc.learn.protocols import PROTOCOLS
+
+#: The state options `stlc reproduce` runs Table I with by default.
+STATES = "tau,product"
 
 # ---------------------------------------------------------------- learning commands
 
@@ -214,6 +221,7 @@ def _cmd_table_i(args: argparse.Namespace) -> int:
     from stlc.fileio import output_directory
     from stlc.report import ablation_report, reproduce_report
 
+    check_backend(args, "reproduce")
     states = tuple(s.strip() for s in args.states.split(","))
     for s in states:
         if s not in MDP_STATES:  # the flag state is Table II's
@@ -252,10 +260,13 @@ def _cmd_table_i(args: argparse.Namespace) -> int:
 def _cmd_cfer_table(args: argparse.Namespace) -> int:
     from stlc.experiments.cfer_table import DEFAULT_STORE, cell_paths, cfer_table, render
 
-    if args.configs or args.ablations or args.plots is not None or args.protocol:
+    table_i = args.configs or args.ablations or args.plots is not None or args.protocol
+    if table_i or args.states != STATES:
         raise UsageError(
-            "stlc reproduce: error: --configs, --ablations, --plots and --protocol are Table I's"
+            "stlc reproduce: error: --configs, --ablations, --plots, --protocol and --states "
+            "are Table I's"
         )
+    check_backend(args, "reproduce")
     cells = cell_paths(args.cells)
     with contextlib.redirect_stdout(sys.stderr):  # stdout is the table's (Ray prints)
         result = cfer_table(
@@ -279,10 +290,10 @@ _TABLES = {"I": _cmd_table_i, "cfer": _cmd_cfer_table}
 
 def add_reproduce(sub: Any) -> None:
     p = sub.add_parser("reproduce", help="the paper's Table I beside the paper and the optimum")
-    p.add_argument("--seeds", type=positive_int, default=20, help="seeds per row (default 20)")
+    p.add_argument("--seeds", type=seeds_int, default=20, help="seeds per row (default 20)")
     p.add_argument(
         "--states",
-        default="tau,product",
+        default=STATES,
         help=f"state options, comma-separated ({', '.join(MDP_STATES)})",
     )
     p.add_argument(
@@ -290,7 +301,7 @@ def add_reproduce(sub: Any) -> None:
         choices=list(PROTOCOLS),
         help="one learning protocol for every row (default: authors for tau, long else)",
     )
-    p.add_argument("--jobs", type=positive_int, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=jobs_int, help="worker processes (default: all cores)")
     add_backend_options(p)
     p.add_argument(
         "--plots", metavar="DIR", help="write figures (trajectories, curves, histograms)"
@@ -306,7 +317,7 @@ def add_reproduce(sub: Any) -> None:
     )
     p.add_argument("--cells", nargs="+", help="Table II: bundled cells (names or globs)")
     p.add_argument(
-        "--episodes", type=positive_int, help="Table II: episodes instead of the authors' counts"
+        "--episodes", type=episodes_int, help="Table II: episodes instead of the authors' counts"
     )
     p.add_argument(
         "--counterfactuals",

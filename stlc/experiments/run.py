@@ -14,6 +14,7 @@ from stlc._arrays import Array
 from stlc.errors import ConfigError, StlcWarning
 from stlc.experiments.config import ExperimentConfig, build_world, default_protocol, load_formula
 from stlc.experiments.flag_run import FlagExperiment, prepare_flag
+from stlc.experiments.visited import warn_constant_reward
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
 from stlc.learn.evaluate import Evaluation, evaluate
@@ -220,6 +221,7 @@ def run_experiment(
         progress=progress,
         curve=curve,
     )
+    warn_constant_reward(experiment.mdp, trained.table)
     config = experiment.config
     ev = evaluate(
         experiment.mdp,
