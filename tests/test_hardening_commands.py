@@ -64,12 +64,14 @@ def test_an_address_without_the_ray_backend_is_a_usage_error(argv, capsys):
     assert usage(capsys, *argv).endswith("error: --address needs --backend ray")
 
 
-@pytest.mark.parametrize(
-    "flags",
-    [["--jobs", "3"], ["--backend", "ray"], ["--states", "tau"], ["--address", "x:1"]],
-)
+@pytest.mark.parametrize("flags", [["--states", "tau"], ["--protocol", "long"]])
 def test_table_i_options_are_refused_by_table_ii(flags, capsys):
     assert "are Table I's" in usage(capsys, "reproduce", "--table", "cfer", "--cells", CELL, *flags)
+
+
+def test_table_ii_needs_the_ray_backend_for_an_address(capsys):
+    argv = ["reproduce", "--table", "cfer", "--cells", CELL, "--address", "x:1"]
+    assert usage(capsys, *argv).endswith("error: --address needs --backend ray")
 
 
 @pytest.mark.parametrize(
@@ -98,14 +100,17 @@ def test_a_table_ii_cell_is_a_stem_in_the_bundled_folder(name, capsys):
 def test_table_ii_runs_the_episodes_it_is_given(capsys, monkeypatch):
     seen = {}
 
-    def fake(cells, seeds, counterfactuals, progress=None, episodes=None):
+    def fake(cells, out, seeds, counterfactuals, episodes=None, **options):
         seen.update(cells=[c.stem for c in cells], seeds=seeds, episodes=episodes)
         return {
             "table": "cfer",
             "seeds": seeds,
             "counterfactuals": counterfactuals,
             "rows": [],
+            "cells": [],
             "seconds": 0,
+            "ran": 0,
+            "store": str(out),
         }
 
     monkeypatch.setattr(cfer_table, "cfer_table", fake)
