@@ -11,7 +11,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -146,23 +145,36 @@ def test_a_kernel_cache_follows_the_files_compiled_into_it(tmp_path: Path) -> No
         **os.environ,
         "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}",
         "NUMBA_CACHE_DIR": str(cache),
+        "PYTHONDONTWRITEBYTECODE": "1",  # an edited module is read afresh, never from a .pyc
     }
+    # One interpreter (one numba start-up) plays four: each run imports the package afresh, so
+    # f is a new dispatcher with nothing compiled in memory and only the disk cache to load.
+    code = textwrap.dedent(
+        f"""\
+        import importlib, os, sys, time
+        from pathlib import Path
 
-    def run() -> list[str]:
-        code = "from pkg.caller import f; print(f(1), sum(f.stats.cache_hits.values()))"
-        out = subprocess.run(
-            [sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env
-        )
-        return out.stdout.split()
+        def run():
+            for name in ("pkg.caller", "pkg.callee", "pkg"):
+                sys.modules.pop(name, None)
+            f = importlib.import_module("pkg.caller").f
+            print(f(1), sum(f.stats.cache_hits.values()))
 
-    assert run() == ["21", "0"]  # compiled
-    assert run() == ["21", "1"]  # loaded from the cache
-    callee.write_text(callee.read_text().replace("x + 1", "x + 2").replace("K = 1", "K = 5"))
-    before = time.time() - 10  # the cache is older than the edit, whatever the clock's grain
-    for index in cache.rglob("*.nbi"):
-        os.utime(index, (before, before))
-    assert run() == ["35", "0"]  # the stale cache was dropped: compiled afresh
-    assert run() == ["35", "1"]
+        run()  # compiled
+        run()  # loaded from the cache
+        callee = Path({str(callee)!r})
+        callee.write_text(callee.read_text().replace("x + 1", "x + 2").replace("K = 1", "K = 5"))
+        before = time.time() - 10  # the cache is older than the edit, whatever the clock's grain
+        for index in Path({str(cache)!r}).rglob("*.nbi"):
+            os.utime(index, (before, before))
+        run()  # the stale cache was dropped: compiled afresh
+        run()
+        """
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env
+    )
+    assert out.stdout.splitlines() == ["21 0", "21 1", "35 0", "35 1"]
 
 
 if __name__ == "__main__":
