@@ -35,17 +35,24 @@ TINY = stlc.loads_spec(
 )
 
 
-def brute_force(world, f, problem, delta):
+def brute_force(world, f, problem, delta, memo=None):
     """Expectimax over whole histories: the objective is computed from the full trajectory by
-    stlc's semantics, with no product state at all."""
+    stlc's semantics, with no product state at all. `memo` ({(path, d): satisfied}) may carry
+    problem 1's verdicts over from another delta on the same world and formula."""
     T = f.hrz - 1
     labels = world.labels
+    memo = {} if memo is None else memo
+
+    def satisfied(path, trace, d):
+        if (path, d) not in memo:
+            memo[path, d] = stlc.satisfied(f, delayed(trace, d))
+        return memo[path, d]
 
     def objective(path):
         trace = {s: labels[list(path), j] for j, s in enumerate(world.signals)}
         if problem == "2":
             return stlc.delayed_robustness(f, trace, delta)
-        return float(all(stlc.satisfied(f, delayed(trace, d)) for d in range(delta + 1)))
+        return float(all(satisfied(path, trace, d) for d in range(delta + 1)))
 
     @functools.cache
     def value(path):
@@ -80,12 +87,18 @@ DELIVER = stlc.loads_spec(
 )["d"]
 
 
-@pytest.mark.parametrize(("problem", "delta"), [("1", 1), ("2", 1), ("1", 0)])
-def test_dp_over_merged_windows_equals_brute_force(problem, delta):
+@pytest.fixture(scope="module")
+def merged():
+    """The world of the merged-windows checks, and problem 1's verdicts shared by its deltas."""
     world = grid_world(3, (1, 0), uniform_slip(0.2), obstacles=[(0, 2), (1, 2), (2, 2)])
-    assert np.isclose(
-        optimum_value(world, DELIVER, problem, delta), brute_force(world, DELIVER, problem, delta)
-    )
+    return world, {}
+
+
+@pytest.mark.parametrize(("problem", "delta"), [("1", 1), ("2", 1), ("1", 0)])
+def test_dp_over_merged_windows_equals_brute_force(merged, problem, delta):
+    world, memo = merged
+    want = brute_force(world, DELIVER, problem, delta, memo)
+    assert np.isclose(optimum_value(world, DELIVER, problem, delta), want)
 
 
 @pytest.mark.parametrize("problem", ["1A", "2A"])
