@@ -16,9 +16,14 @@ DELIVER = ROOT / "specs" / "deliver.toml"
 
 
 @pytest.fixture(scope="module")
-def best():
-    experiment = prepare(load_config(DELIVER), state="product")
-    return optimum(experiment.world, experiment.formula, experiment.config.delta)
+def product():
+    """The delivery task prepared with the product state (shared: it takes a second to build)."""
+    return prepare(load_config(DELIVER), state="product")
+
+
+@pytest.fixture(scope="module")
+def best(product):
+    return optimum(product.world, product.formula, product.config.delta)
 
 
 def test_the_optimum_of_the_delivery_task(best):
@@ -27,12 +32,11 @@ def test_the_optimum_of_the_delivery_task(best):
     assert math.isclose(best.pr_sat, 0.820221, abs_tol=1e-6)
 
 
-def test_long_scales_its_episodes_with_the_reachable_product_states():
+def test_long_scales_its_episodes_with_the_reachable_product_states(product):
     config = load_config(DELIVER)
-    experiment = prepare(config, state="product")
-    states = reachable_states(experiment.mdp)
+    states = reachable_states(product.mdp)
     assert states == 31593
-    assert experiment.learning.episodes == math.ceil(40 * states) > 1_000_000
+    assert product.learning.episodes == math.ceil(40 * states) > 1_000_000
     assert prepare(config, state="product", episodes=5000).learning.episodes == 5000
     small = prepare(load_config(ROOT / "specs" / "patrol-1A.toml"), state="product")
     assert small.learning.episodes == 1_000_000  # the floor: the paper's rows are unchanged
@@ -59,10 +63,10 @@ def test_train_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys):
     assert "state 'tau', protocol 'authors', 10000 episodes of 21 steps" in text
 
 
-def test_the_plan_of_every_state_option_is_known_before_training():
+def test_the_plan_of_every_state_option_is_known_before_training(product):
     config = load_config(DELIVER)
     for state in ("tau", "tau+time", "product"):
-        plan = train_plan(prepare(config, state=state))
+        plan = train_plan(product if state == "product" else prepare(config, state=state))
         # the tau states enumerate phi's windows; the product state builds phi's window
         # machine instead: 7542 (machine state, node) pairs, never the 32353 windows
         assert plan.bytes_per_state == 133
@@ -70,7 +74,7 @@ def test_the_plan_of_every_state_option_is_known_before_training():
         assert (plan.classes is None) == (state != "product")
 
 
-def test_a_capped_episode_count_is_said_in_the_plan_and_warned(monkeypatch, capsys):
+def test_a_capped_episode_count_is_said_in_the_plan_and_warned(monkeypatch, capsys, product):
     """The automatic count (episodes per reachable product state) has a cap; hitting it is
     never silent: the plan says "capped" and preparing the run warns."""
     import stlc.experiments.run as run
@@ -84,5 +88,5 @@ def test_a_capped_episode_count_is_said_in_the_plan_and_warned(monkeypatch, caps
     assert plan.episodes == 1_100_000 and plan.capped_from == 40 * plan.reachable_states
     assert f"1100000 episodes (capped: {plan.capped_from} asked for)" in train_plan_text(plan)
     monkeypatch.undo()
-    plan = train_plan(prepare(load_config(DELIVER), state="product"))
+    plan = train_plan(product)  # prepared with the real cap
     assert plan.capped_from is None and "capped" not in train_plan_text(plan)
