@@ -2,6 +2,7 @@
 construction, and the exact optimum, on the bundled cells of specs/cfer/.
 
     .venv/bin/python -m benchmarks.machine [--grids 5,10] [--taus 5,10,20] [--delta 4]
+        [--tasks reaching,charging,patrolling]
 
 Per cell (reaching F[0,10) F[0,tau) A, charging F[0,10) G[0,tau) C, patrolling
 G[0,10) (F[0,tau) A & F[0,tau) B), on the follow-up's world), each in a fresh process so that
@@ -16,7 +17,9 @@ kernels loaded):
   exact and vectorised, so the ratio is what building from phi buys; "refused" where its
   window codes do not fit an int64, ">60" where it was stopped after --baseline-seconds;
 - optimum: `stlc optimum` (max Pr[theta- >= delta], max E[rho_delta] where Problem 2's machine
-  fits, max Pr[sat]), seconds and peak memory.
+  fits, max Pr[sat]), wall seconds of the process and its peak memory;
+- dry: `stlc optimum --dry-run`'s plans, wall seconds, and which machine Problem 2 took: the
+  time-free one, or where that is too large the one layered by sample (stlc.mdp.staged).
 """
 
 from __future__ import annotations
@@ -60,6 +63,27 @@ def job(stage: str, path: str) -> dict[str, Any]:
             out = {"classes": minimise(world, windows).n_classes}
         except StlcError:
             out = {"refused": True}
+    elif stage == "dry":
+        from stlc.learn.optimum import plan, programs
+        from stlc.mdp import tables
+        from stlc.mdp.machine import MachineTooLarge
+
+        layered = tables.staged_machine
+        used: list[bool] = []
+
+        def staged(*a: Any, **k: Any) -> Any:
+            used.append(True)
+            return layered(*a, **k)
+
+        tables.staged_machine = staged  # to say which machine Problem 2 took
+        for p, d in programs(config.delta):
+            try:
+                sizes = plan(world, f, p, d)
+            except MachineTooLarge:
+                continue
+            if p == "2":
+                out = {"p2_size": sizes.phi_windows, "p2_states": sizes.states}
+                out["p2_machine"] = "layered" if used else "free"
     else:
         from stlc.learn.optimum import optimum
 
@@ -71,6 +95,9 @@ def job(stage: str, path: str) -> dict[str, Any]:
 
 
 def run_job(stage: str, path: str, timeout: float | None = None) -> dict[str, Any]:
+    """One stage in a fresh process; "wall": the process's seconds, start-up and imports
+    included (what `stlc optimum` takes as a command)."""
+    start = time.perf_counter()
     try:
         done = subprocess.run(
             [sys.executable, "-m", "benchmarks.machine", "--job", stage, path],
@@ -82,6 +109,7 @@ def run_job(stage: str, path: str, timeout: float | None = None) -> dict[str, An
     except subprocess.TimeoutExpired:
         return {"timeout": timeout}
     result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    result["wall"] = time.perf_counter() - start
     return result
 
 
@@ -90,6 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--grids", default="5,10")
     parser.add_argument("--taus", default="5,10,20")
     parser.add_argument("--delta", type=int, default=4)
+    parser.add_argument("--tasks", default=",".join(TASKS))
     parser.add_argument(
         "--baseline-seconds", type=float, default=60.0, help="stop the window construction after"
     )
@@ -100,16 +129,17 @@ def main(argv: list[str] | None = None) -> None:
         return
     head = (
         f"{'task':<11}{'n':>3}{'tau':>4}  {'pairs':>7} {'classes':>8} {'machine s':>9} "
-        f"{'windows s':>9} {'ratio':>7}  {'optimum s':>9} {'MiB':>5}  "
-        f"{'Pr[θ≥δ]':>10} {'Pr[sat]':>10} {'E[ρ_δ]':>8}"
+        f"{'windows s':>9} {'ratio':>7}  {'optimum s':>9} {'MiB':>5} {'dry s':>5}  "
+        f"{'Pr[θ≥δ]':>10} {'Pr[sat]':>10} {'E[ρ_δ]':>8}  {'E[ρ_δ] machine':>16} {'DP states':>9}"
     )
     print(head)
     print("-" * len(head))
     for grid in (int(x) for x in args.grids.split(",")):
         for tau in (int(x) for x in args.taus.split(",")):
-            for task in TASKS:
+            for task in args.tasks.split(","):
                 path = config_path(task, grid, tau, args.delta)
                 m, o = run_job("machine", path), run_job("optimum", path)
+                dry = run_job("dry", path)
                 w = run_job("windows", path, timeout=args.baseline_seconds)
                 if w.get("refused"):
                     windows, ratio = "refused", "-"
@@ -120,16 +150,21 @@ def main(argv: list[str] | None = None) -> None:
                     assert w["classes"] == m["classes"], (path, w, m)
                     windows, ratio = f"{w['seconds']:.2f}", f"{w['seconds'] / m['seconds']:.1f}x"
                 rho = "-" if o["rho_delta"] is None else f"{o['rho_delta']:.4f}"
+                machine = f"{dry['p2_machine']} {dry['p2_size']}" if "p2_size" in dry else "-"
                 print(
                     f"{task:<11}{grid:>3}{tau:>4}  {m['pairs']:>7} {m['classes']:>8} "
-                    f"{m['seconds']:>9.2f} {windows:>9} {ratio:>7}  {o['seconds']:>9.1f} "
-                    f"{o['mib']:>5.0f}  {o['pr_robust']:>10.6f} {o['pr_sat']:>10.6f} {rho:>8}",
+                    f"{m['seconds']:>9.2f} {windows:>9} {ratio:>7}  {o['wall']:>9.1f} "
+                    f"{o['mib']:>5.0f} {dry['wall']:>5.1f}  {o['pr_robust']:>10.6f} "
+                    f"{o['pr_sat']:>10.6f} {rho:>8}  {machine:>16} {dry.get('p2_states', '-'):>9}",
                     flush=True,
                 )
     print(
         "\nmachine/windows: Problem 1's minimal window machine built from phi, and by enumerating "
-        "every window (the\n  oracle); optimum: `stlc optimum` (E[ρ_δ] '-' where Problem 2's "
-        "machine is larger than stlc builds)."
+        "every window (the\n  oracle); optimum, dry: `stlc optimum` and `--dry-run`, wall "
+        "seconds of the process (start-up\n  included); E[ρ_δ] '-' where Problem 2's machine is "
+        "larger than stlc builds; E[ρ_δ] machine:\n  Problem 2's, time-free ((state, node) "
+        "pairs) or layered by sample ((sample, state, node) triples),\n  and its dynamic "
+        "program's product states."
     )
 
 

@@ -22,8 +22,9 @@ from stlc.compiler.exact import compile_exact
 from stlc.experiments.config import build_world, load_config, load_formula
 from stlc.learn.optimum import optimum_value
 from stlc.mdp import tables
-from stlc.mdp.machine import FormulaMachine, formula_machine
+from stlc.mdp.machine import FormulaMachine, MachineTooLarge, formula_machine
 from stlc.mdp.quotient import minimise
+from stlc.mdp.staged import staged_machine
 from stlc.mdp.windows import phi_windows
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
@@ -44,11 +45,23 @@ def window_machine(world, phi, boolean) -> FormulaMachine:
     return FormulaMachine(q, windows.values, q.n_windows, q.n_windows)
 
 
-def _optima(world, f, delta, monkeypatch, oracle):
+def _time_free_for_problem_1(world, phi, boolean):
+    """The time-free machine for Problem 1; Problem 2 falls back to the machine layered by
+    sample (stlc.mdp.staged), so that both are checked."""
+    if not boolean:
+        raise MachineTooLarge("test: Problem 2 takes the machine layered by sample")
+    return formula_machine(world, phi, boolean)
+
+
+def _optima(world, f, delta, monkeypatch, oracle, staged=True):
+    """The three optima, by the window oracle, or by the machines (Problem 2's layered by
+    sample unless not `staged`)."""
     if oracle:
         monkeypatch.setattr(tables, "formula_machine", window_machine)
     else:
-        monkeypatch.setattr(tables, "formula_machine", formula_machine)
+        time_free = _time_free_for_problem_1 if staged else formula_machine
+        monkeypatch.setattr(tables, "formula_machine", time_free)
+        monkeypatch.setattr(tables, "staged_machine", staged_machine)
     return [optimum_value(world, f, p, d) for p, d in (("1", delta), ("2", delta), ("1", 0))]
 
 
@@ -68,7 +81,8 @@ def test_the_machine_has_the_classes_of_the_minimised_windows(name):
 def test_bundled_optima_are_bit_identical_to_the_window_construction(name, monkeypatch):
     config = load_config(f"specs/{name}.toml")
     world, f = build_world(config), load_formula(config)
-    new = _optima(world, f, config.delta, monkeypatch, oracle=False)
+    # deliver's machine layered by sample has 164915 triples (its time-free one 7542 pairs)
+    new = _optima(world, f, config.delta, monkeypatch, oracle=False, staged=name != "deliver")
     old = _optima(world, f, config.delta, monkeypatch, oracle=True)
     assert new == old
 
@@ -179,12 +193,13 @@ def test_tau_twenty_on_a_ten_by_ten_grid_is_built_without_windows():
 def test_an_optimum_whose_problem_2_machine_is_too_large_reports_why(monkeypatch, capsys):
     """Problem 1 and Pr[sat] still come out; rho_delta is null with the reason, never a hang."""
     from stlc.cli import main
-    from stlc.mdp import machine
+    from stlc.mdp import machine, staged
 
-    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)  # Problem 1: 526 pairs, 2: 7542
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)  # Problem 1: 526 pairs
+    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)  # Problem 2, layered by sample: more
     assert main(["optimum", "specs/deliver.toml", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["rho_delta"] is None and "(state, node) pairs" in out["rho_delta_issue"]
+    assert out["rho_delta"] is None and "(sample, state, node) triples" in out["rho_delta_issue"]
     assert out["pr_robust"] == pytest.approx(0.7667633719821708, abs=1e-12)
     assert main(["optimum", "specs/deliver.toml"]) == 0
     assert "max E[rho_delta]       not computed: phi's window machine" in capsys.readouterr().out

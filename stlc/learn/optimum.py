@@ -123,7 +123,13 @@ def _bar(progress: Progress | None, desc: str, total: int) -> Iterator[Bar]:
 
 
 def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
-    return build_mdp(world, f, "1A" if problem == "1" else "2A", delta, "product")
+    """The product-state MDP over phi's time-free machine, or over its machine layered by
+    sample (stlc.mdp.staged) where the time-free one is too large."""
+    row = "1A" if problem == "1" else "2A"
+    try:
+        return build_mdp(world, f, row, delta, "product")
+    except MachineTooLarge:
+        return build_mdp(world, f, row, delta, "product", staged=True)
 
 
 def _arrays(

@@ -73,8 +73,9 @@ class _Op:
     delays: tuple[int, ...] = ()  # per child: how many steps it is ahead of the operator's input
 
 
-def _compile(phi: A.Formula) -> tuple[list[_Op], list[A.Formula]]:
-    """phi's distinct sub-formulas as operators, children first, and its leaves."""
+def _compile(phi: A.Formula, whole: bool = False) -> tuple[list[_Op], list[A.Formula]]:
+    """phi's distinct sub-formulas as operators, children first, and its leaves (`whole`:
+    every sub-formula free of temporal operators is one leaf, evaluated by stlc's semantics)."""
     ops: list[_Op] = []
     leaves: list[A.Formula] = []
     index: dict[A.Formula, int] = {}
@@ -84,7 +85,7 @@ def _compile(phi: A.Formula) -> tuple[list[_Op], list[A.Formula]]:
         node, ready = stack.pop()
         if node in index:
             continue
-        kids = _kids(node)
+        kids = () if whole and _time_free(node) else _kids(node)
         if kids and not ready:
             stack.append((node, True))
             stack.extend((k, False) for k in reversed(kids) if k not in index)
@@ -105,6 +106,13 @@ def _compile(phi: A.Formula) -> tuple[list[_Op], list[A.Formula]]:
         index[node] = len(ops)
         ops.append(op)
     return ops, leaves
+
+
+_TEMPORAL = (A.Eventually, A.Always, A.Until, A.Once, A.Historically, A.Since)
+
+
+def _time_free(node: A.Formula) -> bool:
+    return not any(isinstance(x, _TEMPORAL) for x in A.walk(node))
 
 
 def _kids(node: A.Formula) -> tuple[A.Formula, ...]:

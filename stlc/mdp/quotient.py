@@ -109,14 +109,22 @@ def successor_table(world: World) -> tuple[IntArray, IntArray]:
 
 
 def quotient_of(
-    world: World, node: IntArray, mids: IntArray, nxt: IntArray, start: int, start_mid: int
+    world: World,
+    node: IntArray,
+    mids: IntArray,
+    nxt: IntArray,
+    start: int,
+    start_mid: int,
+    classes: IntArray | None = None,
 ) -> WindowQuotient:
     """The minimal machine of a machine given by its states' nodes (S,), the outputs (S, D) as
     mids and the successor states (S, D) of the j-th successor of each state's node (-1 where
-    the node has fewer), `start` the start state and `start_mid` phi's value on s0 ... s0."""
+    the node has fewer), `start` the start state and `start_mid` phi's value on s0 ... s0;
+    `classes` (S,): the states' classes 0..C-1 where the caller has found them."""
     bits = node_bits(world.n_nodes)
     _, position = successor_table(world)
-    classes = _refine(node, mids, nxt)
+    if classes is None:
+        classes = _refine(node, mids, nxt)
     count = int(classes.max()) + 1
     first = np.full(count, -1, dtype=np.int64)  # a representative state of each class
     first[classes[::-1]] = np.arange(node.size)[::-1]
@@ -136,16 +144,16 @@ def quotient_of(
 def _refine(node: IntArray, mids: IntArray, nxt: IntArray) -> IntArray:
     """The coarsest partition of the states that separates different nodes and outputs and is
     stable under the successor map (class ids 0..C-1)."""
-    classes = _relabel(np.column_stack([node, mids]))
+    classes = relabel(np.column_stack([node, mids]))
     while True:
         successor_class = np.where(nxt >= 0, classes[np.maximum(nxt, 0)], -1)
-        refined = _relabel(np.column_stack([classes, successor_class]))
+        refined = relabel(np.column_stack([classes, successor_class]))
         if refined.max() == classes.max():
             return refined
         classes = refined
 
 
-def _relabel(rows: IntArray) -> IntArray:
+def relabel(rows: IntArray) -> IntArray:
     """Class ids 0..C-1 of the distinct rows, folded in column by column as 1-D int64 keys
     (a 1-D unique per column is much faster than a unique over rows)."""
     key = np.zeros(rows.shape[0], dtype=np.int64)

@@ -37,6 +37,7 @@ from stlc.limits import check_steps
 from stlc.mdp import layout as K
 from stlc.mdp.machine import formula_machine
 from stlc.mdp.quotient import WindowQuotient, best_case
+from stlc.mdp.staged import staged_machine
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
@@ -181,8 +182,11 @@ def build_mdp(
     state: str,
     beta: float = 50.0,
     rewards: str = "normalized",
+    staged: bool = False,
 ) -> LearningMDP:
-    """The learner's MDP for one row (world, formula, problem, delta) and state option."""
+    """The learner's MDP for one row (world, formula, problem, delta) and state option;
+    `staged`: the product state over phi's machine layered by sample (stlc.mdp.staged), which
+    only the optimum's dynamic program reads."""
     if state not in STATE_OPTIONS:
         raise ConfigError(f"state must be one of {', '.join(STATE_OPTIONS)}, got {state!r}")
     if problem not in EXACT_OF:
@@ -200,7 +204,12 @@ def build_mdp(
     window = h + delta if state != "product" else max(h - 1, 1)
     quotient = None
     if state == "product":  # phi's minimal window machine, built from phi: no window enumerated
-        machine = formula_machine(world, objective.inner, problem == "1A")
+        boolean = problem == "1A"
+        machine = (
+            staged_machine(world, objective, boolean)
+            if staged
+            else formula_machine(world, objective.inner, boolean)
+        )
         quotient = machine.quotient
         empty = np.zeros(0, dtype=np.int64)
         windows = PhiWindows(length=h, codes=empty, ids=empty, values=machine.values)

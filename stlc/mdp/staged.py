@@ -1,0 +1,354 @@
+"""phi's window machine for one exact objective, layered by time: what the optimum's dynamic
+program of Problem 2 reads where the time-free machine (stlc.mdp.machine) is too large.
+
+The time-free machine must be right for every window a stream can complete, at any time. The
+dynamic program needs phi's value only on the windows the objective counts: those ending at
+samples R..T (R the first window some delay counts, T the last sample). Knowing the sample
+index t, each operator's memory can forget what no needed window can tell apart. Every
+sub-formula's outputs are needed at stream times [R_op, D_op] (the root's [R, T]; an F/G over
+w values needs its operand over [R_op - w + 1, D_op]; an operand d steps ahead of its Boolean
+operator, d steps earlier), and an F/G staircase at time t keeps:
+
+- no entry older than R_op - w + 1 (it is in no needed window);
+- of the entries at positions >= D_op - w + 1 only the oldest, the most extreme, at the age of
+  position D_op - w + 1: every needed window still to come holds all of them;
+
+and when phi is F[0,w) chi (G) with chi free of time under the outer F (G), the union of the
+windows one delay counts is every sample from the start, so the staircase is a running max
+(min) since the start: `F[0,H) F[0,w) A` reads as `F[0,H+w-1) A`.
+
+The objective's own running summary is known too: under G[0,H) it is m, the min of phi over the
+windows counted so far, and a later window matters only through min(its value, m); under F[0,H)
+only max(its value, l) matters, l the least M_d over the delays d that still count a window.
+Every staircase (and every queue of a faster operand's values) whose path to the root passes
+only min/max operators (and, or, F, G, U, O, H, S) is clamped to that level, and so is the
+output: a nondecreasing map of the chain commutes with min and max, so the clamped outputs fold
+into the same M_d (and the same min_d M_d) as phi's own values; entries the clamp makes equal
+keep only the newest. The summary (m, or M_0..M_delta) is part of the state. The outputs at
+samples no delay counts are read by no one: they are left out of phi's values. phi's
+sub-formulas free of time are one leaf each, evaluated by stlc's semantics per world node.
+
+Each reduction keeps the objective on every path, so the (sample, state, node) triples
+reachable from the start, minimised layer by layer (the machine is acyclic), give the same
+optimum as the time-free machine: the dynamic program sums the same values in the same order,
+and stops at the same states, wherever phi's extreme value in the direction M moves (its max
+under F, its min under G) is reached on a counted window, as on the tests' worlds (they check
+it bit for bit against the window construction); where only an uncounted window reaches it,
+the time-free machine's program sums a few more terms of the same value. A triple's class
+carries its sample: a class is used at one layer only. Where the time-free machine is small,
+the layered one is larger (it repeats it per sample): stlc.learn.optimum builds it only where
+the time-free one is too large.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from stlc.compiler.exact import ExactObjective
+from stlc.limits import memory_limit
+from stlc.mdp.machine import (
+    PAIR_BYTES,
+    FormulaMachine,
+    MachineTooLarge,
+    State,
+    _compile,
+    _Op,
+    _Stepper,
+    leaf_values,
+)
+from stlc.mdp.quotient import quotient_of, relabel, successor_table
+from stlc.syntax import ast as A
+from stlc.worlds.world import World
+
+#: The most (sample, state, node) triples built.
+MAX_TRIPLES = 1_500_000
+_NEVER = -(1 << 40)
+_WIDTH_KINDS = ("F", "G")
+_MONOTONE = ("and", "or", "F", "G", "U", "O", "H", "S")
+
+
+def counted_from(objective: ExactObjective) -> int:
+    """R: the first sample whose window some delay counts (0: the window s0 ... s0)."""
+    h, delta = objective.hrz_inner, objective.delta
+    if delta >= h - 1:
+        return 0
+    return next(e for e in range(1, objective.last + 1) if objective.active(e).any())
+
+
+def staged_ops(objective: ExactObjective) -> tuple[list[_Op], list[A.Formula]]:
+    """phi compiled, with a root F[0,w) (G) over a time-free operand under the outer F (G)
+    read as a running max (min) since the start."""
+    ops, leaves = _compile(objective.inner, whole=True)
+    root = ops[-1]
+    if root.kind == objective.outer and root.a == 0 and ops[root.kids[0]].lag == 0:
+        ops[-1] = replace(root, kind="O" if root.kind == "F" else "H", a=0, b=0)
+    return ops, leaves
+
+
+def _windows(op: _Op) -> int:
+    """How many of its operands' latest values the operator's output reads (0: all)."""
+    if op.kind in ("F", "G"):
+        return op.b - op.a
+    if op.kind in ("U", "O", "H", "S"):
+        return op.b
+    return 1
+
+
+def needed(ops: list[_Op], first: int, last: int) -> tuple[list[int], list[int]]:
+    """[R_op, D_op] per operator: the stream times its outputs are needed at."""
+    low: dict[int, int] = {len(ops) - 1: first}
+    high: dict[int, int] = {len(ops) - 1: last}
+    for i in range(len(ops) - 1, -1, -1):
+        op, r, d = ops[i], low[i], high[i]
+        width = _windows(op)
+        for kid, ahead in zip(op.kids, op.delays, strict=True):
+            kr = r - width + 1 - ahead if width else _NEVER
+            low[kid] = min(kr, low.get(kid, kr))
+            high[kid] = max(d - ahead, high.get(kid, d - ahead))
+    return [low[i] for i in range(len(ops))], [high[i] for i in range(len(ops))]
+
+
+def clamped(ops: list[_Op]) -> list[bool]:
+    """Per operator: whether every path from it to the root passes only min/max operators."""
+    ok: list[bool | None] = [None] * len(ops)
+    ok[-1] = True
+    for i in range(len(ops) - 1, -1, -1):
+        here = bool(ok[i]) and ops[i].kind in _MONOTONE
+        for kid in ops[i].kids:
+            ok[kid] = here if ok[kid] is None else bool(ok[kid]) and here
+    return [bool(x) for x in ok]
+
+
+def _cuts(ops: list[_Op], first: int, last: int) -> list[tuple[int, int, int, bool, bool]]:
+    """(state slot, oldest position kept, position from which entries merge, clamped) per
+    staircase (queue False), and (slot, 0, 0, True, True) per clamped queue of a faster
+    operand's values."""
+    low, high = needed(ops, first, last)
+    ok = clamped(ops)
+    cuts = []
+    for i, op in enumerate(ops):
+        queues = sum(1 for d in op.delays if d > 0)
+        if queues and ok[i] and op.kind in _MONOTONE:  # a faster operand's values: clamped
+            cuts += [(op.slot + q, 0, 0, True, True) for q in range(queues)]
+        if op.kind in _WIDTH_KINDS:
+            width = op.b - op.a
+            slot = op.slot + sum(1 for d in op.delays if d > 0)
+            cuts.append((slot, low[i] - width + 1, high[i] - width + 1, ok[i], False))
+    return cuts
+
+
+def normalise(
+    state: State, t: int, cuts: list[tuple[int, int, int, bool, bool]], clamp: Clamp | None = None
+) -> State:
+    """The state after sample t with what no needed window can tell apart forgotten, and the
+    clamped staircases' values clamped."""
+    parts = list(state)
+    for slot, oldest, merge, is_clamped, queue in cuts:
+        if queue:  # a faster operand's last values
+            if clamp is not None:
+                parts[slot] = tuple(clamp(v) for v in parts[slot])
+            continue
+        stair = parts[slot]
+        kept: list[float] = []
+        for i in range(0, len(stair), 2):
+            position = t - int(stair[i])
+            if position < oldest:
+                continue
+            value = clamp(stair[i + 1]) if clamp is not None and is_clamped else stair[i + 1]
+            if kept and kept[-1] == value:  # the newer entry is in every window the older is
+                del kept[-2:]
+            if position >= merge:
+                kept += [float(t - merge), value]
+                break
+            kept += [stair[i], value]
+        parts[slot] = tuple(kept)
+    return tuple(parts)
+
+
+Clamp = Callable[[float], float]
+
+
+class Summary:
+    """The objective's running summary of the counted windows, as the dynamic program folds
+    it: (m,) under G (the min so far), M_0..M_delta under F; and the level it clamps to."""
+
+    def __init__(self, objective: ExactObjective) -> None:
+        h, delta = objective.hrz_inner, objective.delta
+        self.minimum = objective.outer == "G"
+        act = np.zeros((objective.last + 1, delta + 1), dtype=bool)
+        act[0] = np.arange(delta + 1) >= h - 1  # windows ending at e <= 0 read only s0
+        for e in range(1, objective.last + 1):
+            act[e] = objective.active(e)
+        self.active = act
+        self.counted = [bool(row.any()) for row in act]
+        #: per delay, the last sample whose window it counts
+        self.ends = [int(np.flatnonzero(act[:, d])[-1]) for d in range(delta + 1)]
+        self._clamps: dict[tuple[tuple[float, ...], int], Clamp | None] = {}
+
+    def initial(self, value: float) -> tuple[float, ...]:
+        if self.minimum:
+            return (value if self.counted[0] else np.inf,)
+        return tuple(value if a else -np.inf for a in self.active[0])
+
+    def update(self, summary: tuple[float, ...], value: float, t: int) -> tuple[float, ...]:
+        if not self.counted[t]:
+            return summary
+        if self.minimum:
+            return (value if value <= summary[0] else summary[0],)
+        return tuple(
+            value if a and value > m else m for a, m in zip(self.active[t], summary, strict=True)
+        )
+
+    def level(self, summary: tuple[float, ...], t: int) -> float:
+        """After sample t: later windows matter through min(value, m) (G) or max(value, l),
+        l the least M_d of the delays with windows after t (F)."""
+        if self.minimum:
+            return summary[0]
+        later = [m for m, end in zip(summary, self.ends, strict=True) if end > t]
+        return min(later) if later else -np.inf
+
+    def clamp(self, summary: tuple[float, ...], t: int) -> Clamp | None:
+        """The clamp to the level after sample t (None: nothing to clamp), memoised."""
+        key = (summary, t)
+        if key not in self._clamps:
+            level = self.level(summary, t)
+            self._clamps[key] = None if not np.isfinite(level) else _clamp(level, self.minimum)
+        return self._clamps[key]
+
+
+def _clamp(level: float, minimum: bool) -> Clamp:
+    if minimum:
+        return lambda v: v if v <= level else level
+    return lambda v: v if v >= level else level
+
+
+def staged_machine(
+    world: World, objective: ExactObjective, boolean: bool, max_triples: int | None = None
+) -> FormulaMachine:
+    """phi's machine for `objective`'s counted windows, layered by sample, minimised."""
+    ops, leaves = staged_ops(objective)
+    last = objective.last
+    cuts = _cuts(ops, counted_from(objective), last)
+    stepper = _Stepper(ops)
+    rows, letter_of = np.unique(leaf_values(world, leaves, boolean), axis=0, return_inverse=True)
+    letter_of = letter_of.reshape(-1).astype(np.int64)
+    letters = [tuple(float(v) for v in row) for row in rows]
+    n_letters, n = len(letters), world.n_nodes
+    table, _ = successor_table(world)
+    valid = table >= 0
+    succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
+    limit = max_triples or min(memory_limit() // PAIR_BYTES, MAX_TRIPLES)
+    ids: dict[State, int] = {}
+    states: list[State] = []
+
+    def intern(state: State) -> int:
+        found = ids.get(state)
+        if found is None:
+            found = ids[state] = len(states)
+            states.append(state)
+        return found
+
+    summary = Summary(objective)
+    steps: dict[int, tuple[State, float]] = {}
+
+    def settle(state: State, value: float, t: int, before: tuple[float, ...]) -> int:
+        """The state after sample t (its summary appended), normalised and interned."""
+        after = summary.update(before, value, t)
+        return intern((*normalise(state, t, cuts, summary.clamp(after, t)), after))
+
+    start_letter = letters[int(letter_of[world.start])]
+    z0, start_value = stepper.step(stepper.saturated(start_letter), start_letter)
+    start = settle(z0, start_value, 0, summary.initial(start_value))
+    layers = [np.array([start * n + world.start], dtype=np.int64)]
+    moves: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: (next code, output) per (pair, j)
+    total = 1
+    for t in range(1, last + 1):
+        codes = layers[-1]
+        z, node = codes // n, codes % n
+        ok = valid[node]
+        keys = np.where(ok, z[:, None] * n_letters + succ_letter[node], -1)
+        unique = np.unique(keys[ok])
+        nxt_z = np.empty(unique.size, dtype=np.int64)
+        out = np.empty(unique.size)
+        for i, key in enumerate(unique.tolist()):
+            zi, letter = divmod(key, n_letters)
+            before = states[zi][-1]
+            stepped = steps.get(key)
+            if stepped is None:  # a state met again at a later sample steps alike
+                stepped = steps[key] = stepper.step(states[zi][:-1], letters[letter])
+            state, value = stepped
+            clamp = summary.clamp(before, t - 1)
+            value = clamp(value) if clamp is not None else value
+            nxt_z[i] = settle(state, value, t, before)
+            out[i] = value if summary.counted[t] else np.nan  # read by no one
+        where = np.searchsorted(unique, np.where(ok, keys, unique[0]))
+        nxt_codes = np.where(ok, nxt_z[where] * n + table[node], -1)
+        layer = np.unique(nxt_codes[ok])
+        total += layer.size
+        if total > limit:
+            raise MachineTooLarge(
+                f"phi's window machine layered by sample has more than {limit} reachable "
+                f"(sample, state, node) triples by sample {t} of {last} ({len(states)} "
+                f"machine states, {'+-1' if boolean else 'rho'} values over {n_letters} "
+                "distinct labellings)",
+                hint="use a world with fewer distinct labels or a shorter hrz(phi)",
+            )
+        moves.append((nxt_codes, np.where(ok, out[where], np.nan)))
+        layers.append(layer)
+    start_value = start_value if summary.counted[0] else np.nan
+    return _assemble(world, layers, moves, start_value, len(states))
+
+
+def _assemble(
+    world: World,
+    layers: list[np.ndarray],
+    moves: list[tuple[np.ndarray, np.ndarray]],
+    start_value: float,
+    n_states: int,
+) -> FormulaMachine:
+    """The layered triples as one machine (successor -1 after the last sample), minimised
+    layer by layer from the last: the machine is acyclic, so one backward pass of Moore's
+    refinement is its fixed point."""
+    n = world.n_nodes
+    width = successor_table(world)[0].shape[1]
+    offsets = np.concatenate([[0], np.cumsum([x.size for x in layers])])
+    size = int(offsets[-1])
+    node = np.concatenate(layers) % n
+    nxt = np.full((size, width), -1, dtype=np.int64)
+    outs = np.full((size, width), np.nan)
+    for t, (codes, out) in enumerate(moves):
+        ok = codes >= 0
+        rows = slice(int(offsets[t]), int(offsets[t + 1]))
+        index = np.searchsorted(layers[t + 1], np.where(ok, codes, 0)) + offsets[t + 1]
+        nxt[rows] = np.where(ok, index, -1)
+        outs[rows] = out
+    ok = nxt >= 0
+    read = ok & ~np.isnan(outs)  # the outputs at samples no delay counts are read by no one
+    values = np.unique(np.concatenate([outs[read], [start_value]]))
+    values = values[~np.isnan(values)]
+    found = np.searchsorted(values, np.where(read, outs, 0.0))
+    mids = np.where(ok, np.where(read, found, 0) + 1, -1)
+    classes = np.empty(size, dtype=np.int64)
+    count = 0
+    for t in range(len(layers) - 1, -1, -1):
+        rows = slice(int(offsets[t]), int(offsets[t + 1]))
+        after = np.where(ok[rows], classes[np.maximum(nxt[rows], 0)], -1)
+        here = relabel(np.column_stack([node[rows], mids[rows], after]))
+        classes[rows] = here + count
+        count += int(here.max()) + 1
+    quotient = quotient_of(
+        world,
+        node.astype(np.int64),
+        mids.astype(np.int64),
+        nxt,
+        start=0,
+        start_mid=1 if np.isnan(start_value) else int(np.searchsorted(values, start_value)) + 1,
+        classes=classes,
+    )
+    return FormulaMachine(quotient, values, size, n_states)
+
+
+__all__ = ["MAX_TRIPLES", "counted_from", "normalise", "staged_machine", "staged_ops"]
