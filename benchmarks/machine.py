@@ -65,17 +65,17 @@ def job(stage: str, path: str) -> dict[str, Any]:
             out = {"refused": True}
     elif stage == "dry":
         from stlc.learn.optimum import plan, programs
-        from stlc.mdp import tables
+        from stlc.mdp import staged as layers
         from stlc.mdp.machine import MachineTooLarge
 
-        layered = tables.staged_machine
+        layered = layers.staged_machine
         used: list[bool] = []
 
         def staged(*a: Any, **k: Any) -> Any:
             used.append(True)
             return layered(*a, **k)
 
-        tables.staged_machine = staged  # to say which machine Problem 2 took
+        layers.staged_machine = staged  # to say which machine Problem 2 took
         for p, d in programs(config.delta):
             try:
                 sizes = plan(world, f, p, d)

@@ -22,9 +22,9 @@ from stlc.compiler.exact import compile_exact
 from stlc.experiments.config import build_world, load_config, load_formula
 from stlc.learn.optimum import optimum_value
 from stlc.mdp import tables
-from stlc.mdp.machine import FormulaMachine, MachineTooLarge, formula_machine
+from stlc.mdp.machine import FormulaMachine, formula_machine
 from stlc.mdp.quotient import minimise
-from stlc.mdp.staged import staged_machine
+from stlc.mdp.staged import optimum_machine, staged_machine
 from stlc.mdp.windows import phi_windows
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
@@ -45,23 +45,19 @@ def window_machine(world, phi, boolean) -> FormulaMachine:
     return FormulaMachine(q, windows.values, q.n_windows, q.n_windows)
 
 
-def _time_free_for_problem_1(world, phi, boolean):
-    """The time-free machine for Problem 1; Problem 2 falls back to the machine layered by
-    sample (stlc.mdp.staged), so that both are checked."""
-    if not boolean:
-        raise MachineTooLarge("test: Problem 2 takes the machine layered by sample")
-    return formula_machine(world, phi, boolean)
-
-
 def _optima(world, f, delta, monkeypatch, oracle, staged=True):
     """The three optima, by the window oracle, or by the machines (Problem 2's layered by
-    sample unless not `staged`)."""
+    sample, stlc.mdp.staged, unless not `staged`)."""
     if oracle:
         monkeypatch.setattr(tables, "formula_machine", window_machine)
+        monkeypatch.setattr(
+            tables, "optimum_machine", lambda w, o, b: window_machine(w, o.inner, b)
+        )
     else:
-        time_free = _time_free_for_problem_1 if staged else formula_machine
-        monkeypatch.setattr(tables, "formula_machine", time_free)
-        monkeypatch.setattr(tables, "staged_machine", staged_machine)
+        monkeypatch.setattr(tables, "formula_machine", formula_machine)
+        monkeypatch.setattr(
+            tables, "optimum_machine", staged_machine if staged else optimum_machine
+        )
     return [optimum_value(world, f, p, d) for p, d in (("1", delta), ("2", delta), ("1", 0))]
 
 
@@ -195,8 +191,8 @@ def test_an_optimum_whose_problem_2_machine_is_too_large_reports_why(monkeypatch
     from stlc.cli import main
     from stlc.mdp import machine, staged
 
-    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)  # Problem 1: 526 pairs
-    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)  # Problem 2, layered by sample: more
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)  # Problem 1: 526 pairs, 2: 7542
+    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)  # Problem 2 layered by sample: 164915
     assert main(["optimum", "specs/deliver.toml", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["rho_delta"] is None and "(sample, state, node) triples" in out["rho_delta_issue"]

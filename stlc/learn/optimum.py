@@ -123,13 +123,10 @@ def _bar(progress: Progress | None, desc: str, total: int) -> Iterator[Bar]:
 
 
 def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
-    """The product-state MDP over phi's time-free machine, or over its machine layered by
-    sample (stlc.mdp.staged) where the time-free one is too large."""
+    # Problem 2's rho values are remembered over long windows: where phi's time-free machine is
+    # large, its machine is layered by sample (stlc.mdp.staged)
     row = "1A" if problem == "1" else "2A"
-    try:
-        return build_mdp(world, f, row, delta, "product")
-    except MachineTooLarge:
-        return build_mdp(world, f, row, delta, "product", staged=True)
+    return build_mdp(world, f, row, delta, "product", staged=problem == "2")
 
 
 def _arrays(

@@ -36,8 +36,8 @@ under F, its min under G) is reached on a counted window, as on the tests' world
 it bit for bit against the window construction); where only an uncounted window reaches it,
 the time-free machine's program sums a few more terms of the same value. A triple's class
 carries its sample: a class is used at one layer only. Where the time-free machine is small,
-the layered one is larger (it repeats it per sample): stlc.learn.optimum builds it only where
-the time-free one is too large.
+the layered one is larger (it repeats it per sample): `optimum_machine` builds the layered one
+only where the time-free one passes FREE_PAIRS.
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ import numpy as np
 
 from stlc.compiler.exact import ExactObjective
 from stlc.limits import memory_limit
+from stlc.mdp import machine as M
 from stlc.mdp.machine import (
     PAIR_BYTES,
     FormulaMachine,
@@ -57,6 +58,7 @@ from stlc.mdp.machine import (
     _compile,
     _Op,
     _Stepper,
+    formula_machine,
     leaf_values,
 )
 from stlc.mdp.quotient import quotient_of, relabel, successor_table
@@ -65,6 +67,10 @@ from stlc.worlds.world import World
 
 #: The most (sample, state, node) triples built.
 MAX_TRIPLES = 1_500_000
+#: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
+#: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
+#: building it in Python would cost more than the layered one saves.
+FREE_PAIRS = 20_000
 _NEVER = -(1 << 40)
 _WIDTH_KINDS = ("F", "G")
 _MONOTONE = ("and", "or", "F", "G", "U", "O", "H", "S")
@@ -302,6 +308,15 @@ def staged_machine(
     return _assemble(world, layers, moves, start_value, len(states))
 
 
+def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
+    """The machine the optimum's dynamic program reads: phi's time-free machine where it has at
+    most FREE_PAIRS (state, node) pairs, else the one layered by sample."""
+    try:
+        return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
+    except MachineTooLarge:
+        return staged_machine(world, objective, boolean)
+
+
 def _assemble(
     world: World,
     layers: list[np.ndarray],
@@ -351,4 +366,12 @@ def _assemble(
     return FormulaMachine(quotient, values, size, n_states)
 
 
-__all__ = ["MAX_TRIPLES", "counted_from", "normalise", "staged_machine", "staged_ops"]
+__all__ = [
+    "FREE_PAIRS",
+    "MAX_TRIPLES",
+    "counted_from",
+    "normalise",
+    "optimum_machine",
+    "staged_machine",
+    "staged_ops",
+]

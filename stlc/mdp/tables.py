@@ -37,7 +37,7 @@ from stlc.limits import check_steps
 from stlc.mdp import layout as K
 from stlc.mdp.machine import formula_machine
 from stlc.mdp.quotient import WindowQuotient, best_case
-from stlc.mdp.staged import staged_machine
+from stlc.mdp.staged import optimum_machine
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
@@ -185,8 +185,8 @@ def build_mdp(
     staged: bool = False,
 ) -> LearningMDP:
     """The learner's MDP for one row (world, formula, problem, delta) and state option;
-    `staged`: the product state over phi's machine layered by sample (stlc.mdp.staged), which
-    only the optimum's dynamic program reads."""
+    `staged`: the product state over phi's machine layered by sample where its time-free one is
+    large (stlc.mdp.staged), which only the optimum's dynamic program reads."""
     if state not in STATE_OPTIONS:
         raise ConfigError(f"state must be one of {', '.join(STATE_OPTIONS)}, got {state!r}")
     if problem not in EXACT_OF:
@@ -206,7 +206,7 @@ def build_mdp(
     if state == "product":  # phi's minimal window machine, built from phi: no window enumerated
         boolean = problem == "1A"
         machine = (
-            staged_machine(world, objective, boolean)
+            optimum_machine(world, objective, boolean)
             if staged
             else formula_machine(world, objective.inner, boolean)
         )
