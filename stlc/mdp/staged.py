@@ -65,8 +65,10 @@ from stlc.mdp.quotient import quotient_of, relabel, successor_table
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
 
-#: The most (sample, state, node) triples built.
-MAX_TRIPLES = 1_500_000
+#: The most (sample, state, node) triples built, and distinct machine states among them (each
+#: costs Python work): beyond them the machine would take minutes.
+MAX_TRIPLES = 400_000
+MAX_STATES = 120_000
 #: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: building it in Python would cost more than the layered one saves.
@@ -253,6 +255,8 @@ def staged_machine(
     def intern(state: State) -> int:
         found = ids.get(state)
         if found is None:
+            if len(states) >= MAX_STATES:
+                raise _too_large(limit, len(states), boolean, n_letters)
             found = ids[state] = len(states)
             states.append(state)
         return found
@@ -295,17 +299,20 @@ def staged_machine(
         layer = np.unique(nxt_codes[ok])
         total += layer.size
         if total > limit:
-            raise MachineTooLarge(
-                f"phi's window machine layered by sample has more than {limit} reachable "
-                f"(sample, state, node) triples by sample {t} of {last} ({len(states)} "
-                f"machine states, {'+-1' if boolean else 'rho'} values over {n_letters} "
-                "distinct labellings)",
-                hint="use a world with fewer distinct labels or a shorter hrz(phi)",
-            )
+            raise _too_large(limit, len(states), boolean, n_letters)
         moves.append((nxt_codes, np.where(ok, out[where], np.nan)))
         layers.append(layer)
     start_value = start_value if summary.counted[0] else np.nan
     return _assemble(world, layers, moves, start_value, len(states))
+
+
+def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:
+    return MachineTooLarge(
+        f"phi's window machine layered by sample has more than {limit} reachable (sample, "
+        f"state, node) triples or {MAX_STATES} machine states ({states} machine states, "
+        f"{'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
+        hint="use a world with fewer distinct labels or a shorter hrz(phi)",
+    )
 
 
 def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
@@ -368,6 +375,7 @@ def _assemble(
 
 __all__ = [
     "FREE_PAIRS",
+    "MAX_STATES",
     "MAX_TRIPLES",
     "counted_from",
     "normalise",

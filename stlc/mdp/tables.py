@@ -35,6 +35,7 @@ from stlc.learn.config import STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
 from stlc.limits import check_steps
 from stlc.mdp import layout as K
+from stlc.mdp.bounds import stops_at_bound
 from stlc.mdp.machine import formula_machine
 from stlc.mdp.quotient import WindowQuotient, best_case
 from stlc.mdp.staged import optimum_machine
@@ -266,7 +267,9 @@ def build_mdp(
         reward_by_mid=np.concatenate([[0.0], step, [0.0]]),
         terminal_by_mid=np.clip(exact, lo, hi) if problem == "2A" else exact,
         objective_by_mid=exact,
-        settle=_settle(exact, objective.outer),
+        settle=_settle(exact, objective.outer)
+        if problem == "1A" or stops_at_bound(world, objective.inner, values, objective.outer)
+        else (values.shape[0] + 1 if objective.outer == "F" else 0),  # never: see stlc.mdp.bounds
         potential=np.clip(padded, lo, hi),
         active=_active(objective),
         lookup=_lookup(windows),
