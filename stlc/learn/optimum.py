@@ -27,7 +27,7 @@ from stlc.learn import optimum_kernel as D
 from stlc.learn.config import QLearningConfig
 from stlc.limits import memory_limit
 from stlc.mdp import layout as L
-from stlc.mdp.machine import MachineTooLarge
+from stlc.mdp.machine import FormulaMachine, MachineTooLarge
 from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
@@ -122,11 +122,13 @@ def _bar(progress: Progress | None, desc: str, total: int) -> Iterator[Bar]:
         bar.close()
 
 
-def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
+def _mdp(
+    world: World, f: SpecFormula, problem: str, delta: int, prebuilt: FormulaMachine | None = None
+) -> LearningMDP:
     # Problem 2's rho values are remembered over long windows: where phi's time-free machine is
     # large, its machine is layered by sample (stlc.mdp.staged)
     row = "1A" if problem == "1" else "2A"
-    return build_mdp(world, f, row, delta, "product", staged=problem == "2")
+    return build_mdp(world, f, row, delta, "product", staged=problem == "2", prebuilt=prebuilt)
 
 
 def _arrays(
@@ -229,12 +231,24 @@ def optimum_value(
 ) -> float:
     """The optimal value of the exact Problem 1 or 2 from the start; `report` sees the sizes
     after the forward pass, before the values are computed."""
-    mdp = _mdp(world, f, problem, delta)
-    label = _label(f, problem, delta)
+    return _value(_mdp(world, f, problem, delta), progress, report)
+
+
+def _value(
+    mdp: LearningMDP, progress: Progress | None, report: Callable[[Plan], None] | None
+) -> float:
+    label = _label(mdp.formula, mdp.problem[0], mdp.delta)
     layers = _forward(mdp, label, progress)
     if report is not None:
         report(plan_of(mdp, layers, label))
     return _backward(mdp, layers, label, progress)
+
+
+def _machine(mdp: LearningMDP) -> FormulaMachine | None:
+    """The time-free machine an MDP of Problem 1 reads, for another delta's MDP."""
+    if mdp.quotient is None:
+        return None
+    return FormulaMachine(mdp.quotient, mdp.windows.values, mdp.quotient.n_windows, 0)
 
 
 def programs(delta: int) -> list[tuple[str, int]]:
@@ -252,12 +266,13 @@ def optimum(
 ) -> Optimum:
     """The three optima; `progress` makes a bar per pass (see `tqdm_progress`), `report` sees
     each program's sizes before its values are computed."""
-    robust = optimum_value(world, f, "1", delta, progress, report)
+    boolean = _mdp(world, f, "1", delta)  # its machine serves Pr[sat] too: built once
+    robust = _value(boolean, progress, report)
     rho: float | None = None
     issue = None
     try:
         rho = optimum_value(world, f, "2", delta, progress, report)
     except MachineTooLarge as exc:
         issue = exc.message
-    sat = optimum_value(world, f, "1", 0, progress, report)
+    sat = _value(_mdp(world, f, "1", 0, _machine(boolean)), progress, report)
     return Optimum(pr_robust=robust, rho_delta=rho, pr_sat=sat, rho_delta_issue=issue)

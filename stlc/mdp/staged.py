@@ -68,7 +68,7 @@ from stlc.worlds.world import World
 #: The most (sample, state, node) triples built, and distinct machine states among them (each
 #: costs Python work): beyond them the machine would take minutes.
 MAX_TRIPLES = 400_000
-MAX_STATES = 120_000
+MAX_STATES = 80_000
 #: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: building it in Python would cost more than the layered one saves.

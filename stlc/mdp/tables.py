@@ -36,7 +36,7 @@ from stlc.learn.protocols import authors_reward
 from stlc.limits import check_steps
 from stlc.mdp import layout as K
 from stlc.mdp.bounds import stops_at_bound
-from stlc.mdp.machine import formula_machine
+from stlc.mdp.machine import FormulaMachine, formula_machine
 from stlc.mdp.quotient import WindowQuotient, best_case
 from stlc.mdp.staged import optimum_machine
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
@@ -184,10 +184,12 @@ def build_mdp(
     beta: float = 50.0,
     rewards: str = "normalized",
     staged: bool = False,
+    prebuilt: FormulaMachine | None = None,
 ) -> LearningMDP:
     """The learner's MDP for one row (world, formula, problem, delta) and state option;
     `staged`: the product state over phi's machine layered by sample where its time-free one is
-    large (stlc.mdp.staged), which only the optimum's dynamic program reads."""
+    large (stlc.mdp.staged), which only the optimum's dynamic program reads; `prebuilt`: phi's
+    machine for this world and problem, already built (it does not depend on delta)."""
     if state not in STATE_OPTIONS:
         raise ConfigError(f"state must be one of {', '.join(STATE_OPTIONS)}, got {state!r}")
     if problem not in EXACT_OF:
@@ -206,11 +208,12 @@ def build_mdp(
     quotient = None
     if state == "product":  # phi's minimal window machine, built from phi: no window enumerated
         boolean = problem == "1A"
-        machine = (
-            optimum_machine(world, objective, boolean)
-            if staged
-            else formula_machine(world, objective.inner, boolean)
-        )
+        if prebuilt is not None:
+            machine = prebuilt
+        elif staged:
+            machine = optimum_machine(world, objective, boolean)
+        else:
+            machine = formula_machine(world, objective.inner, boolean)
         quotient = machine.quotient
         empty = np.zeros(0, dtype=np.int64)
         windows = PhiWindows(length=h, codes=empty, ids=empty, values=machine.values)
