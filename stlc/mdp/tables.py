@@ -27,16 +27,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array, IntArray
-from stlc.compiler.degeneracy import StlcWarning
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, StlcWarning
 from stlc.learn.config import MDP_STATES, STATE_OPTIONS, QLearningConfig
 from stlc.learn.protocols import authors_reward
 from stlc.limits import check_steps
 from stlc.mdp import layout as K
-from stlc.mdp.machine import formula_machine
+from stlc.mdp.bounds import stops_at_bound
+from stlc.mdp.machine import FormulaMachine, formula_machine
 from stlc.mdp.quotient import WindowQuotient, best_case
+from stlc.mdp.staged import optimum_machine
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
@@ -181,8 +182,13 @@ def build_mdp(
     state: str,
     beta: float = 50.0,
     rewards: str = "normalized",
+    staged: bool = False,
+    prebuilt: FormulaMachine | None = None,
 ) -> LearningMDP:
-    """The learner's MDP for one row (world, formula, problem, delta) and state option."""
+    """The learner's MDP for one row (world, formula, problem, delta) and state option;
+    `staged`: the product state over phi's machine layered by sample where its time-free one is
+    large (stlc.mdp.staged), which only the optimum's dynamic program reads; `prebuilt`: phi's
+    machine for this world and problem, already built (it does not depend on delta)."""
     if state not in MDP_STATES:  # "flag" is prepared by stlc.experiments.flag_run
         raise ConfigError(f"state must be one of {', '.join(MDP_STATES)}, got {state!r}")
     if problem not in EXACT_OF:
@@ -200,7 +206,13 @@ def build_mdp(
     window = h + delta if state != "product" else max(h - 1, 1)
     quotient = None
     if state == "product":  # phi's minimal window machine, built from phi: no window enumerated
-        machine = formula_machine(world, objective.inner, problem == "1A")
+        boolean = problem == "1A"
+        if prebuilt is not None:
+            machine = prebuilt
+        elif staged:
+            machine = optimum_machine(world, objective, boolean)
+        else:
+            machine = formula_machine(world, objective.inner, boolean)
         quotient = machine.quotient
         empty = np.zeros(0, dtype=np.int64)
         windows = PhiWindows(length=h, codes=empty, ids=empty, values=machine.values)
@@ -257,7 +269,9 @@ def build_mdp(
         reward_by_mid=np.concatenate([[0.0], step, [0.0]]),
         terminal_by_mid=np.clip(exact, lo, hi) if problem == "2A" else exact,
         objective_by_mid=exact,
-        settle=_settle(exact, objective.outer),
+        settle=_settle(exact, objective.outer)
+        if problem == "1A" or stops_at_bound(world, objective.inner, values, objective.outer)
+        else (values.shape[0] + 1 if objective.outer == "F" else 0),  # never: see stlc.mdp.bounds
         potential=np.clip(padded, lo, hi),
         active=_active(objective),
         lookup=_lookup(windows),
