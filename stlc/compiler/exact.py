@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
+from stlc.compiler.exact_kernel import fold, start
 from stlc.compiler.reward import Compiled, SpecLike, compiled_from
 from stlc.errors import StlcError
 from stlc.monitor.online import Monitor
@@ -57,26 +58,14 @@ class ExactObjective(Compiled):
         t = e + np.arange(self.delta + 1) - self.hrz_inner + 1
         return (t >= 0) & (t <= self.H - 1)
 
-    def initial(self, v0: Array) -> Array:
-        """M after the first sample: windows ending at e <= 0 read only s_0 (value v0)."""
-        n = v0.shape[0]
-        m = np.full((n, self.delta + 1), self.identity)
-        early = np.arange(self.delta + 1) >= self.hrz_inner - 1
-        agg = np.maximum if self.outer == "F" else np.minimum
-        m[:, early] = agg(m[:, early], v0[:, None])
-        return m
-
-    def update(self, m: Array, v: Array, e: int) -> Array:
-        """M after the window ending at sample e (e >= 1) with value v: shape (n, delta + 1)."""
-        mask = self.active(e)
-        agg = np.maximum if self.outer == "F" else np.minimum
-        return np.where(mask[None, :], agg(m, v[:, None]), m)
-
-    def terminal(self, m: Array) -> Array:
-        """The objective after the last sample."""
-        if self.problem == "2":
-            return np.min(m, axis=1)
-        return np.all(m > 0, axis=1).astype(np.float64)
+    def counts(self) -> NDArray[np.bool_]:
+        """(T + 1, delta + 1): whether the window ending at sample e counts for delay d; the
+        windows ending at e <= 0 read only s_0, and count at e = 0."""
+        table = np.zeros((self.last + 1, self.delta + 1), dtype=bool)
+        table[0] = np.arange(self.delta + 1) >= self.hrz_inner - 1
+        for e in range(1, self.last + 1):
+            table[e] = self.active(e)
+        return table
 
 
 def compile_exact(
@@ -95,13 +84,16 @@ class ProductTracker:
     It runs on the online monitor (stlc.Monitor) of phi: the stream is fed behind h - 1
     copies of its first sample (the hold padding before the start), so the monitor's verdict at
     time e is phi's value on the window ending at sample e, final as soon as that sample has
-    arrived; M folds them in with the delays each window counts for."""
+    arrived; M takes it in by the exact objective's compiled fold (stlc.compiler.exact_kernel),
+    the same code that moves the learners' product state, on phi's float values."""
 
     def __init__(self, objective: ExactObjective) -> None:
         self.objective = objective
         self._monitor = Monitor(objective.inner)
+        self._counts = objective.counts()
         self.k = -1
         self.m: Array | None = None  # (delta + 1,) M_d: -inf (F) or +inf (G) before it starts
+        self._low = np.inf  # min_d M_d
 
     def push(self, sample: Mapping[str, Any] | Array) -> None:
         """Add the next sample: a mapping signal -> value, or the values in signal order."""
@@ -115,10 +107,13 @@ class ProductTracker:
         verdicts = self._monitor.push(row)
         self.k += 1
         v = verdicts.robustness if obj.problem == "2" else np.where(verdicts.satisfied, 1.0, -1.0)
+        value, maximum = float(v[-1]), obj.outer == "F"
         if self.m is None:
-            self.m = obj.initial(v[-1:])[0]
+            self.m = np.empty(obj.delta + 1)
+            self._low = start(self.m, value, self._counts, maximum, -np.inf, np.inf)
         else:
-            self.m = obj.update(self.m[None, :], v[-1:], self.k)[0]
+            self.m = self.m.copy()  # M is read by observations: a new array each sample
+            self._low = fold(self.m, value, self._counts, self.k, maximum, np.inf)
 
     def value(self) -> float:
         """The objective of the stream; needs all T + 1 samples."""
@@ -126,7 +121,8 @@ class ProductTracker:
             raise StlcError(
                 f"the objective is known after {self.objective.last + 1} samples; got {self.k + 1}"
             )
-        return float(self.objective.terminal(self.m[None, :])[0])
+        low = float(self._low)
+        return low if self.objective.problem == "2" else float(low > 0)
 
 
 def _as_sample(sample: Mapping[str, Any] | Array, signals: tuple[str, ...]) -> dict[str, Any]:

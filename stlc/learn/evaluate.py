@@ -22,9 +22,8 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from stlc._arrays import Array, IntArray
+from stlc._arrays import IntArray
 from stlc.errors import StlcError
 from stlc.learn import evaluate_kernel as K
 from stlc.learn.config import QLearningConfig
@@ -84,25 +83,14 @@ def rollouts(
     mdp: LearningMDP, table: QTable, config: QLearningConfig, n: int, seed: int | list[int]
 ) -> IntArray:
     """n trajectories of the evaluation policy as world nodes, shape (n, steps + 1)."""
-    ip, _ = mdp.parameters(config)
     steps = mdp.steps(config)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise StlcError(f"the number of rollouts must be an integer >= 1, got {n!r}")
     nodes = size_and_depth(mdp.formula.expanded)[0]
     check_rollouts(n, steps, len(mdp.world.signals), nodes)  # the paths and the metrics' work
     paths = np.zeros((n, steps + 1), dtype=np.int64)
-    succ, cum, lookup, act = _model(mdp)
-    K.rollouts(ip, succ, cum, lookup, act, *_policy(table), paths, np.random.default_rng(seed))
+    K.rollouts(mdp.tables(config), *_policy(table), paths, np.random.default_rng(seed))
     return paths
-
-
-def _model(mdp: LearningMDP) -> tuple[IntArray, Array, tuple[IntArray, ...], NDArray[np.bool_]]:
-    """The world's successors and cumulative probabilities, the lookup the evaluation kernels
-    take (phi's window codes and ids, the quotient's trans, tmids and position) and the
-    active delays."""
-    trans, tmids, position, _ = mdp.moves()
-    lookup = (*mdp.lookup, trans, tmids, position)
-    return mdp.world.successors, mdp.world.cumulative, lookup, mdp.active
 
 
 def _policy(table: QTable) -> tuple[Any, ...]:
@@ -119,10 +107,8 @@ EXACT_SHARE = 16
 def exact_value(mdp: LearningMDP, table: QTable, config: QLearningConfig) -> float | None:
     """The evaluation policy's exact value of the row's objective (no sampling), or None when
     its distribution would outgrow 1/EXACT_SHARE of the memory limit."""
-    ip, _ = mdp.parameters(config)
-    succ, _, lookup, act = _model(mdp)
-    model = (succ, mdp.world.probabilities, lookup, act, mdp.objective_by_mid, mdp.settle)
-    value, fits = K.exact_value(ip, *model, *_policy(table), exact_states_limit(mdp))
+    tables = mdp.tables(config)
+    value, fits = K.exact_value(tables, *_policy(table), exact_states_limit(mdp))
     return float(value) if fits else None
 
 

@@ -3,67 +3,54 @@ exact expected objective under the known transition model (the drivers around th
 stlc.learn.evaluate).
 
 The learner state, its hash table and the choice of action are stlc.learn.qtable_kernel'; the
-parameters' slots are stlc.mdp.layout's.
+product state's step is stlc.mdp.product_kernel's; the tables are one `Tables` record
+(stlc.mdp.layout).
 """
 
 import numpy as np
 from numba import njit
 
+from stlc.compiler.exact_kernel import fold
 from stlc.kernel_cache import drop_stale_caches
 from stlc.learn.qtable_kernel import _choose, _initial, _key, _masks, _slot, find
 from stlc.mdp import layout as L
+from stlc.mdp import product_kernel as P
 from stlc.worlds.world import sample_successor
 
 
 @njit(cache=True, inline="always")
-def _mid(hcodes, hid, code):
-    """phi's value on the window `code` of h nodes, as a mid (id + 1). With no codes given,
-    `hid` is a dense table indexed by the code itself."""
-    if hcodes.shape[0] == 0:
-        return hid[code] + 1
-    return hid[np.searchsorted(hcodes, code)] + 1
+def _advance(t, w, k, node, m, recent, with_m, with_recent):
+    """The state after the world moves to `node` at sample k (>= 1).
 
+    Parameters
+    ----------
+    t : Tables (stlc.mdp.layout).
+    w : the state's code: a window class (product state) or a window of W nodes (tau states).
+    k : the sample `node` is.
+    node : the world node moved to.
+    m : (D,) int64 M_0..M_delta, updated in place (always for the product state; with
+        `with_m` for the tau states, whose exact value needs it).
+    recent : (D,) int64 the recent windows' mids, updated in place with `with_recent`.
 
-@njit(cache=True, inline="always")
-def _advance(ip, lookup, act, w, k, node, m, recent, with_m, with_recent):
-    """The state after the world moves to `node` at sample k (>= 1): returns the new code;
-    M (`with_m`) and the recent window ids (`with_recent`) are updated in place. `lookup` is
-    (hcodes, hid, trans, tmids, position): phi's ids by window code, and the window quotient
-    (stlc.mdp.quotient) that the product state moves through instead of windows.
-
-    Under G the objective is min_d M_d, the minimum over every window that counts for some
-    delay, so that running minimum is a sufficient statistic: every M_d that has started holds
-    it (the canonical form merges states with the same future)."""
-    hcodes, hid, trans, tmids, position = lookup
-    bits = ip[L.BITS]
-    if ip[L.KIND] == L.PRODUCT:
-        ci, j = w >> bits, position[w & ((1 << bits) - 1), node]
-        mid, w2 = tmids[ci, j], trans[ci, j]
-    else:
-        keep_w, keep_h, _ = _masks(ip)
-        mid = _mid(hcodes, hid, ((w & keep_h) << bits) | node)
-        w2 = ((w & keep_w) << bits) | node
+    Returns
+    -------
+    (the new code, min_d M_d). The product state moves by the one product step
+    (stlc.mdp.product_kernel); a tau window shifts and its newest h nodes are looked up.
+    """
+    if t.ip[L.KIND] == L.PRODUCT:
+        return P.step(t, w, m, k, node)
+    keep_w, keep_h, _ = _masks(t)
+    bits = t.ip[L.BITS]
+    code = ((w & keep_h) << bits) | node
+    mid = (t.hid[code] if t.hcodes.shape[0] == 0 else t.hid[np.searchsorted(t.hcodes, code)]) + 1
     if with_recent:
         for d in range(recent.shape[0] - 1, 0, -1):
             recent[d] = recent[d - 1]
         recent[0] = mid
+    low = 0
     if with_m:
-        if ip[L.MAXIMUM] == 1:
-            for d in range(m.shape[0]):
-                if act[k, d] and mid > m[d]:
-                    m[d] = mid
-        else:
-            identity = ip[L.RADIX] - 1
-            low = identity
-            for d in range(m.shape[0]):
-                if act[k, d] and mid < m[d]:
-                    m[d] = mid
-                if m[d] < low:
-                    low = m[d]
-            for d in range(m.shape[0]):
-                if m[d] != identity:
-                    m[d] = low
-    return w2
+        low = fold(m, mid, t.active, k, t.ip[L.MAXIMUM] == 1, t.ip[L.RADIX] - 1)
+    return ((w & keep_w) << bits) | node, low
 
 
 @njit(cache=True, inline="always")
@@ -101,10 +88,11 @@ def _acting_row(ip, q, visits, r, row):
 
 
 @njit(cache=True, inline="always")
-def _policy_row(ip, slots, keys, q, visits, k, w, m, row, out):
+def _policy_row(t, slots, keys, q, visits, k, w, m, row, out):
     """The evaluation policy's action distribution at a state: greedy, with ties uniform
     (ip[TIES_RANDOM]) or broken towards the first action; an unseen state has all-zero Q."""
-    a_, b_ = _key(ip, k, w, m)
+    ip = t.ip
+    a_, b_ = _key(t, k, w, m)
     r = find(slots, keys, a_, b_)
     n_actions = out.shape[0]
     out[:] = 0.0
@@ -129,47 +117,60 @@ def _policy_row(ip, slots, keys, q, visits, k, w, m, row, out):
 
 
 @njit(cache=True)
-def rollouts(ip, succ, cum, lookup, act, slots, keys, q, visits, paths, rng):
-    """paths[i] = world nodes of rollout i of the greedy evaluation policy (ties per ip);
-    `lookup` as `_advance` takes it."""
+def rollouts(t, slots, keys, q, visits, paths, rng):
+    """Rollouts of the greedy evaluation policy (ties per ip[TIES_RANDOM]).
+
+    Parameters
+    ----------
+    t : Tables (stlc.mdp.layout).
+    slots, keys, q, visits : the learned Q table (stlc.learn.qlearning.QTable), read only.
+    paths : (n, STEPS + 1) int64, filled with the world nodes of rollout i in row i.
+    rng : np.random.Generator, every draw.
+    """
+    ip = t.ip
     steps, last = ip[L.STEPS], ip[L.LAST]
     node_mask = (1 << ip[L.BITS]) - 1
-    m = np.empty(act.shape[1], dtype=np.int64)
-    recent = np.empty(act.shape[1], dtype=np.int64)
-    product = ip[L.KIND] == L.PRODUCT
+    m = np.empty(t.active.shape[1], dtype=np.int64)
+    recent = np.empty(t.active.shape[1], dtype=np.int64)
     row = np.empty((1, q.shape[1]))
     for i in range(paths.shape[0]):
-        w = _initial(ip, act, m, recent)
+        w = _initial(t, m, recent)
         paths[i, 0] = ip[L.START]
         k = 0
         for step in range(steps):
-            a_, b_ = _key(ip, k, w, m)
+            a_, b_ = _key(t, k, w, m)
             r = find(slots, keys, a_, b_)
             if r >= 0:
                 _acting_row(ip, q, visits, r, row)
             a = _choose(row, 0 if r >= 0 else -1, False, ip[L.TIES_RANDOM], 0, rng)
-            node = sample_successor(succ, cum, w & node_mask, a, rng.random())
+            node = sample_successor(t.succ, t.cum, w & node_mask, a, rng.random())
             k = min(k + 1, last)
-            w = _advance(ip, lookup, act, w, k, node, m, recent, product, False)
+            w = _advance(t, w, k, node, m, recent, False, False)[0]
             paths[i, step + 1] = node
 
 
 @njit(cache=True)
-def exact_value(
-    ip, succ, prob, lookup, act, objective_by_mid, settle, slots, keys, q, visits, max_states
-):
+def exact_value(t, slots, keys, q, visits, max_states):
     """The exact expected objective of the evaluation policy: the distribution over
     (window, M) is propagated layer by layer with the known transition model, no sampling.
 
-    M_d only grow (F) or shrink (G), so once min_d M_d is at or beyond `settle` the objective
-    can no longer change: such a state's probability is booked and the state dropped. Returns
-    (value, True), or (0, False) when a layer would hold more than `max_states` candidates
-    (the memory budget). `lookup` as `_advance` takes it."""
-    hcodes, hid, trans, tmids, position = lookup
+    Parameters
+    ----------
+    t : Tables (stlc.mdp.layout); the objective is `objective_by_mid` at min_d M_d.
+    slots, keys, q, visits : the learned Q table, read only.
+    max_states : the most candidate states a layer may hold (the memory budget).
+
+    Returns
+    -------
+    (value, True), or (0, False) when a layer would hold more than `max_states` candidates.
+
+    M_d only grow (F) or shrink (G), so once min_d M_d is at or beyond ip[SETTLE] the objective
+    can no longer change: such a state's probability is booked and the state dropped.
+    """
+    ip, succ, prob = t.ip, t.succ, t.prob
     n, last = succ.shape[0], ip[L.LAST]
-    keep_w, keep_h, node_mask = _masks(ip)
-    radix = ip[L.RADIX]
-    n_delays = act.shape[1]
+    node_mask = (1 << ip[L.BITS]) - 1
+    n_delays = t.active.shape[1]
     n_actions, n_succ = succ.shape[1], succ.shape[2]
     degree = np.zeros(n, dtype=np.int64)  # distinct successors of each node, any action
     mark = np.full(n, -1, dtype=np.int64)
@@ -185,17 +186,12 @@ def exact_value(
     cur_w = np.empty(1, dtype=np.int64)
     cur_m = np.empty((1, n_delays), dtype=np.int64)
     cur_p = np.ones(1)
-    cur_w[0] = _initial(ip, act, m, recent)
+    cur_w[0] = _initial(t, m, recent)
     cur_m[0] = m
     pi = np.empty(n_actions)
     row = np.empty((1, n_actions))
     p_next = np.zeros(n)
     touched = np.empty(n, dtype=np.int64)
-    maximum = ip[L.MAXIMUM] == 1
-    identity = radix - 1  # +inf, the identity of G's minimum (and above every mid)
-    bits = ip[L.BITS]
-    dense = hcodes.shape[0] == 0
-    product = ip[L.KIND] == L.PRODUCT
     total = 0.0
     for k in range(last):
         candidates = 0
@@ -213,7 +209,7 @@ def exact_value(
         nxt_m = np.empty((candidates, n_delays), dtype=np.int64)
         nxt_p = np.zeros(candidates)
         for i in range(cur_w.shape[0]):
-            _policy_row(ip, slots, keys, q, visits, k, cur_w[i], cur_m[i], row, pi)
+            _policy_row(t, slots, keys, q, visits, k, cur_w[i], cur_m[i], row, pi)
             node = cur_w[i] & node_mask
             n_touched = 0
             for a in range(n_actions):
@@ -226,37 +222,17 @@ def exact_value(
                             touched[n_touched] = nb
                             n_touched += 1
                         p_next[nb] += pi[a] * prob[node, a, j]
-            w_i = cur_w[i]
-            for t in range(n_touched):
-                nb = touched[t]
+            for tt in range(n_touched):
+                nb = touched[tt]
                 weight = cur_p[i] * p_next[nb]
                 p_next[nb] = 0.0
-                # the successor state, written out (see train_episodes on why)
-                if product:
-                    ci, jj = w_i >> bits, position[node, nb]
-                    mid, w = tmids[ci, jj], trans[ci, jj]
-                else:
-                    hcode = ((w_i & keep_h) << bits) | nb
-                    mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
-                    w = ((w_i & keep_w) << bits) | nb
-                low = identity
                 for d in range(n_delays):
-                    v = cur_m[i, d]
-                    if act[k + 1, d] and ((mid > v) if maximum else (mid < v)):
-                        v = mid
-                    m[d] = v
-                    if v < low:
-                        low = v
-                if not maximum:
-                    for d in range(n_delays):
-                        if m[d] != identity:
-                            m[d] = low
-                if (low >= settle) if maximum else (low <= settle):
-                    total += weight * objective_by_mid[low]
+                    m[d] = cur_m[i, d]
+                w, low = _advance(t, cur_w[i], k + 1, nb, m, recent, True, False)
+                if P.settled(t, low):
+                    total += weight * t.objective_by_mid[low]
                     continue
-                code = 0
-                for d in range(n_delays):
-                    code = code * radix + m[d]
+                code = P.m_code(t, m)
                 h = _slot(w, code, mask)
                 while True:
                     r = slots_next[h]
@@ -277,7 +253,7 @@ def exact_value(
         cur_m = nxt_m[:size].copy()
         cur_p = nxt_p[:size].copy()
     for i in range(cur_w.shape[0]):
-        total += cur_p[i] * objective_by_mid[_min(cur_m[i])]
+        total += cur_p[i] * t.objective_by_mid[_min(cur_m[i])]
     return total, True
 
 

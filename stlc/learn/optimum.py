@@ -17,16 +17,12 @@ from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from typing import Protocol
 
-import numpy as np
-from numpy.typing import NDArray
 from tqdm import tqdm
 
 from stlc._arrays import IntArray
 from stlc.errors import StlcError
 from stlc.learn import optimum_kernel as D
-from stlc.learn.config import QLearningConfig
 from stlc.limits import memory_limit
-from stlc.mdp import layout as L
 from stlc.mdp.machine import MachineTooLarge
 from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
@@ -126,26 +122,15 @@ def _mdp(world: World, f: SpecFormula, problem: str, delta: int) -> LearningMDP:
     return build_mdp(world, f, "1A" if problem == "1" else "2A", delta, "product")
 
 
-def _arrays(
-    mdp: LearningMDP,
-) -> tuple[IntArray, IntArray, tuple[IntArray, IntArray, IntArray], NDArray[np.bool_]]:
-    """The kernels' parameters, the world's successors, the window quotient's moves (trans,
-    tmids, position) and the active delays."""
-    ip, _ = mdp.parameters(QLearningConfig())
-    return ip, mdp.world.successors, mdp.moves()[:3], mdp.active
-
-
 def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[IntArray]:
     """Every layer's unsettled reachable states, within the memory budget."""
-    ip, succ, moves, act = _arrays(mdp)
-    layers = [D.initial_state(ip, act)]
+    tables = mdp.tables()
+    layers = [D.initial_state(tables)]
     kept = KEEP_BYTES
     with _bar(progress, f"{label}: layers", mdp.last) as bar:
         for k in range(mdp.last):
             room = (memory_limit() - kept) // BUILD_BYTES
-            nxt, fits = D.forward_layer(
-                ip, succ, moves, act, mdp.settle, layers[-1], k, max(room, 0)
-            )
+            nxt, fits = D.forward_layer(tables, layers[-1], k, max(room, 0))
             if not fits:
                 raise StlcError(
                     f"the dynamic program of '{mdp.formula.name}' outgrows the memory limit at "
@@ -162,24 +147,11 @@ def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[In
 def _backward(
     mdp: LearningMDP, layers: list[IntArray], label: str, progress: Progress | None
 ) -> float:
-    ip, succ, moves, act = _arrays(mdp)
-    n_delays = act.shape[1]
-    values = D.terminal_values(layers[-1], mdp.objective_by_mid, int(ip[L.RADIX]), n_delays)
+    tables = mdp.tables()
+    values = D.terminal_values(tables, layers[-1])
     with _bar(progress, f"{label}: values", mdp.last) as bar:
         for k in range(mdp.last - 1, -1, -1):
-            values = D.backward_layer(
-                ip,
-                succ,
-                mdp.world.probabilities,
-                moves,
-                act,
-                mdp.objective_by_mid,
-                mdp.settle,
-                layers[k],
-                k,
-                layers[k + 1],
-                values,
-            )
+            values = D.backward_layer(tables, layers[k], k, layers[k + 1], values)
             layers[k + 1] = layers[k + 1][:0]  # the codes are no longer needed
             bar.update(1)
     return float(values[0])

@@ -168,7 +168,7 @@ def train(
     training itself on short episodes).
     """
     steps = mdp.steps(config)
-    ip, fp = mdp.parameters(config)
+    tables = mdp.tables(config)
     rng = np.random.default_rng(seed)
     table = QTable.empty(mdp.world.n_actions)
     schedule = np.array([config.alpha0, config.epsilon], dtype=np.float64)
@@ -197,9 +197,7 @@ def train(
             # early when it could overflow, and the table doubles
             table.reserve(table.n + 64 * (steps + 1))
             episode = train_episodes(
-                ip,
-                fp,
-                *mdp.model(),
+                tables,
                 *table.arrays(),
                 schedule,
                 returns[done:stop],

@@ -2,7 +2,8 @@
 updating its Q table in place (the readable driver around them is stlc.learn.qlearning).
 
 The learner state, its hash table and the choice of action are stlc.learn.qtable_kernel'; the
-parameters' slots are stlc.mdp.layout's.
+product state's step is stlc.mdp.product_kernel's; the tables it reads are one `Tables` record
+(stlc.mdp.layout).
 """
 
 import numpy as np
@@ -11,82 +12,72 @@ from numba import njit
 from stlc.kernel_cache import drop_stale_caches
 from stlc.learn.qtable_kernel import _choose, _initial, _key, _masks, insert
 from stlc.mdp import layout as L
+from stlc.mdp import product_kernel as P
 from stlc.worlds.world import sample_successor
 
 
 @njit(cache=True, inline="always")
-def _potential(ip, potential, m, k):
-    if ip[L.KIND] != L.PRODUCT or k == ip[L.LAST]:
-        return 0.0
-    total = 0.0
-    for d in range(m.shape[0]):
-        total += potential[m[d]]
-    return total / m.shape[0]
-
-
-@njit(cache=True, inline="always")
-def _prior(ahead, k, ci, m, maximum, identity, terminal_by_mid):
+def _prior(t, k, ci, m):
     """The optimistic prior of a product state: the terminal reward at the best case of its
     objective, min_d max(M_d, best) under F, min(min_d M_d, best) under G (see
     stlc.mdp.quotient.best_case)."""
-    b = ahead[k, ci]
-    bound = identity
+    b = t.ahead[k, ci]
+    maximum = t.ip[L.MAXIMUM] == 1
+    bound = t.ip[L.RADIX] - 1
     for d in range(m.shape[0]):
         v = (m[d] if m[d] > b else b) if maximum else min(m[d], b)
         if v < bound:
             bound = v
-    return terminal_by_mid[bound]
+    return t.terminal_by_mid[bound]
 
 
 @njit(cache=True)
 def train_episodes(
-    ip,
-    fp,
-    succ,
-    cum,
-    hcodes,
-    hid,
-    trans,
-    tmids,
-    position,
-    ahead,
-    act,
-    reward_by_mid,
-    terminal_by_mid,
-    potential,
-    slots,
-    keys,
-    count,
-    q,
-    acted,
-    visits,
-    schedule,
-    returns,
-    paths,
-    first,
-    start,
-    stop,
-    rng,
+    t, slots, keys, count, q, acted, visits, schedule, returns, paths, first, start, stop, rng
 ):
-    """Episodes start..stop-1 of epsilon-greedy Q-learning, updating q in place.
+    """Episodes start..stop-1 of epsilon-greedy Q-learning, updating the Q table in place.
 
-    `schedule` holds (alpha, epsilon), updated before or after each episode (ip[DECAY_BEFORE]).
-    With fp[ALPHA_POWER] > 0 the learning rate of (s, a) is (1 + n)^-power instead, n the
-    number of its earlier updates (counted in `visits`). returns[e - first] and paths[e - first]
-    get each episode's return and world nodes. Stops early, returning the next episode to run,
-    when the table could overflow in an episode.
+    Parameters
+    ----------
+    t : Tables (stlc.mdp.layout), the row's tables and scalars; the learner's switches,
+        gamma and the schedules' factors are its ip/fp slots.
+    slots : (2 * capacity,) int32, the open-addressing index over `keys` (-1 empty).
+    keys : (capacity, 2) int64, the learner state of each row, rows in the order first seen.
+    count : (1,) int64, the rows in use; a new state is appended (stlc.learn.qtable_kernel).
+    q : (capacity, A) float64, the Q table.
+    acted : (capacity,) bool, set where the learner chose an action.
+    visits : (capacity, A) float32, the updates of each (s, a), for visit-count rates.
+    schedule : (2,) float64, (alpha, epsilon), updated before or after each episode
+        (ip[DECAY_BEFORE]).
+    returns : (stop - first,) float64, returns[e - first] gets episode e's unshaped return.
+    paths : (stop - first, STEPS + 1) int64, paths[e - first] gets episode e's world nodes.
+    first : the episode that returns[0] and paths[0] belong to.
+    start, stop : the episodes to run.
+    rng : np.random.Generator, every draw of the run.
 
-    The state's move is written out in this body on purpose: numba increments and decrements
-    the reference count of arrays passed into some calls (those that write into several of
-    them), which would cost more than the step itself (measured; `sample_successor`, `insert` and
-    `_choose` cost little and are called).
+    Returns
+    -------
+    The next episode to run: `stop`, or earlier when the table could overflow in an episode
+    (the caller grows it and calls again).
+
+    With fp[ALPHA_POWER] > 0 the learning rate of (s, a) is (1 + n)^-power instead of alpha,
+    n its earlier updates. The product state moves by a copy of the one product step
+    (stlc.mdp.product_kernel.step, measured below); the tau states' window shift is written
+    out here.
     """
+    ip, fp, act = t.ip, t.fp, t.active
+    succ, cum, hcodes, hid = t.succ, t.cum, t.hcodes, t.hid
+    # the tables the loop reads, in locals: a field of `t` read in the loop costs a reference
+    # count increment and decrement each time (the product step through `t` took 2.3 times
+    # as long, measured)
+    position, tmids, trans = t.position, t.tmids, t.trans
+    reward_by_mid, terminal_by_mid, potential = t.reward_by_mid, t.terminal_by_mid, t.potential
+    maximum, radix = ip[L.MAXIMUM] == 1, ip[L.RADIX]
+    top, shift_k = radix - 1, ip[L.SHIFT_K]
     steps, last, bits = ip[L.STEPS], ip[L.LAST], ip[L.BITS]
-    keep_w, keep_h, node_mask = _masks(ip)
-    shift_k = ip[L.SHIFT_K]
+    keep_w, keep_h, node_mask = _masks(t)
     gamma, power = fp[L.GAMMA], fp[L.ALPHA_POWER]
-    kind, maximum, radix = ip[L.KIND], ip[L.MAXIMUM] == 1, ip[L.RADIX]
-    identity = radix - 1
+    kind = ip[L.KIND]
     product = kind == L.PRODUCT
     ties_random, untried_first = ip[L.TIES_RANDOM], ip[L.EXPLORE_UNTRIED]
     backward, bootstrap_last = ip[L.BACKWARD] == 1, ip[L.BOOTSTRAP_LAST] == 1
@@ -99,6 +90,12 @@ def train_episodes(
     trail = np.empty((steps, 3), dtype=np.int64)  # (s, a, s2) of each step, for `backward`
     trail_r = np.empty(steps)
     trail_end = np.empty(steps, dtype=np.bool_)
+    # the start state, the same in every episode: its M, recent values, key, potential, prior
+    w0 = _initial(t, m, recent)
+    m0, recent0 = m.copy(), recent.copy()
+    a0, b0 = _key(t, 0, w0, m0)
+    phi0 = P.potential(t, m0, 0) if product else 0.0
+    prior0 = (_prior(t, 0, w0 >> bits, m0) - phi0) if product else upper * steps
     for e in range(start, stop):
         if count[0] + steps + 2 > keys.shape[0]:
             return e
@@ -106,16 +103,13 @@ def train_episodes(
             schedule[0] = max(schedule[0] * fp[L.ALPHA_DECAY], fp[L.ALPHA_MIN])
             schedule[1] = max(schedule[1] * fp[L.EPS_DECAY], fp[L.EPS_MIN])
         alpha, eps = schedule[0], schedule[1]
-        w = _initial(ip, act, m, recent)
-        a0, b0 = _key(ip, 0, w, m)
+        w, phi_s = w0, phi0
+        for d in range(n_delays):
+            m[d], recent[d] = m0[d], recent0[d]
         seen = count[0]
         s = insert(slots, keys, count, a0, b0)
-        phi_s = _potential(ip, potential, m, 0)
         if optimistic and count[0] > seen:
-            if product:
-                q[s, :] = _prior(ahead, 0, w >> bits, m, maximum, identity, terminal_by_mid) - phi_s
-            else:
-                q[s, :] = upper * steps
+            q[s, :] = prior0
         total = 0.0
         paths[e - first, 0] = ip[L.START]
         k = 0
@@ -125,56 +119,46 @@ def train_episodes(
             # -- the world moves: the successor for a uniform draw
             nxt = sample_successor(succ, cum, w & node_mask, action, rng.random())
             k = min(k + 1, last)
-            # -- the new window, phi on the newest h nodes, and M or the recent values
-            if product:  # through the window quotient
+            # -- the new state, its reward and potential
+            if product:
+                # the product step, the one copy of stlc.mdp.product_kernel.step outside it
+                # (tests/test_product_step.py holds the two together): called instead, the
+                # step and its fold into M take 1.2 times as long per episode (0.86 s against
+                # 0.73 s of CPU for 600,000 episodes of patrol-2A), as numba counts references
+                # to the arrays that a call writes into
                 ci, j = w >> bits, position[w & node_mask, nxt]
                 mid, w = tmids[ci, j], trans[ci, j]
-            else:
-                hcode = ((w & keep_h) << bits) | nxt
-                mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
-                w = ((w & keep_w) << bits) | nxt
-            if product:
-                low = identity
+                low = top
                 for d in range(n_delays):
                     if act[k, d] and ((mid > m[d]) if maximum else (mid < m[d])):
                         m[d] = mid
                     if m[d] < low:
                         low = m[d]
-                if not maximum:  # under G the minimum over all delays is what counts
+                if not maximum:  # every started M_d holds the running minimum
                     for d in range(n_delays):
-                        if m[d] != identity:
+                        if m[d] != top:
                             m[d] = low
-            else:
+                reward = P.terminal_reward(terminal_by_mid, low, k == last)
+                phi_s2 = P.mean_potential(potential, m, k == last)
+            else:  # the tau window: phi on its newest h nodes, the recent values
+                hcode = ((w & keep_h) << bits) | nxt
+                mid = (hid[hcode] if dense else hid[np.searchsorted(hcodes, hcode)]) + 1
+                w = ((w & keep_w) << bits) | nxt
+                low = mid
                 for d in range(n_delays - 1, 0, -1):
                     recent[d] = recent[d - 1]
+                    low = min(low, recent[d])
                 recent[0] = mid
+                reward, phi_s2 = reward_by_mid[low], 0.0
             # -- the state's row: found, or added as the authors' quiryQ adds a key
             key_a = w if kind == L.TAU else (k << shift_k) | w
-            key_b = 0
-            if product:
-                for d in range(n_delays):
-                    key_b = key_b * radix + m[d]
+            key_b = P.code(radix, m) if product else 0
             seen = count[0]
             s2 = insert(slots, keys, count, key_a, key_b)
-            # -- the reward of entering it, and the shaping
-            low_m, low_recent = m[0], recent[0]
-            for d in range(1, n_delays):
-                low_m, low_recent = min(low_m, m[d]), min(low_recent, recent[d])
-            if product:
-                reward = terminal_by_mid[low_m] if k == last else 0.0
-                phi_s2 = 0.0
-                if k != last:
-                    for d in range(n_delays):
-                        phi_s2 += potential[m[d]]
-                    phi_s2 /= n_delays
-            else:
-                reward = reward_by_mid[low_recent]
-                phi_s2 = 0.0
             if optimistic and count[0] > seen:
                 # a new state: its Q starts at an upper bound of the (shaped) return from it
                 if product:
-                    prior = _prior(ahead, k, w >> bits, m, maximum, identity, terminal_by_mid)
-                    q[s2, :] = prior - phi_s2
+                    q[s2, :] = _prior(t, k, w >> bits, m) - phi_s2
                 elif kind == L.TAU_TIME:
                     q[s2, :] = upper * (steps - step - 1)
                 else:

@@ -14,9 +14,9 @@ hash table, its moves, and the choice of an action. Everything is compiled with 
   numbered in insertion order: a state gets a row the first time it is queried, as the authors'
   `quiryQ` adds a key to their dictionary, so the table holds only the states that were seen.
 
-Integer parameters travel in one array `ip`, floats in `fp` (slots in stlc.mdp.layout);
-the state's full description is (k, window w of W nodes, M as "mids" = id + 1 with 0 for -inf
-and V + 1 for +inf).
+Every kernel reads one record of the row's tables, `Tables` (stlc.mdp.layout), its integer
+and float scalars in `ip` and `fp`; the state's full description is (k, window w of W nodes, M
+as "mids" = id + 1 with 0 for -inf and V + 1 for +inf).
 """
 
 import numpy as np
@@ -24,6 +24,7 @@ from numba import njit
 
 from stlc.kernel_cache import drop_stale_caches
 from stlc.mdp import layout as L
+from stlc.mdp import product_kernel as P
 
 # ---------------------------------------------------------------- hash table of learner states
 
@@ -85,39 +86,34 @@ def rehash(slots, keys, n):
 
 
 @njit(cache=True, inline="always")
-def _masks(ip):
-    """Masks of the last W - 1 and h - 1 nodes of a window, and the node mask."""
-    bits = ip[L.BITS]
-    keep_w = (1 << (bits * (ip[L.WINDOW] - 1))) - 1
-    keep_h = (1 << (bits * (ip[L.HRZ] - 1))) - 1
+def _masks(t):
+    """Masks of the last W - 1 and h - 1 nodes of a window, and the node mask (t: Tables)."""
+    bits = t.ip[L.BITS]
+    keep_w = (1 << (bits * (t.ip[L.WINDOW] - 1))) - 1
+    keep_h = (1 << (bits * (t.ip[L.HRZ] - 1))) - 1
     return keep_w, keep_h, (1 << bits) - 1
 
 
 @njit(cache=True, inline="always")
-def _initial(ip, act, m, recent):
-    """Fill M and the recent window ids for the padded start s0 s0 ... s0; returns its code."""
-    i0 = ip[L.START_MID]
-    identity = 0 if ip[L.MAXIMUM] == 1 else ip[L.RADIX] - 1
-    for d in range(m.shape[0]):
-        m[d] = identity
-        recent[d] = i0
-        if act[0, d]:
-            m[d] = i0
-    return ip[L.START_STATE]
+def _initial(t, m, recent):
+    """Fill M (by the product state's start, stlc.mdp.product_kernel) and the recent window
+    ids for the padded start s0 s0 ... s0; returns its code (t: Tables)."""
+    for d in range(recent.shape[0]):
+        recent[d] = t.ip[L.START_MID]
+    return P.start(t, m)[0]
 
 
 @njit(cache=True, inline="always")
-def _key(ip, k, w, m):
-    kind = ip[L.KIND]
+def _key(t, k, w, m):
+    """The learner state's two int64 keys: (w, 0) for the tau state, ((k << SHIFT_K) | w, 0)
+    with time, and ((k << SHIFT_K) | w, the code of M) for the product state."""
+    kind = t.ip[L.KIND]
     if kind == L.TAU:
         return w, 0
-    a = (k << ip[L.SHIFT_K]) | w
+    a = (k << t.ip[L.SHIFT_K]) | w
     if kind == L.TAU_TIME:
         return a, 0
-    b = 0
-    for d in range(m.shape[0]):
-        b = b * ip[L.RADIX] + m[d]
-    return a, b
+    return a, P.m_code(t, m)
 
 
 @njit(cache=True, inline="always")

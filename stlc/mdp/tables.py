@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import warnings
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -84,8 +83,10 @@ class LearningMDP(FragmentView):
         check_steps(f"'{self.formula.name}'", steps)
         return steps
 
-    def parameters(self, config: QLearningConfig) -> tuple[IntArray, Array]:
-        """The integer and float parameter arrays of the kernels."""
+    def tables(self, config: QLearningConfig | None = None) -> K.Tables:
+        """The one record the kernels read (stlc.mdp.layout.Tables), its scalars from `config`
+        (the default config where only the tables matter, as in the dynamic program)."""
+        config = QLearningConfig() if config is None else config
         ip = np.zeros(K.N_IP, dtype=np.int64)
         ip[K.KIND] = _KINDS[self.state]
         ip[K.BITS] = node_bits(self.world.n_nodes)
@@ -103,17 +104,14 @@ class LearningMDP(FragmentView):
         ip[K.DECAY_BEFORE] = config.decay_before
         ip[K.BACKWARD] = config.backward
         ip[K.OPTIMISTIC] = config.optimistic
+        ip[K.SETTLE] = self.settle
         bits = int(ip[K.BITS])
         if self.quotient is not None:
             ip[K.SHIFT_K], ip[K.START_STATE] = self.quotient.code_bits, self.quotient.start
-        else:
-            ip[K.SHIFT_K], ip[K.START_STATE] = (
-                bits * self.window,
-                _repeat(self.world.start, self.window, bits),
-            )
-        if self.quotient is not None:
             ip[K.START_MID] = self.quotient.start_mid
         else:
+            ip[K.SHIFT_K] = bits * self.window
+            ip[K.START_STATE] = _repeat(self.world.start, self.window, bits)
             start_h = _repeat(self.world.start, self.hrz_inner, bits)
             ip[K.START_MID] = 1 + int(
                 self.windows.ids[np.searchsorted(self.windows.codes, start_h)]
@@ -125,7 +123,25 @@ class LearningMDP(FragmentView):
         fp[K.EPS_DECAY], fp[K.EPS_MIN] = eps_decay, config.epsilon_min
         fp[K.ALPHA_POWER] = config.alpha_visits_power or 0.0
         fp[K.UPPER] = self.upper()
-        return ip, fp
+        trans, tmids, position, ahead = self._moves()
+        return K.Tables(
+            ip=ip,
+            fp=fp,
+            succ=self.world.successors,
+            cum=self.world.cumulative,
+            prob=self.world.probabilities,
+            hcodes=self.lookup[0],
+            hid=self.lookup[1],
+            trans=trans,
+            tmids=tmids,
+            position=position,
+            ahead=ahead,
+            active=self.active,
+            reward_by_mid=self.reward_by_mid,
+            terminal_by_mid=self.terminal_by_mid,
+            objective_by_mid=self.objective_by_mid,
+            potential=self.potential,
+        )
 
     def upper(self) -> float:
         """An upper bound of the reward: of the terminal reward (product), else of a step
@@ -133,20 +149,7 @@ class LearningMDP(FragmentView):
         rewards = self.terminal_by_mid if self.state == "product" else self.reward_by_mid
         return max(float(np.max(rewards[np.isfinite(rewards)], initial=0.0)), 0.0)
 
-    def model(self) -> tuple[Any, ...]:
-        """The world and phi's tables as the learning kernel takes them."""
-        return (
-            self.world.successors,
-            self.world.cumulative,
-            *self.lookup,
-            *self.moves(),
-            self.active,
-            self.reward_by_mid,
-            self.terminal_by_mid,
-            self.potential,
-        )
-
-    def moves(self) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+    def _moves(self) -> tuple[IntArray, IntArray, IntArray, IntArray]:
         """The window quotient's (trans, mids, position) and the best-case table, empty for
         the window states."""
         if self.quotient is None:
@@ -167,7 +170,7 @@ class LearningMDP(FragmentView):
             self.terminal_by_mid,
             self.potential,
             self.active,
-            *self.moves(),
+            *self._moves(),
         ):
             digest.update(np.ascontiguousarray(arr).tobytes())
         return f"{self.state}:{self.window}:{digest.hexdigest()[:16]}"
@@ -259,7 +262,7 @@ def build_mdp(
         objective_by_mid=exact,
         settle=_settle(exact, objective.outer),
         potential=np.clip(padded, lo, hi),
-        active=_active(objective),
+        active=objective.counts(),
         lookup=_lookup(windows),
         quotient=quotient,
         best=_best(quotient, objective),
@@ -313,15 +316,6 @@ def _settle(objective_by_mid: Array, outer: str) -> int:
     return m
 
 
-def _active(objective: ExactObjective) -> NDArray[np.bool_]:
-    h, delta = objective.hrz_inner, objective.delta
-    table = np.zeros((objective.last + 1, delta + 1), dtype=bool)
-    table[0] = np.arange(delta + 1) >= h - 1  # windows ending at e <= 0 read only s0
-    for e in range(1, objective.last + 1):
-        table[e] = objective.active(e)
-    return table
-
-
 def _product_fits(base: int, digits: int) -> bool:
     """Whether `digits` digits in base `base` >= 2 (the product state's M_0..M_delta) fit below
     2**MAX_BITS: exact integers, and no power is computed when the answer is plainly no."""
@@ -346,7 +340,7 @@ def _check_codes(
 def _best(quotient: WindowQuotient | None, objective: ExactObjective) -> IntArray:
     if quotient is None:
         return np.zeros((0, 0), dtype=np.int64)
-    counted: NDArray[np.bool_] = np.asarray(_active(objective).any(axis=1))
+    counted: NDArray[np.bool_] = np.asarray(objective.counts().any(axis=1))
     return best_case(quotient, counted, objective.outer == "F")
 
 
