@@ -7,7 +7,8 @@ kernel, and the best case of the windows ahead behind the optimistic prior.
 - The optimistic prior of a product state is the objective at the best case of phi's counted
   windows ahead (stlc.mdp.quotient.best_case, read by stlc.learn.qlearning_kernel). It must
   bound the optimum from above and, on a world without slip and with delta 0, equal it at the
-  start: a window counted one sample early or late breaks one or the other.
+  start: a window counted one sample early or late, or a bound looser than the best value in
+  reach, breaks one or the other.
 """
 
 from __future__ import annotations
@@ -84,6 +85,19 @@ def test_the_prior_counts_the_first_window_that_counts(problem):
     mdp = build_mdp(world, f, problem, 0, "product")
     best = optimum_value(world, f, problem[0], 0)
     assert best == (0.5 if problem == "2A" else 1.0)
+    assert _prior_at_start(mdp) == best
+
+
+@pytest.mark.parametrize("problem", ["1A", "2A"])
+@pytest.mark.parametrize(("outer", "xs"), [("F", [0, 0.2, 1]), ("G", [1, 0.2, 0.8])])
+def test_the_prior_is_no_looser_than_the_best_window_in_reach(outer, xs, problem):
+    # outer[0,2) x > 0.5, delta 0, T = 1: only x_0 and x_1 = 0.2 are in reach, so the best
+    # case is rho -0.3 (fails), though the world holds a better window (x = 1, or 0.8) beyond
+    world = chain(xs)
+    f = stlc.loads_spec(f"signal x in [0, 1]\nspec s := {outer}[0,2) x > 0.5")["s"]
+    mdp = build_mdp(world, f, problem, 0, "product")
+    best = optimum_value(world, f, problem[0], 0)
+    assert best == pytest.approx(-0.3 if problem == "2A" else 0.0, abs=1e-12)
     assert _prior_at_start(mdp) == best
 
 
