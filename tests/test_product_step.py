@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import networkx as nx
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -34,6 +35,7 @@ from stlc.mdp import product_kernel as P
 from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import no_slip, uniform_slip
+from stlc.worlds.world import world_from_graph
 
 CONFIG = QLearningConfig(episodes=1, epsilon=1.0, ties="first")
 
@@ -61,6 +63,8 @@ def walk(mdp: LearningMDP, path):
         c, low = P.step(t, c, m, k, int(path[k]))
         states.append((k, int(c), m.copy()))
         lows.append(int(low))
+        if mdp.objective.outer == "G":  # under G every started M_d holds the minimum
+            assert set(m.tolist()) <= {low, int(t.ip[L.RADIX]) - 1}
     return states, lows
 
 
@@ -135,3 +139,23 @@ def test_every_user_of_the_product_state_moves_it_alike(phi, n, seed, delta, pro
     _check_dp(mdp, path, states, lows)
     _check_tracker(mdp, f, problem, path, states, lows)
     _check_evaluation(build_mdp(_world(n, seed, False), f, problem, delta, "product"), seed)
+
+
+def test_the_users_agree_where_g_merges_the_delays():
+    # G[0,2) x > 0.5 with delta 1 on the chain x = 1 0 1 1 (T = 1): M_1 counts only the
+    # window of sample 0 (x = 1) and M_0 those of samples 0 and 1, so the merge into the
+    # running minimum over all delays changes M_1 at sample 1
+    g = nx.MultiDiGraph()
+    for i, x in enumerate([1.0, 0.0, 1.0, 1.0]):
+        g.add_node(i, labels={"x": x})
+    for i in range(3):
+        g.add_edge(i, i + 1, action="go")
+    world = world_from_graph(g, 0, ["go"], no_slip(["go"]))
+    f = stlc.loads_spec("signal x in [0, 1]\nspec s := G[0,2) x > 0.5")["s"]
+    for problem in ("1A", "2A"):
+        mdp = build_mdp(world, f, problem, 1, "product")
+        path, states, lows = _check_learner(mdp, 0)
+        assert path.tolist() == [0, 1]
+        _check_dp(mdp, path, states, lows)
+        _check_tracker(mdp, f, problem, path, states, lows)
+        _check_evaluation(mdp, 0)
