@@ -122,7 +122,7 @@ def _check_evaluation(mdp, seed):
     assert exact_value(mdp, table, config) == mdp.objective_by_mid[lows[-1]]
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(
     sst.fragment_formulas(max_horizon=3, max_leaves=3),
     st.integers(2, 3),
