@@ -40,7 +40,14 @@ def _slot(a, b, mask):
 
 @njit(cache=True, inline="always")
 def find(slots, keys, a, b):
-    """The row of key (a, b), or -1."""
+    """The row of key (a, b), or -1.
+
+    Parameters
+    ----------
+    slots : (S,) int, S a power of 2: the open-addressing index, a row of `keys` or -1.
+    keys : (capacity, 2) int64, the key (a, b) of each row.
+    a, b : the key's two int64 halves.
+    """
     mask = slots.shape[0] - 1
     i = _slot(a, b, mask)
     while True:
@@ -54,7 +61,14 @@ def find(slots, keys, a, b):
 
 @njit(cache=True, inline="always")
 def insert(slots, keys, count, a, b):
-    """The row of key (a, b), appended as row count[0] if it is new (the caller keeps room)."""
+    """The row of key (a, b), appended as row count[0] if it is new (the caller keeps room).
+
+    Parameters
+    ----------
+    slots, keys : as `find` takes them, updated in place.
+    count : (1,) int64, the rows in use, incremented when the key is new.
+    a, b : the key's two int64 halves.
+    """
     mask = slots.shape[0] - 1
     i = _slot(a, b, mask)
     while True:
@@ -73,7 +87,13 @@ def insert(slots, keys, count, a, b):
 
 @njit(cache=True)
 def rehash(slots, keys, n):
-    """Fill empty `slots` (all -1) with rows 0..n-1 of `keys`."""
+    """Fill empty `slots` (all -1) with rows 0..n-1 of `keys`.
+
+    Parameters
+    ----------
+    slots : (S,) int, S a power of 2 and more than n, all -1: filled in place.
+    keys : (>= n, 2) int64; n : the rows to index.
+    """
     mask = slots.shape[0] - 1
     for r in range(n):
         i = _slot(keys[r, 0], keys[r, 1], mask)
@@ -121,7 +141,16 @@ def _choose(q, r, explore, ties_random, untried_first, rng):
     """The epsilon-greedy action at row r (r < 0: an unseen state, all zeros): if `explore`,
     uniformly among the actions whose Q is exactly 0 (`untried_first`) or among all; else
     greedy, ties broken uniformly at random (`ties_random`) or towards the first action.
-    (One body, no nested calls: numba refcounts arrays passed into calls inside branches.)"""
+    (One body, no nested calls: numba refcounts arrays passed into calls inside branches.)
+
+    Parameters
+    ----------
+    q : (rows, A) float64, the Q table (or one row of acting values, r = 0).
+    r : the state's row, or < 0 for an unseen state.
+    explore : whether this step explores (the epsilon draw came out).
+    ties_random, untried_first : 0/1, ip[TIES_RANDOM] and ip[EXPLORE_UNTRIED].
+    rng : np.random.Generator, the draws.
+    """
     n = q.shape[1]
     if r < 0:
         return int(rng.random() * n) if (explore or ties_random == 1) else 0
