@@ -201,6 +201,8 @@ def synchronous(phi: A.Formula, s: Sample, t: int, side: str, limit: int) -> flo
         case A.Const(value=v):
             return math.inf if v else -math.inf
         case A.Atom() | A.Compare():
+            if side == "right" and t <= PAST_START:  # an unbounded past's farthest instant:
+                return chi(phi, s, t) * math.inf  # its run to the first change is unbounded
             return theta(phi, s, t, side, limit + abs(t))
         case A.Not(arg=a):
             return -synchronous(a, s, t, side, limit)

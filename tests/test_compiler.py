@@ -217,7 +217,7 @@ spec print_ := G[0,3) (eval_ | exec_ >= 123456789.123456789)
 # every function the emitted module may call: stlc's kernels and runtime, numpy, builtins
 #: Builtins a plug-in may call; everything else it calls must be a function it defines itself,
 #: a parameter holding one (the formula function `phi`, a numpy ufunc), or numpy.
-_BUILTINS = {"ValueError", "float", "int", "len", "range", "zip"}
+_BUILTINS = {"ValueError", "float", "int", "len", "max", "min", "range", "zip"}
 _PARAMETERS = {"phi", "ufunc"}
 _ALLOWED_METHODS = {"reshape", "astype", "any", "accumulate", "append"}
 

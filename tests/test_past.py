@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import stlc
@@ -141,6 +141,23 @@ def test_theta_matches_reference(case, side):
         assert stlc.temporal_robustness(phi, trace, t, side=side) == ref.theta(
             phi, s, t, side, limit
         )
+
+
+@settings(max_examples=40)
+@given(formula_and_trace(max_leaves=3, max_bound=3, extra=4), st.sampled_from(["left", "right"]))
+def test_synchronous_and_first_change_theta_match_reference(case, side):
+    """The recursive variant reads its atoms' theta before the trace (theta+ grows there, one
+    per sample, to +-inf under an unbounded past); the first-change variant pads with zeros
+    in front as well as behind."""
+    phi, trace = case
+    s, z = ref.hold(trace), ref.zero_padded(trace)
+    n, h = len(trace["x"]), hrz(phi)
+    signal = stlc.temporal_robustness_signal(phi, trace, side=side, variant="synchronous")
+    assert signal.tolist() == [ref.synchronous(phi, s, t, side, n + h + 2) for t in range(n)]
+    for t in range(n - h + 1):
+        limit = t + h + 1 if side == "left" else n - t + 1
+        fc = stlc.temporal_robustness(phi, trace, t, side=side, variant="first_change")
+        assert fc == ref.first_change(phi, z, t, side, limit + h + 1)
 
 
 @given(formula_and_trace(extra=30), st.integers(1, 7))

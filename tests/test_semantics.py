@@ -181,7 +181,12 @@ def test_patrol_staying_at_b_violates():
 
 @st.composite
 def formula_and_trace(draw, max_leaves=6, max_bound=4, extra=12):
-    phi = draw(sst.formulas(("x", "y"), atoms=("x",), max_leaves=max_leaves, max_bound=max_bound))
+    # future-time formulas: the past-time operators have their own reference tests (test_past)
+    phi = draw(
+        sst.formulas(
+            ("x", "y"), atoms=("x",), max_leaves=max_leaves, max_bound=max_bound, past=False
+        )
+    )
     n = draw(st.integers(hrz(phi), hrz(phi) + extra))
     trace = draw(sst.traces(("x", "y"), min_length=n, max_length=n))
     return phi, trace

@@ -28,7 +28,7 @@ from stlc.semantics.temporal import chi, theta_from_chi
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula, check_delta, check_formula, loads_spec
 from stlc.syntax import ast as A
-from stlc.syntax.horizon import hrz, past_depth, settle
+from stlc.syntax.horizon import has_past, hrz, past_depth, settle
 from stlc.syntax.printer import short_text
 from stlc.syntax.transform import rebuild
 
@@ -220,8 +220,13 @@ def _theta_signal(
         8.0 * rows * (n + after + pad) * (len(cols) + 3),
         "use smaller past-time bounds, or theta- (side='left')",
     )
-    ext = _pad_back_zeros(cols, pad + after) if first_change else _pad_back_hold(cols, after)
-    return theta_from_chi(chi(sat_signal(phi, ext)), "right", first_change)[..., :n]
+    if not first_change:
+        ext = _pad_back_hold(cols, after)
+        return theta_from_chi(chi(sat_signal(phi, ext)), "right", False)[..., :n]
+    # zero padding before the trace too: one zero in front, which past-time operators hold
+    front = 1 if has_past(phi) else 0
+    ext = _pad_front(_pad_back_zeros(cols, pad + after), front, zero=True)
+    return theta_from_chi(chi(sat_signal(phi, ext)), "right", True)[..., front : front + n]
 
 
 def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) -> Array:
@@ -235,6 +240,7 @@ def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) ->
     ext = {k: np.concatenate([v, hold[k]], axis=-1) for k, v in cols.items()}
     leaves: dict[str, Array] = {}
     names: dict[A.Formula, str] = {}
+    signs: dict[str, Array] = {}  # chi at the first sample (theta 0 has no sign)
 
     def leaf(node: A.Formula) -> A.Formula | None:
         if not isinstance(node, A.Compare | A.Atom):
@@ -242,10 +248,28 @@ def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) ->
         if node not in names:
             names[node] = f" leaf{len(names)}"  # a space: never a user's signal name
             leaves[names[node]] = _theta_signal(node, ext, side, False)
+            signs[names[node]] = chi(sat_signal(node, {k: v[..., :1] for k, v in ext.items()}))
         return A.Atom(names[node])
 
-    shape = next(iter(ext.values())).shape
-    return rho_signal(rebuild(phi, leaf), leaves, shape)[..., :n]
+    tree = rebuild(phi, leaf)
+    front = settle(phi) + 1 if side == "right" and has_past(phi) else 0
+    if front:  # past-time operators read leaves before the trace, where theta+ is not held
+        unbounded = past_depth(phi) is None
+        leaves = {k: _theta_before(v, signs[k], front, unbounded) for k, v in leaves.items()}
+    base = next(iter(ext.values())).shape
+    shape = (*base[:-1], base[-1] + front)
+    return rho_signal(tree, leaves, shape)[..., front : front + n]
+
+
+def _theta_before(theta: Array, sign: Array, count: int, unbounded: bool) -> Array:
+    """An atom's theta+ extended `count` samples before the trace: chi (`sign`, at the first
+    sample) is held there, so the run that starts j samples earlier is j longer (the farthest
+    +-inf for an unbounded past)."""
+    grow = np.arange(count, 0, -1, dtype=float)
+    if unbounded:
+        grow[0] = np.inf
+    head = sign * (np.abs(theta[..., :1]) + grow)
+    return np.concatenate([head, theta], axis=-1)
 
 
 def _check_theta_options(side: str, variant: str, max_shift: int | None) -> None:
