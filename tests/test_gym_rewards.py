@@ -215,20 +215,11 @@ def tiny_world():
     return grid_world(3, (0, 0), uniform_slip(0.2))
 
 
-def q_tables(env: TemporalRobustReward, gamma: float, shaped: bool) -> dict:
-    """Backward induction over (t, window of tau nodes): Q[t][window] = Q-values per action,
-    with the wrapper's step reward and (if `shaped`) its potential."""
+def window_layers(env: TemporalRobustReward) -> list[set[tuple[int, ...]]]:
+    """The windows of tau nodes reachable at t = 0..horizon from the start."""
     world = tiny_world()
-    labels = world.labels[:, [world.signals.index(s) for s in env.signals]]
-    tau, steps = env.tau, env.horizon
-
-    def potential(w: tuple[int, ...], t: int) -> float:
-        return 0.0 if (not shaped or t == steps) else env.potential(labels[list(w)])
-
-    q: dict[int, dict[tuple[int, ...], np.ndarray]] = {}
-    value: dict[tuple[int, ...], float] = {}
-    layers = [{(world.start,) * tau}]
-    for _ in range(steps):
+    layers = [{(world.start,) * env.tau}]
+    for _ in range(env.horizon):
         layers.append(
             {
                 (*w[1:], int(n))
@@ -237,6 +228,37 @@ def q_tables(env: TemporalRobustReward, gamma: float, shaped: bool) -> dict:
                 if n >= 0
             }
         )
+    return layers
+
+
+def window_values(env: TemporalRobustReward, layers: list) -> tuple[dict, dict]:
+    """The wrapper's step reward and potential of every reachable window, in one batch each
+    (a window's reward and potential depend on the window alone)."""
+    world = tiny_world()
+    labels = world.labels[:, [world.signals.index(s) for s in env.signals]]
+    windows = sorted(set().union(*layers))
+    batch = labels[np.array(windows)]
+    rewards = env.reward_fn.reward_batch(batch)
+    potentials = np.clip(env._rho.rho_delayed_batch(batch), *env.rho_bounds)
+    for i in range(0, len(windows), max(1, len(windows) // 8)):  # the batch is the wrapper's
+        assert env.reward_fn.reward(batch[i]) == rewards[i]
+        assert env.potential(batch[i]) == potentials[i]
+    reward = dict(zip(windows, rewards.tolist(), strict=True))
+    return reward, dict(zip(windows, potentials.tolist(), strict=True))
+
+
+def q_tables(env: TemporalRobustReward, gamma: float, shaped: bool, values: tuple) -> dict:
+    """Backward induction over (t, window of tau nodes): Q[t][window] = Q-values per action,
+    with the wrapper's step reward and (if `shaped`) its potential."""
+    world = tiny_world()
+    steps = env.horizon
+    layers, (reward, window_potential) = values
+
+    def potential(w: tuple[int, ...], t: int) -> float:
+        return 0.0 if (not shaped or t == steps) else window_potential[w]
+
+    q: dict[int, dict[tuple[int, ...], np.ndarray]] = {}
+    value: dict[tuple[int, ...], float] = {}
     for t in range(steps - 1, -1, -1):
         q[t], new_value = {}, {}
         for w in layers[t]:
@@ -248,9 +270,8 @@ def q_tables(env: TemporalRobustReward, gamma: float, shaped: bool) -> dict:
                     if n < 0 or p == 0:
                         continue
                     w2 = (*w[1:], int(n))
-                    r = env.reward_fn.reward(labels[list(w2)])
                     f = gamma * potential(w2, t + 1) - potential(w, t)
-                    qa[a] += p * (r + f + gamma * value.get(w2, 0.0))
+                    qa[a] += p * (reward[w2] + f + gamma * value.get(w2, 0.0))
             q[t][w] = qa
             new_value[w] = float(qa.max())
         value = new_value
@@ -269,16 +290,18 @@ def test_rho_shaping_keeps_the_optimal_policy_of_the_tau_window_mdp(problem, gam
         shaping_gamma=gamma,
         rho_bounds=(-3.0, 1.0),
     )
-    plain, shaped = q_tables(env, gamma, False), q_tables(env, gamma, True)
+    layers = window_layers(env)
+    values = (layers, window_values(env, layers))
+    plain, shaped = q_tables(env, gamma, False, values), q_tables(env, gamma, True, values)
     world = tiny_world()
-    labels = world.labels[:, [world.signals.index(s) for s in env.signals]]
+    potentials = values[1][1]
     distinct = 0
     for t in plain:
         for w, qa in plain[t].items():
             best = set(np.flatnonzero(qa >= qa.max() - 1e-9))
             qs = shaped[t][w]
             assert best == set(np.flatnonzero(qs >= qs.max() - 1e-9))
-            assert qs == pytest.approx(qa - env.potential(labels[list(w)]), abs=1e-9)
+            assert qs == pytest.approx(qa - potentials[w], abs=1e-9)
             distinct += len(best) < world.n_actions
     assert distinct > 0  # the optimal policy is not trivially "anything"
 
