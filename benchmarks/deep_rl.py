@@ -1,204 +1,81 @@
 """Deep RL with STL rewards: do temporally-robust rewards buy policies that survive delays?
 
-    python benchmarks/deep_rl.py [--quick] [--envs reach,patrol,charge,tight-patrol,cartpole,
-                                 mountaincar] [--rewards rho,rho-dense,1A,2A,product]
-                                 [--seeds 5] [--steps N] [--episodes 200] [--json]
+    python benchmarks/deep_rl.py [--quick | --sweep SWEEP.toml] [--out DIR]
+                                 [--backend local|ray] [--address A] [--jobs 1]
+                                 [--table-only] [--json]
 
-Trains Stable-Baselines3 PPO on each env wrapped in `stlc.gym.TemporalRobustReward`, once per
-reward and seed, and evaluates each deterministic policy on `--episodes` fresh episodes, first
-as trained and then with every action held back by d = 1..delta steps (`stlc.gym.ActionDelay`).
-One row per (env, reward), over seeds: the IQM (interquartile mean) with a 95 % bootstrap
-interval (scipy, percentile method, seeded) and the median of
+The table is a sweep (`stlc sweep`, docs/sweeps.md): each config of specs/sweeps/deep-rl/ is
+a Gymnasium env with an STL task, the axis "task.reward" gives the rows, and every run is one
+PPO training of one seed (`stlc.gym.ppo`), so the same file runs here or on a Ray cluster
+(`--backend ray`). This script runs the sweep's missing runs into `--out` (resuming what is
+stored) and renders the table from the stored runs alone; `--table-only` runs nothing.
+
+Each run trains Stable-Baselines3 PPO on the env wrapped in `stlc.gym.TemporalRobustReward`
+and evaluates the deterministic policy on fresh episodes, first as trained and then with
+every action held back by d = 1..delta steps (`stlc.gym.ActionDelay`). One row per cell
+(env, reward), over seeds: the IQM (interquartile mean) with a 95 % percentile bootstrap
+interval (seeded, from 3 seeds on) of
 
     Pr(sat)       the trace satisfies Phi                  (no delay)
     Pr(θ≥δ)       theta-(Phi) >= delta: robust to delays    (no delay)
     sat|d=k       Pr(sat) when every action arrives k steps late
     ρ_δ           mean delayed robustness rho_delta         (no delay)
 
-Envs: the point robot's reach and patrol (the paper's tasks), charge and tight-patrol (tasks
-where delays matter: their grid versions' exact optimum has max Pr[sat] - max Pr[theta- >=
-delta] >= 0.15, docs/deep-rl.md), and CartPole-v1 / MountainCarContinuous-v0 with the specs
-in specs/. Rewards: `rho` (STLGym's sparse robustness), `rho-dense` (rho of phi's newest
-window every step), `1A`, `2A` (the paper's, beta="auto"; `2A@50` picks beta), `1A+shape`,
-`2A+shape` (with shaping="rho"), `product` (the exact product state, Problem 2) and
-`product1` (Problem 1). The case studies pass their exact rho range as `rho_bounds`.
-`--quick` is a small setting (2 envs, 3 rewards, 2 seeds, 10k steps) that finishes in under
-10 minutes on a loaded 2-core machine. Needs the rl extra: pip install '.[rl]'.
+All rewards of a task are trained with the same PPO settings, seeds and evaluation episodes,
+side by side in one sweep: rho-dense (robustness of phi's newest window every step) is the
+baseline that learns, the reward a user would try first. Rewards (`stlc.gym.ppo.REWARDS`):
+`rho` (STLGym's sparse robustness), `rho-dense`, `1A`, `2A` (the paper's, beta="auto";
+`2A@50` picks beta), `1A+shape`/`2A+shape` (shaping="rho"), `product` (the exact product
+state, Problem 2) and `product1` (Problem 1). `--quick` is specs/sweeps/deep-rl-quick.toml
+(reach; rho-dense, 1A, 2A; 2 seeds of 8192 steps), under 10 minutes on a loaded 2-core
+machine. Needs the rl extra: pip install '.[rl]'.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
-import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from scipy import stats
 
-from stlc.gym import CASE_STUDIES, CLASSIC_CONTROL, ActionDelay, TemporalRobustReward
+from stlc.sweep import load_sweep, read_rows, run_sweep
 
-try:
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.base_class import BaseAlgorithm
-    from stable_baselines3.common.vec_env import DummyVecEnv
-except ImportError as exc:  # pragma: no cover - depends on the environment
-    raise SystemExit(
-        f"{exc}: this benchmark needs Stable-Baselines3: pip install '.[rl]'"
-    ) from None
-
-ENV_IDS = {
-    "reach": "stlc/PointReach-v0",
-    "patrol": "stlc/PointPatrol-v0",
-    "charge": "stlc/PointCharge-v0",
-    "tight-patrol": "stlc/PointTightPatrol-v0",
-    "cartpole": "CartPole-v1",
-    "mountaincar": "MountainCarContinuous-v0",
+ROOT = Path(__file__).resolve().parents[1]
+FULL = ROOT / "specs" / "sweeps" / "deep-rl.toml"
+QUICK = ROOT / "specs" / "sweeps" / "deep-rl-quick.toml"
+SHORT = {
+    "stlc/PointReach-v0": "reach",
+    "stlc/PointPatrol-v0": "patrol",
+    "stlc/PointCharge-v0": "charge",
+    "stlc/PointTightPatrol-v0": "tight-patrol",
+    "CartPole-v1": "cartpole",
+    "MountainCarContinuous-v0": "mountaincar",
 }
-STEPS = {"reach": 40_000, "patrol": 200_000, "charge": 40_000, "tight-patrol": 200_000}
-CLASSIC_STEPS = 100_000
-REWARDS: dict[str, dict[str, str]] = {
-    "rho": {"problem": "rho"},
-    "rho-dense": {"problem": "rho-dense"},
-    "1A": {"problem": "1A"},
-    "2A": {"problem": "2A"},
-    "1A+shape": {"problem": "1A", "shaping": "rho"},
-    "2A+shape": {"problem": "2A", "shaping": "rho"},
-    "product": {"problem": "2A", "observe": "product"},
-    "product1": {"problem": "1A", "observe": "product"},
-}
-QUICK = {"envs": "reach,charge", "rewards": "rho-dense,1A,2A", "seeds": 2, "steps": 10_000}
 
 
-def parse_reward(token: str) -> tuple[str, float | str]:
-    """'2A@50' -> ('2A', 50.0); '1A' -> ('1A', 'auto')."""
-    name, _, beta = token.partition("@")
-    if name not in REWARDS:
-        raise SystemExit(f"unknown reward {name!r} (known: {', '.join(REWARDS)})")
-    return name, float(beta) if beta else "auto"
+#: Bootstrap resamples of a cell's interval.
+RESAMPLES = 2000
 
 
-def task_args(task: str) -> tuple[Any, dict[str, Any]]:
-    """The spec and the wrapper's task arguments (labels, delta, rho_bounds) of an env."""
-    env_id = ENV_IDS[task]
-    if env_id in CLASSIC_CONTROL:
-        c = CLASSIC_CONTROL[env_id]
-        return c.spec, {"labels": c.label_index, "delta": c.delta}
-    case = CASE_STUDIES[env_id]
-    return case.spec, {"delta": case.delta, "rho_bounds": case.rho_bounds}
+def iqm(values: np.ndarray) -> np.ndarray:
+    """The interquartile mean over the last axis: the mean of the middle half (a quarter of
+    the values, rounded down, cut from each end; scipy's trim_mean(x, 0.25))."""
+    x = np.sort(values, axis=-1)
+    cut = int(0.25 * x.shape[-1])
+    return np.asarray(np.mean(x[..., cut : x.shape[-1] - cut], axis=-1))
 
 
-def env_maker(task: str, token: str, gamma: float, delay: int = 0) -> Callable[[], gym.Env]:
-    name, beta = parse_reward(token)
-    spec, kwargs = task_args(task)
-
-    def make() -> gym.Env[Any, Any]:
-        env = gym.make(ENV_IDS[task])
-        if delay:  # CartPole has no no-op: it waits pushing left
-            env = ActionDelay(env, delay, noop=0 if task == "cartpole" else None)
-        return TemporalRobustReward(
-            env, spec, beta=beta, shaping_gamma=gamma, **kwargs, **REWARDS[name]
-        )
-
-    return make
-
-
-def train(args: argparse.Namespace, make: Callable[[], gym.Env], steps: int, seed: int) -> Any:
-    venv = DummyVecEnv([make] * args.n_envs)
-    venv.seed(seed)
-    model = PPO(
-        "MlpPolicy",
-        venv,
-        n_steps=args.n_steps,
-        batch_size=args.batch_size,
-        n_epochs=args.n_epochs,
-        learning_rate=args.lr,
-        gamma=args.gamma,
-        seed=seed,
-        device="cpu",
-        verbose=0,
-    )
-    model.learn(steps)
-    return model
-
-
-def rollouts(model: BaseAlgorithm, make: Callable[[], gym.Env], episodes: int, seed: int) -> list:
-    """info["stl"] of `episodes` deterministic episodes, in a batch of envs."""
-    n = min(25, episodes)
-    venv = DummyVecEnv([make] * n)
-    venv.seed(seed)
-    verdicts: list[dict[str, Any]] = []
-    obs = venv.reset()
-    while len(verdicts) < episodes:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, dones, infos = venv.step(action)
-        verdicts += [info["stl"] for done, info in zip(dones, infos, strict=True) if done]
-    return verdicts[:episodes]
-
-
-def evaluate(model: Any, task: str, token: str, args: argparse.Namespace, seed: int) -> dict:
-    delta = task_args(task)[1]["delta"]
-    v = rollouts(model, env_maker(task, token, args.gamma), args.episodes, seed)
-    out = {
-        "pr_sat": float(np.mean([x["satisfied"] for x in v])),
-        "pr_robust": float(np.mean([x["theta"] >= delta for x in v])),
-        "mean_rho_delta": float(np.mean([x["delayed_robustness"] for x in v])),
-    }
-    for d in range(1, delta + 1):
-        vd = rollouts(model, env_maker(task, token, args.gamma, d), args.episodes, seed)
-        out[f"sat_d{d}"] = float(np.mean([x["satisfied"] for x in vd]))
-    return out
-
-
-def iqm(values: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.asarray(stats.trim_mean(values, 0.25, axis=axis))
-
-
-@dataclass
-class Row:
-    task: str
-    reward: str
-    steps: int
-    beta: float | None = None
-    results: list[dict[str, float]] = field(default_factory=list)
-
-    def summary(self, key: str) -> dict[str, float]:
-        """IQM, its 95 % bootstrap interval (NaN with fewer than 3 seeds) and the median."""
-        x = np.array([r[key] for r in self.results])
-        lo = hi = float("nan")
-        if len(x) >= 3 and np.ptp(x) > 0:
-            ci = stats.bootstrap(
-                (x,),
-                iqm,
-                n_resamples=2000,
-                confidence_level=0.95,
-                method="percentile",
-                rng=np.random.default_rng(0),
-            ).confidence_interval
-            lo, hi = float(ci.low), float(ci.high)
-        elif len(x) >= 3:
-            lo = hi = float(x[0])
-        return {"iqm": float(iqm(x)), "low": lo, "high": hi, "median": float(np.median(x))}
-
-
-def run_row(args: argparse.Namespace, task: str, token: str) -> Row:
-    steps = args.steps or STEPS.get(task, CLASSIC_STEPS)
-    make = env_maker(task, token, args.gamma)
-    row = Row(task, token, steps, getattr(make(), "beta", None))
-    for seed in range(args.seeds):
-        start = time.perf_counter()
-        model = train(args, make, steps, seed)
-        mid = time.perf_counter()
-        result = evaluate(model, task, token, args, seed=10_000 + 1000 * seed)
-        row.results.append({**result, "train_s": mid - start, "eval_s": time.perf_counter() - mid})
-        shown = ", ".join(f"{k} {v:.3f}" for k, v in row.results[-1].items())
-        print(f"  {task} {token} seed {seed}: {shown}", file=sys.stderr, flush=True)
-    return row
+def summary(values: list[float]) -> dict[str, float]:
+    """IQM, its 95 % percentile bootstrap interval (seeded; NaN with fewer than 3 seeds) and
+    the median."""
+    x = np.array(values, dtype=float)
+    lo = hi = float("nan")
+    if len(x) >= 3:
+        resampled = x[np.random.default_rng(0).integers(0, len(x), (RESAMPLES, len(x)))]
+        lo, hi = (float(q) for q in np.percentile(iqm(resampled), [2.5, 97.5]))
+    return {"iqm": float(iqm(x)), "low": lo, "high": hi, "median": float(np.median(x))}
 
 
 def cell(s: dict[str, float]) -> str:
@@ -207,18 +84,45 @@ def cell(s: dict[str, float]) -> str:
     return f"{s['iqm']:.2f} [{s['low']:.2f},{s['high']:.2f}]"
 
 
-def table(rows: list[Row]) -> str:
-    keys = ["pr_sat", "pr_robust"]
-    delays = sorted({k for r in rows for k in r.results[0] if k.startswith("sat_d")})
-    head = ["env", "reward", "beta", "steps", "Pr(sat)", "Pr(θ≥δ)"]
-    head += [f"sat|d={k[5:]}" for k in delays] + ["ρ_δ", "train s"]
+def table_rows(keys: list[str], rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One entry per cell (in the sweep's order) with its finished runs' metrics."""
+    out = []
+    for key in keys:
+        runs = [r for r in rows if r["cell"] == key and "error" not in r]
+        failed = sum(1 for r in rows if r["cell"] == key and "error" in r)
+        if not runs:
+            continue
+        first = runs[0]
+        metrics = [k for k in ("pr_sat", "pr_robust") if k in first]
+        metrics += [*sorted(k for k in first if k.startswith("sat_d")), "mean_rho_delta"]
+        out.append(
+            {
+                "cell": key,
+                "env": SHORT.get(first["env"], first["env"]),
+                "reward": first["reward"],
+                "beta": first["beta"],
+                "steps": first["steps"],
+                "seeds": len(runs),
+                "failed": failed,
+                "seconds": float(np.mean([r["timing"]["wall_seconds"] for r in runs])),
+                **{m: summary([r[m] for r in runs]) for m in metrics},
+            }
+        )
+    return out
+
+
+def table(entries: list[dict[str, Any]]) -> str:
+    delays = sorted({k for e in entries for k in e if k.startswith("sat_d")})
+    head = ["env", "reward", "beta", "steps", "seeds", "Pr(sat)", "Pr(θ≥δ)"]
+    head += [f"sat|d={k[5:]}" for k in delays] + ["ρ_δ", "s/run"]
     lines = []
-    for r in rows:
-        cells = [r.task, r.reward, "-" if r.beta is None else f"{r.beta:g}", str(r.steps)]
-        cells += [cell(r.summary(k)) for k in keys]
-        cells += [cell(r.summary(k)) if k in r.results[0] else "-" for k in delays]
-        cells += [f"{r.summary('mean_rho_delta')['iqm']:.3f}"]
-        cells += [f"{np.mean([x['train_s'] for x in r.results]):.0f}"]
+    for e in entries:
+        beta = "-" if e["beta"] is None else f"{e['beta']:g}"
+        seeds = f"{e['seeds']}" + (f" ({e['failed']} failed)" if e["failed"] else "")
+        cells = [e["env"], e["reward"], beta, str(e["steps"]), seeds]
+        cells += [cell(e[k]) for k in ("pr_sat", "pr_robust")]
+        cells += [cell(e[k]) if k in e else "-" for k in delays]
+        cells += [f"{e['mean_rho_delta']['iqm']:.3f}", f"{e['seconds']:.0f}"]
         lines.append(cells)
     widths = [max(len(x) for x in col) for col in zip(head, *lines, strict=True)]
     fmt = "  ".join(f"{{:{'<' if i < 2 else '>'}{w}}}" for i, w in enumerate(widths))
@@ -228,53 +132,46 @@ def table(rows: list[Row]) -> str:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a small setting: under 10 minutes")
-    p.add_argument(
-        "--envs", default=",".join(ENV_IDS), help=f"comma-separated: {', '.join(ENV_IDS)}"
-    )
-    p.add_argument("--rewards", default="rho,rho-dense,1A,2A,product")
-    p.add_argument("--seeds", type=int, default=5)
-    p.add_argument("--steps", type=int, default=0, help="training steps (default: per env)")
-    p.add_argument("--episodes", type=int, default=200, help="evaluation episodes per delay")
-    p.add_argument("--n-envs", type=int, default=8)
-    p.add_argument("--n-steps", type=int, default=256, help="PPO rollout length per env")
-    p.add_argument("--batch-size", type=int, default=256)
-    p.add_argument("--n-epochs", type=int, default=10)
-    p.add_argument("--lr", type=float, default=3e-4)
-    p.add_argument("--gamma", type=float, default=0.99)
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--quick", action="store_true", help=f"the sweep {QUICK.name}")
+    which.add_argument("--sweep", type=Path, default=FULL, help="a sweep file of deep-RL runs")
+    p.add_argument("--out", type=Path, help="the store (default: runs/sweep-NAME)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--address", help="a Ray cluster's address (--backend ray)")
+    p.add_argument("--jobs", type=int, default=1, help="workers (default 1: one PPO at a time)")
+    p.add_argument("--table-only", action="store_true", help="render the stored runs only")
     p.add_argument("--json", action="store_true", help="also print the rows as one JSON object")
     args = p.parse_args(argv)
     if args.quick:
-        args.envs, args.rewards = QUICK["envs"], QUICK["rewards"]
-        args.seeds, args.steps, args.episodes = QUICK["seeds"], QUICK["steps"], 100
+        args.sweep = QUICK
+    if args.out is None:
+        args.out = Path("runs") / f"sweep-{args.sweep.stem}"
     return args
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    torch.set_num_threads(1)
-    tasks = [t for t in args.envs.split(",") if t]
-    unknown = [t for t in tasks if t not in ENV_IDS]
-    if unknown:
-        raise SystemExit(f"unknown env {unknown[0]!r} (known: {', '.join(ENV_IDS)})")
-    tokens = [t for t in args.rewards.split(",") if t]
-    for token in tokens:
-        parse_reward(token)
-    start = time.perf_counter()
-    rows = []
-    for task in tasks:
-        for token in tokens:
-            rows.append(run_row(args, task, token))
-            print(table(rows[-1:]).splitlines()[-1], file=sys.stderr, flush=True)
-    wall = time.perf_counter() - start
-    print(table(rows))
+    sweep = load_sweep(args.sweep)
+    if args.table_only:
+        rows = read_rows(args.out)
+        wall = None
+    else:
+        outcome = run_sweep(sweep, args.out, args.backend, args.jobs, args.address)
+        rows, wall = (
+            outcome.rows,
+            sum(r["timing"]["wall_seconds"] for r in outcome.rows if "timing" in r),
+        )
+    entries = table_rows([c.key for c in sweep.cells], rows)
+    print(table(entries))
     print(
-        f"\nPPO, {args.seeds} seeds per row, {args.episodes} deterministic episodes per delay; "
-        "cells: IQM over seeds [95 % bootstrap interval, from 3 seeds]; ρ_δ: IQM of the mean."
-        f"\nwall time {wall:.0f} s"
+        f"\nPPO, {sweep.seeds} seeds per row ({args.sweep.name}, store {args.out}); cells: IQM "
+        "over seeds [95 % bootstrap interval, from 3 seeds]; ρ_δ: IQM of the mean; s/run: "
+        "wall seconds per run (training and evaluation)."
     )
+    if wall is not None:
+        print(f"run time of the stored runs: {wall:.0f} s")
     if args.json:
-        print(json.dumps({"wall_s": wall, "rows": [r.__dict__ for r in rows]}))
+        print(json.dumps({"rows": entries}))
     return 0
 
 

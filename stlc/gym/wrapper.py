@@ -21,18 +21,13 @@ and then multiplies the reward by `reward_scale` and adds `episode_offset` on th
 (neither changes which policies are optimal). Potentials are 0 after the last step, so the
 shaping of an episode sums (discounted by gamma) to -P(s_0), the same for every policy.
 
-Episodes end after T steps (`horizon=` overrides), reported as `terminated` by default: the
-task is over and its return is complete, so a learner must not bootstrap past it (SB3 does on
-`truncated`, and the value estimate then swamps the tiny rewards of 2A). `end="truncated"`
-reports a time limit instead. If the env ends the episode before that (a pole falls), the
-trace is completed by holding its last sample (the end-of-trace policy, Remark 1), and the
-last step also pays the windows of that completion up to the horizon: the episode's return is
-the return of the completed trace, so ending early is never a way out of negative rewards.
-On the last step `info["stl"]` holds the offline verdicts of the episode's label trace:
-"satisfied", "robustness" (rho), "theta" (theta- of Definition 2, +-inf when unbounded) and
-"delayed_robustness" (rho_delta); `info["beta"]` is the step reward's beta on every step.
-Copies (copy.deepcopy, pickle) behave exactly like the original: the product state is rebuilt
-from the episode's samples.
+Episodes end after T steps (`horizon=` overrides), reported as `terminated` (`end=
+"truncated"`: a time limit): the return is complete, and a learner must not bootstrap past
+it. An env that ends earlier (a pole falls) has its trace completed by holding its last
+sample, and the last step also pays that completion's windows: ending early is never a way
+out of negative rewards. On the last step `info["stl"]` holds the offline verdicts of the
+episode's label trace ("satisfied", "robustness", "theta", "delayed_robustness");
+`info["beta"]` is the step reward's beta. Copies (deepcopy, pickle) behave like the original.
 """
 
 from __future__ import annotations
@@ -162,18 +157,12 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
             if math.isfinite(lo) and math.isfinite(hi)
         }
         self._compile(beta, rho_bounds)
-        hrz_inner = self.formula.require_fragment().hrz_inner
-        self._layout = Layout(
-            self.observe,
-            env.observation_space,
-            bounds,
-            self.tau,
-            hrz_inner - 1,
-            self._value_bounds,
-            delta + 1,
-        )
+        newest = self.formula.require_fragment().hrz_inner - 1  # samples the product state keeps
+        space, vb = env.observation_space, self._value_bounds
+        self._layout = Layout(self.observe, space, bounds, self.tau, newest, vb, delta + 1)
         self.observation_space = self._layout.space
         self._window: Array | None = None
+        self._memo: tuple[bytes, Array] | None = None
         self._trace: list[Array] = []
         self._monitor: ProductTracker | None = None
         self._potential = 0.0
@@ -332,9 +321,20 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         return float(self.reward_scale * r + (self.episode_offset if self._k == 1 else 0.0))
 
     def _window_reward(self, window: Array) -> float:
+        if self.reward_fn is not None and self.problem == "2A":  # its argument is min_d rho
+            return float(self.reward_fn.reward_of(np.array([self._rho_by_delay(window).min()]))[0])
         if self.reward_fn is not None:
             return self.reward_fn.reward(window)
-        return float(self._rho.rho_by_delay(window[None])[0, 0])  # rho-dense
+        return float(self._rho_by_delay(window)[0])  # rho-dense
+
+    def _rho_by_delay(self, window: Array) -> Array:
+        """rho(phi) on the sub-window of each delay d = 0..delta, of the last window asked
+        for again without evaluating phi again (a step's reward and potential read the same
+        window)."""
+        key = window.tobytes()
+        if self._memo is None or self._memo[0] != key:
+            self._memo = (key, self._rho.rho_by_delay(window[None])[0])
+        return self._memo[1]
 
     def _completion(self, window: Array, steps: int) -> float:
         """The rewards of the `steps` windows that follow `window` when its newest sample is
@@ -364,7 +364,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
     def potential(self, window: Any) -> float:
         """The potential of shaping='rho': min_d rho(phi) of a tau-window, clipped to the bounds
         of rho (`rho_bounds`)."""
-        return float(np.clip(self._rho.rho_delayed(window), *self.rho_bounds))
+        w = self._rho.windows(np.asarray(window)[None])[0]
+        return float(np.clip(self._rho_by_delay(w).min(), *self.rho_bounds))
 
     def _observation(self, obs: Any) -> Obs:
         assert self._window is not None

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from stlc.experiments.run import TrainPlan, prepare, train_plan
+from stlc.gym import ppo
 from stlc.limits import size_text
 from stlc.report import train_plan_text
 from stlc.sweep.materialize import materialized
@@ -23,6 +24,9 @@ from stlc.sweep.worker import Chunk
 #: Steps (training episodes and evaluation rollouts) a worker runs in about a second, with
 #: room for a loaded machine: chunks aim at this many.
 STEPS_PER_CHUNK = 200_000
+#: A PPO step (`stlc.gym.ppo`: a policy forward pass and its share of the updates) counts as
+#: this many tabular steps: a deep-RL run is a chunk of its own.
+PPO_STEP = 1000
 
 
 @dataclass(frozen=True)
@@ -44,6 +48,10 @@ class CellInfo:
 def check_cell(cell: Cell, plan: bool = False) -> CellInfo:
     """Validate a cell as a run prepares it (config, world, formula, the learner's MDP and
     episodes); errors name the cell. With `plan`, also its training plan."""
+    if ppo.is_gym(cell.document):  # a deep-RL run: a PPO step costs about PPO_STEP steps
+        run = ppo.parse(cell.document, f"cell {cell.key}")
+        ppo.check(run, cell.spec_text)
+        return CellInfo(cell, int(run.ppo["steps"]), PPO_STEP, run.episodes * (run.delta + 1))
     with materialized(cell) as config:
         experiment = prepare(config)
         steps = experiment.mdp.steps(experiment.learning)

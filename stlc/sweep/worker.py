@@ -25,6 +25,7 @@ from stlc._version import __version__
 from stlc.errors import StlcError
 from stlc.experiments.config import ExperimentConfig, build_world, load_formula
 from stlc.experiments.run import Experiment, learning_curve, prepare, run_experiment
+from stlc.gym import ppo
 from stlc.learn.optimum import Optimum, optimum
 from stlc.sweep.materialize import materialized
 from stlc.sweep.sweepfile import Cell
@@ -52,6 +53,8 @@ _OPTIMA: dict[str, Optimum] = {}  # per worker process: a cell's optimum is comp
 def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     """The rows of a chunk, in its order; a run that fails gives a row with its error."""
     rows: list[dict[str, Any]] = []
+    if ppo.is_gym(chunk.cell.document):  # a deep-RL run (stlc.gym.ppo)
+        return [_ppo_row(chunk.cell, index, seed) for index, seed in chunk.runs]
     try:
         with materialized(chunk.cell) as config:
             experiment = prepare(config)
@@ -103,6 +106,17 @@ def _run(
         },
         "timing": _timing(time.perf_counter() - start),
     }
+
+
+def _ppo_row(cell: Cell, index: int, seed: int) -> dict[str, Any]:
+    start = time.perf_counter()
+    try:
+        metrics = ppo.run_metrics(cell.document, cell.spec_text, seed)
+    except Exception as exc:  # any failure of one run is recorded; the rest go on
+        return failed_row(cell, index, seed, exc, time.perf_counter() - start)
+    none = dict.fromkeys(("optimum_pr_robust", "optimum_rho_delta", "optimum_pr_sat"))
+    timing = _timing(time.perf_counter() - start)
+    return {**_head(cell, index, seed), **metrics, **none, "timing": timing}
 
 
 def episodes_to(curve: dict[str, Any], level: float) -> int | None:

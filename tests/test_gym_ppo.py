@@ -1,0 +1,163 @@
+"""Deep-RL runs through `stlc sweep`: the config of a PPO run, its checks, a tiny sweep whose
+stored rows render the benchmark's table, and a run that is a function of its cell and seed."""
+
+import dataclasses
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stlc.errors import ConfigError
+from stlc.gym import ppo
+from tests.cli_helpers import run
+from tests.sweep_helpers import stable
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "specs" / "sweeps" / "deep-rl"
+TINY = {"learning.steps": [32], "learning.n_envs": [2], "learning.n_steps": [16]}
+TINY |= {"learning.batch_size": [16], "learning.n_epochs": [1], "evaluation.episodes": [2]}
+
+
+def document(name: str = "reach") -> dict:
+    return tomllib.loads((CONFIGS / f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def test_every_bundled_deep_rl_config_parses_and_builds_its_env():
+    for path in sorted(CONFIGS.glob("*.toml")):
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        run = ppo.parse(doc, path.name)
+        env = ppo.check(run, (path.parent / doc["task"]["spec"]).read_text(encoding="utf-8"))
+        assert env.delta == run.delta and run.ppo["n_envs"] == 8 and run.episodes == 200
+
+
+def test_a_run_reads_its_reward_beta_and_ppo_settings():
+    doc = document("patrol")
+    doc["task"]["reward"] = "2A@50"
+    doc["learning"]["gamma"] = 0.9
+    run = ppo.parse(doc)
+    assert run.beta == 50.0 and run.rho_bounds == (-3.0, 0.5)
+    assert run.wrapper_args() == {
+        "labels": None,
+        "delta": 1,
+        "rho_bounds": (-3.0, 0.5),
+        "beta": 50.0,
+        "shaping_gamma": 0.9,
+        "problem": "2A",
+    }
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value", "message"),
+    [
+        ("task", "reward", "3B", "task.reward: expected one of"),
+        ("task", "reward", "2A@fast", "bad beta"),
+        ("task", "delta", -1, "task.delta: expected an integer >= 0"),
+        ("task", "rho_bounds", [1], "task.rho_bounds: expected"),
+        ("task", "deltaa", 1, r"task: unknown keys \['deltaa'\]"),
+        ("world", "env", "stlc/Nowhere-v0", "world.env: expected a registered"),
+        ("world", "labels", {"x": -1}, "world.labels"),
+        ("learning", "steps", 0, "learning.steps: expected a number > 0"),
+        ("learning", "learning_rate", True, "learning.learning_rate"),
+        ("learning", "algorithm", "dqn", "learning.algorithm: expected 'ppo'"),
+        ("evaluation", "episodes", 0, "evaluation.episodes"),
+        ("paper", "pr_sat", 1.0, r"unknown section \[paper\]"),
+    ],
+)
+def test_a_bad_deep_rl_config_is_a_config_error_that_names_the_key(section, key, value, message):
+    doc = document()
+    doc.setdefault(section, {})[key] = value
+    with pytest.raises(ConfigError, match=message):
+        ppo.parse(doc, "reach.toml")
+
+
+def tiny_sweep(tmp_path: Path, rewards: list[str], seeds: int = 1) -> Path:
+    axes = {"task.reward": rewards, **TINY}
+    lines = ["[sweep]", f"configs = {json.dumps([str(CONFIGS / 'reach.toml')])}"]
+    lines += [f"seeds = {seeds}", "[sweep.axes]"]
+    lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in axes.items()]
+    path = tmp_path / "sweep.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def test_a_bad_cell_stops_the_sweep_before_anything_runs(tmp_path, capsys):
+    code, _out, err = run(capsys, "sweep", tiny_sweep(tmp_path, ["2A", "3B"]), "--dry-run")
+    assert code == 1
+    assert 'cell reach task.reward="3B"' in err and "task.reward: expected one of" in err
+
+
+class TowardTheGoal:
+    """A stand-in for a trained PPO model: full speed towards reach's goal (4.5, 4.5), which
+    satisfies reach under every delay (the observation starts with the position)."""
+
+    def predict(self, obs, deterministic=False):
+        assert deterministic
+        return np.clip(4.5 - obs[:, :2], -1.0, 1.0), None
+
+
+def test_the_benchmark_table_is_rendered_from_a_sweeps_stored_ppo_runs(
+    tmp_path, capsys, monkeypatch
+):
+    sys.path.insert(0, str(ROOT))
+    from benchmarks import deep_rl
+
+    trained = []
+
+    def train(run_, spec, seed):
+        trained.append(seed)
+        return TowardTheGoal()
+
+    monkeypatch.setattr(ppo, "train", train)
+    sweep, out = tiny_sweep(tmp_path, ["2A"]), tmp_path / "store"
+    code, _out, err = run(capsys, "sweep", sweep, "--out", out, "--jobs", "1")
+    assert code == 0, err
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    (two_a,) = rows
+    assert "error" not in two_a and two_a["reward"] == "2A" and len(trained) == 1
+    assert two_a["beta"] == 2.99 and two_a["steps"] == 32 and two_a["episodes"] == 2
+    assert two_a["pr_sat"] == two_a["pr_robust"] == two_a["sat_d1"] == two_a["sat_d2"] == 1.0
+    assert two_a["mean_rho_delta"] > 0 and two_a["timing"]["wall_seconds"] > 0
+    assert deep_rl.main(["--sweep", str(sweep), "--out", str(out), "--table-only"]) == 0
+    table = capsys.readouterr().out
+    assert "reach  2A      2.99     32" in table and "sat|d=2" in table
+    # the same cell and seed again gives the same row: a run is a function of its cell and seed
+    again = tmp_path / "again"
+    assert run(capsys, "sweep", sweep, "--out", again, "--jobs", "1")[0] == 0
+    rerun = [json.loads(line) for line in (again / "runs.jsonl").read_text().splitlines()]
+    assert stable(rerun) == stable(rows) and trained[0] == trained[1]
+
+
+def test_a_policy_that_stays_put_fails_reach_in_every_evaluation_episode(monkeypatch):
+    monkeypatch.setattr(ppo, "EVAL_BATCH", 4)  # episodes reuse the envs
+    run_ = dataclasses.replace(ppo.parse(document()), episodes=3)
+    spec = (CONFIGS / document()["task"]["spec"]).read_text(encoding="utf-8")
+
+    class Still:
+        def predict(self, obs, deterministic=False):
+            return np.zeros((len(obs), 2)), None
+
+    verdicts = ppo.rollouts(Still(), ppo.env_maker(run_, spec), 10, seed=5)
+    assert len(verdicts) == 10 and not any(v["satisfied"] for v in verdicts)
+    metrics = ppo.evaluate(TowardTheGoal(), run_, spec, seed=5)
+    assert metrics["pr_sat"] == metrics["sat_d2"] == 1.0
+
+
+def test_the_table_shows_each_cell_over_its_seeds():
+    sys.path.insert(0, str(ROOT))
+    from benchmarks import deep_rl
+
+    base = {"env": "stlc/PointReach-v0", "reward": "2A", "beta": 2.99, "steps": 10}
+    rows = [
+        {**base, "cell": "c", "pr_sat": p, "pr_robust": p, "sat_d1": 0.5, "mean_rho_delta": 0.1}
+        | {"timing": {"wall_seconds": 2.0}}
+        for p in (0.0, 1.0, 1.0)
+    ]
+    rows.append({"cell": "c", "error": "boom"})
+    (entry,) = deep_rl.table_rows(["c"], rows)
+    assert entry["seeds"] == 3 and entry["failed"] == 1
+    assert entry["pr_sat"]["median"] == 1.0 and entry["pr_sat"]["low"] <= entry["pr_sat"]["iqm"]
+    text = deep_rl.table([entry])
+    assert "reach  2A" in text and "3 (1 failed)" in text and "sat|d=1" in text
