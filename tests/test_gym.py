@@ -19,7 +19,7 @@ from stlc.semantics.api import robustness
 
 POINT = ["stlc/PointReach-v0", "stlc/PointPatrol-v0"]
 GRID = ["stlc/GridReach-v0", "stlc/GridPatrol-v0"]
-OBSERVE = ["tau", "tau+time", "product"]
+OBSERVE = ["tau", "tau+time", "product", "flag"]
 WRAPPED_WARNING = "is different from the unwrapped version"
 
 
@@ -319,7 +319,10 @@ def test_end_truncated_reports_a_time_limit():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"observe": "window"}, "observe must be one of tau, tau\\+time, product, got 'window'"),
+        (
+            {"observe": "window"},
+            "observe must be one of tau, tau\\+time, product, flag, got 'window'",
+        ),
         ({"problem": "3B"}, "problem must be one of 1A, 2A, rho, rho-dense, got '3B'"),
         ({"objective": "exact"}, "objective='exact' .* needs observe='product'"),
         ({"horizon": 20, "observe": "product"}, "horizon must be <= hrz\\(Phi\\) - 1 = 12"),

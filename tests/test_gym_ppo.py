@@ -47,6 +47,8 @@ def test_a_run_reads_its_reward_beta_and_ppo_settings():
         "shaping_gamma": 0.9,
         "problem": "2A",
     }
+    doc["task"]["reward"] = "1A+flag"
+    assert ppo.parse(doc).wrapper_args()["observe"] == "flag"
 
 
 @pytest.mark.parametrize(

@@ -4,6 +4,8 @@
     tau+time   [env obs, the tau-window, the fraction of the horizon left]
     product    [env obs, the last hrz(phi) - 1 samples, M_0..M_delta clipped to phi's range,
                 the fraction of the horizon left]
+    flag       [env obs, the authors' flags f_i / tau_i and (g + 1) / (delta + 1)
+                (`stlc.gym.flags`), the fraction of the horizon left]
 
 The env's observation is flattened with `gymnasium.spaces.flatten`, so a `Discrete` one is
 one-hot encoded (and `MultiDiscrete`, `Tuple` and `Dict` spaces are concatenated). M_d is the
@@ -23,7 +25,7 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.errors import ConfigError
 
-OBSERVE = ("tau", "tau+time", "product")
+OBSERVE = ("tau", "tau+time", "product", "flag")
 
 
 def flat_space(space: spaces.Space[Any]) -> spaces.Box:
@@ -51,6 +53,7 @@ class Layout:
         history: int,
         value_bounds: tuple[float, float],
         delays: int,
+        flags: int = 0,
     ) -> None:
         if observe not in OBSERVE:
             raise ConfigError(f"observe must be one of {', '.join(OBSERVE)}, got {observe!r}")
@@ -60,12 +63,15 @@ class Layout:
         base = flat_space(env_space)
         lows = [np.asarray(base.low, dtype=np.float64).reshape(-1)]
         highs = [np.asarray(base.high, dtype=np.float64).reshape(-1)]
-        samples = tau if observe != "product" else history
+        samples = {"product": history, "flag": 0}.get(observe, tau)
         lows.append(np.tile(signal_bounds[:, 0], samples))
         highs.append(np.tile(signal_bounds[:, 1], samples))
         if observe == "product":
             lows.append(np.full(delays, value_bounds[0]))
             highs.append(np.full(delays, value_bounds[1]))
+        if observe == "flag":
+            lows.append(np.zeros(flags))
+            highs.append(np.ones(flags))
         if observe != "tau":
             lows.append(np.zeros(1))
             highs.append(np.ones(1))
@@ -80,13 +86,16 @@ class Layout:
         self, obs: Any, window: Array, m: Array | None, time_left: float
     ) -> NDArray[np.float32]:
         """The observation: `window` holds the latest samples, oldest first (at least
-        `self.samples` of them); `m` is M_0..M_delta (product only)."""
+        `self.samples` of them); `m` is M_0..M_delta (product) or the flag vector (flag)."""
         parts = [np.asarray(spaces.flatten(self.env_space, obs), dtype=np.float64).reshape(-1)]
         if self.samples:
             parts.append(window[-self.samples :].reshape(-1))
         if self.observe == "product":
             assert m is not None
             parts.append(np.clip(m, *self.value_bounds))
+        if self.observe == "flag":
+            assert m is not None
+            parts.append(m)
         if self.observe != "tau":
             parts.append(np.array([time_left]))
         return np.concatenate(parts).astype(np.float32)

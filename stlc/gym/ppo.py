@@ -51,6 +51,8 @@ REWARDS: dict[str, dict[str, str]] = {
     "2A": {"problem": "2A"},
     "1A+shape": {"problem": "1A", "shaping": "rho"},
     "2A+shape": {"problem": "2A", "shaping": "rho"},
+    "1A+flag": {"problem": "1A", "observe": "flag"},
+    "2A+flag": {"problem": "2A", "observe": "flag"},
     "product": {"problem": "2A", "observe": "product"},
     "product1": {"problem": "1A", "observe": "product"},
 }

@@ -50,6 +50,7 @@ from stlc.compiler.exact import ExactObjective, ProductTracker, compile_exact
 from stlc.compiler.reward import Reward, compile_reward, spec_formula
 from stlc.errors import ArgumentError, StlcError
 from stlc.gym import options as O
+from stlc.gym.flags import FlagTracker
 from stlc.gym.labels import LabelsArg, label_source, signal_bounds
 from stlc.gym.observe import OBSERVE, Layout
 from stlc.semantics.api import delayed_robustness, robustness, satisfied, temporal_robustness
@@ -73,8 +74,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
     `spec` is spec text, a path or a (Spec)Formula (`name` picks one formula of a file);
     `labels` maps (obs, info) to the signals: None reads info["labels"], a mapping
     {signal: index} reads a Box observation, a callable returns the values. `observe` is
-    "tau", "tau+time" or "product" (`stlc.gym.observe`); `objective` "auto" means "exact"
-    for the product state with problem 1A/2A and "step" otherwise. `beta` is a number or
+    "tau", "tau+time", "product" or "flag" (`stlc.gym.observe`); `objective` "auto" means
+    "exact" for the product state with problem 1A/2A and "step" otherwise. `beta` is a number or
     "auto" (the largest beta whose rewards are normal float32 numbers, see
     `stlc.compiler.degeneracy.auto_beta`). `rho_bounds` bounds rho(phi) where the signal
     ranges (declared and the Box's, intersected) do not, or too loosely: 2A and the product
@@ -159,7 +160,9 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         self._compile(beta, rho_bounds)
         newest = self.formula.require_fragment().hrz_inner - 1  # samples the product state keeps
         space, vb = env.observation_space, self._value_bounds
-        self._layout = Layout(self.observe, space, bounds, self.tau, newest, vb, delta + 1)
+        self._flags = FlagTracker(self.formula, self.delta) if observe == "flag" else None
+        flags = 0 if self._flags is None else self._flags.size
+        self._layout = Layout(self.observe, space, bounds, self.tau, newest, vb, delta + 1, flags)
         self.observation_space = self._layout.space
         self._window: Array | None = None
         self._memo: tuple[bytes, Array] | None = None
@@ -264,10 +267,9 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         self._window = np.repeat(s0[None, :], self.tau, axis=0)  # pad with s0 (the paper)
         self._trace = [s0]
         self._k, self._done = 0, False
-        self._monitor = None
-        self._potential = 0.0
-        if self.exact is not None:
-            self._monitor = self._replay(self._trace, False)
+        self._monitor = None if self.exact is None else self._replay(self._trace, False)
+        if self._flags is not None:
+            self._flags.reset()
         self._potential = self._potential_of(done=False)
         return self._observation(obs), self._info(info)
 
@@ -285,6 +287,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         if self._k >= self.horizon and not terminated:  # the task is over
             terminated, truncated = self.end == "terminated", self.end == "truncated"
         done = terminated or truncated
+        if self._flags is not None:
+            self._flags.push(x)
         if self._monitor is not None:
             self._monitor.push(x)
             while done and self._monitor.k < self.last:  # complete the trace by holding
@@ -301,8 +305,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         return info if self.beta is None else {**info, "beta": self.beta}
 
     def _reward(self, done: bool, verdicts: dict[str, Any] | None) -> float:
-        """The reward of this step: the objective's, plus the shaping, scaled, plus the
-        episode's offset on its first step."""
+        """This step's reward: objective plus shaping, scaled, plus the first step's offset."""
         potential = self._potential_of(done)
         shaped = self.shaping_gamma * potential - self._potential
         self._potential = potential
@@ -328,17 +331,14 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         return float(self._rho_by_delay(window)[0])  # rho-dense
 
     def _rho_by_delay(self, window: Array) -> Array:
-        """rho(phi) on the sub-window of each delay d = 0..delta, of the last window asked
-        for again without evaluating phi again (a step's reward and potential read the same
-        window)."""
+        """rho(phi) of each delay d = 0..delta; the last window's is kept (reward, potential)."""
         key = window.tobytes()
         if self._memo is None or self._memo[0] != key:
             self._memo = (key, self._rho.rho_by_delay(window[None])[0])
         return self._memo[1]
 
     def _completion(self, window: Array, steps: int) -> float:
-        """The rewards of the `steps` windows that follow `window` when its newest sample is
-        held; after tau of them the window is constant, and so is its reward."""
+        """The rewards of the `steps` windows after `window` with its newest sample held."""
         total, x = 0.0, window[-1]
         for _ in range(min(steps, self.tau)):
             window = _shifted(window, x)
@@ -348,9 +348,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         return total
 
     def _potential_of(self, done: bool) -> float:
-        """P(s), 0 once the episode is over: for the exact objective the mean over d of M_d
-        clipped to phi's range; for shaping='rho' min_d rho of the window clipped to rho's
-        bounds; else 0."""
+        """P(s), 0 once the episode is over: the mean of the clipped M_d (exact objective),
+        `potential` of the window (shaping='rho'), else 0."""
         if done:
             return 0.0
         if self.objective == "exact":
@@ -362,14 +361,13 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         return 0.0
 
     def potential(self, window: Any) -> float:
-        """The potential of shaping='rho': min_d rho(phi) of a tau-window, clipped to the bounds
-        of rho (`rho_bounds`)."""
+        """shaping='rho''s potential: min_d rho(phi) of a tau-window, clipped to `rho_bounds`."""
         w = self._rho.windows(np.asarray(window)[None])[0]
         return float(np.clip(self._rho_by_delay(w).min(), *self.rho_bounds))
 
     def _observation(self, obs: Any) -> Obs:
         assert self._window is not None
-        m = None
+        m = None if self._flags is None else self._flags.vector()
         if self._monitor is not None and self._monitor.m is not None:
             m = self._monitor.m
         return self._layout.vector(obs, self._window, m, (self.horizon - self._k) / self.horizon)
