@@ -24,7 +24,7 @@ from stlc.limits import check_memory
 from stlc.semantics import kernels as K
 from stlc.semantics.forms import shown
 from stlc.semantics.robustness import rho_signal, sat_signal
-from stlc.semantics.temporal import chi, theta_from_chi
+from stlc.semantics.temporal import chi, theta_before, theta_from_chi
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula, check_delta, check_formula, loads_spec
 from stlc.syntax import ast as A
@@ -255,21 +255,10 @@ def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) ->
     front = settle(phi) + 1 if side == "right" and has_past(phi) else 0
     if front:  # past-time operators read leaves before the trace, where theta+ is not held
         unbounded = past_depth(phi) is None
-        leaves = {k: _theta_before(v, signs[k], front, unbounded) for k, v in leaves.items()}
+        leaves = {k: theta_before(v, signs[k], front, unbounded) for k, v in leaves.items()}
     base = next(iter(ext.values())).shape
     shape = (*base[:-1], base[-1] + front)
     return rho_signal(tree, leaves, shape)[..., front : front + n]
-
-
-def _theta_before(theta: Array, sign: Array, count: int, unbounded: bool) -> Array:
-    """An atom's theta+ extended `count` samples before the trace: chi (`sign`, at the first
-    sample) is held there, so the run that starts j samples earlier is j longer (the farthest
-    +-inf for an unbounded past)."""
-    grow = np.arange(count, 0, -1, dtype=float)
-    if unbounded:
-        grow[0] = np.inf
-    head = sign * (np.abs(theta[..., :1]) + grow)
-    return np.concatenate([head, theta], axis=-1)
 
 
 def _check_theta_options(side: str, variant: str, max_shift: int | None) -> None:

@@ -47,3 +47,14 @@ def theta_from_chi(c: Array, side: str, first_change: bool = False) -> Array:
     value = length + (1 if first_change else 0)
     out: Array = np.where(unbounded, np.inf, value.astype(np.float64)) * c + 0.0  # no -0.0
     return out
+
+
+def theta_before(theta: Array, sign: Array, count: int, unbounded: bool) -> Array:
+    """An atom's theta+ extended `count` samples before the trace: chi (`sign`, at the first
+    sample) is held there, so the run that starts j samples earlier is j longer (the farthest
+    +-inf for an unbounded past)."""
+    grow = np.arange(count, 0, -1, dtype=float)
+    if unbounded:
+        grow[0] = np.inf
+    head = sign * (np.abs(theta[..., :1]) + grow)
+    return np.concatenate([head, theta], axis=-1)
