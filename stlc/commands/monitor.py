@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from stlc.commands.common import (
+    TableChoices,
     UsageError,
     nonneg_int,
     same_file,
@@ -173,7 +174,7 @@ def add_monitor(sub: Any) -> None:
         "--nodes",
         nargs="?",
         const="named",
-        choices=("named", "all"),
+        choices=TableChoices("stlc.monitor.nodes", "NODE_CHOICES"),
         help="with --all: also rows FORMULA.NODE for each predicate the formula uses, named as "
         "in the spec (--nodes=all: every other sub-formula too, as node_0, node_1, ...)",
     )

@@ -23,6 +23,10 @@ from stlc.syntax.structure import postorder
 
 NodesLike: TypeAlias = "bool | str | Mapping[str, FormulaLike]"
 
+#: What `stlc monitor --all --nodes[=CHOICE]` shows: the named sub-formulas (`nodes=True`), or
+#: every one (`nodes="all"`).
+NODE_CHOICES = ("named", "all")
+
 
 def shown_nodes(
     given: FormulaLike, phi: A.Formula, nodes: NodesLike
