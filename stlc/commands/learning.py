@@ -317,7 +317,10 @@ def add_reproduce(sub: Any) -> None:
     )
     p.add_argument("--cells", nargs="+", help="Table II: bundled cells (names or globs)")
     p.add_argument(
-        "--episodes", type=episodes_int, help="Table II: episodes instead of the authors' counts"
+        "--episodes",
+        type=episodes_int,
+        help="Table II: the flag-state learners' episodes instead of the authors' counts "
+        "(the product state's long rows keep theirs: --no-product for a quick table)",
     )
     p.add_argument(
         "--counterfactuals",
