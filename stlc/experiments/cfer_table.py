@@ -301,6 +301,8 @@ def _line(r: dict[str, Any]) -> str:
     )
     reached = f"{r['seeds_reaching_95']}/{r['seeds']}"
     ep = f"{r['episodes_to_95']:.0f}" if r["episodes_to_95"] is not None else "-"
+    if r["ratio"] is None:  # an optimum of 0: every policy is at 0.95 of it, nothing to reach
+        ep, reached = "n/a", ""
     saved = " ".join(f"{s}:{v['pr_robust']:.3f}" for s, v in sorted(r["authors"].items()))
     failed = f"  ({r['failed']} failed)" if r["failed"] else ""
     return (
