@@ -32,6 +32,7 @@ def test_variants_follow_the_axes_in_every_key(tmp_path: Path) -> None:
     ("extra", "message"),
     [
         ("variants = []", "non-empty list of tables"),
+        ("variants = [{}]", r"variants\[0\]: a variant sets no key"),
         ('variants = [{ "task.delta" = 1 }]', r"\['task.delta'\] are axes already"),
         ('variants = [{ "learning.state" = "tau" }, { "learning.state" = "tau" }]', "twice"),
         ('variants = [{ "delta" = 1 }]', r"variants\[0\]: axis 'delta'"),
@@ -48,3 +49,6 @@ def test_config_globs_expand_in_sorted_order(tmp_path: Path) -> None:
     assert stems == sorted(p.stem for p in SPECS.glob("*-1A.toml")) and len(stems) > 1
     with pytest.raises(ConfigError, match="matches no file"):
         load_sweep(write_sweep(tmp_path, configs=("nothing-*.toml",)))
+    twice = r"sweep\.configs: the config .*reach-1A.toml is given twice"
+    with pytest.raises(ConfigError, match=twice):
+        load_sweep(write_sweep(tmp_path, configs=("*-1A.toml", "reach-1A.toml")))

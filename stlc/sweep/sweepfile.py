@@ -105,9 +105,15 @@ def load_sweep(path: str | Path) -> Sweep:
     if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
         raise ConfigError(f"{where}.seeds: expected an integer in [1, {MAX_SEEDS}], got {seeds!r}")
     axes = _axes(table.get("axes", {}), f"{where}.axes")
-    variants = _variants(table.get("variants", [{}]), [a for a, _ in axes], f"{where}.variants")
+    given = table.get("variants")
+    variants: list[tuple[tuple[str, Any], ...]] = [()]  # none: each cell is the axes' alone
+    if given is not None:
+        variants = _variants(given, [a for a, _ in axes], f"{where}.variants")
     paths = tuple(q for c in configs for q in _config_paths(p.parent, c, f"{where}.configs"))
-    names = labels(list(paths))
+    try:
+        names = labels(list(paths))
+    except ConfigError as exc:  # a config given twice (by a glob and by name, say)
+        raise ConfigError(f"{where}.configs: {exc.message}") from None
     documents = {str(c): _toml(c, "config") for c in paths}
     count = len(paths) * len(variants)
     for _, values in axes:
@@ -187,6 +193,8 @@ def _variants(table: Any, axes: list[str], where: str) -> list[tuple[tuple[str, 
         raise ConfigError(f"{where}: expected a non-empty list of tables, got {table!r}")
     out = []
     for n, variant in enumerate(table):
+        if not variant:
+            raise ConfigError(f"{where}[{n}]: a variant sets no key (leave it out instead)")
         lists = _axes({k: [v] for k, v in variant.items()}, f"{where}[{n}]")
         both = sorted(set(axes) & set(variant))
         if both:
