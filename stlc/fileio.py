@@ -133,11 +133,14 @@ LOCK_NAME = ".stlc-lock"
 
 
 @contextmanager
-def run_directory(path: Path, resume: bool = False, force: bool = False) -> Iterator[Path]:
+def run_directory(
+    path: Path, resume: bool = False, force: bool = False, resumable: bool = True
+) -> Iterator[Path]:
     """The output directory of a training run, created if needed and locked while in use.
 
     A directory that already holds a run is refused unless `resume` (continue it) or `force`
     (replace it) is given; a second writer gets a clear error instead of silently losing a run.
+    `resumable`: whether the hint offers --resume (a run without checkpoints cannot resume).
     """
     output_directory(path)
     lock = path / LOCK_NAME
@@ -154,7 +157,11 @@ def run_directory(path: Path, resume: bool = False, force: bool = False) -> Iter
         if held and not (resume or force):
             raise StlcError(
                 f"{path} already holds a run ({', '.join(held)})",
-                hint="pass --resume to continue it, --force to replace it, or another --out",
+                hint=(
+                    "pass --resume to continue it, --force to replace it, or another --out"
+                    if resumable
+                    else "pass --force to replace it, or another --out"
+                ),
             )
         yield path
     finally:

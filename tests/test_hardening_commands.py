@@ -117,3 +117,12 @@ def test_table_ii_runs_the_episodes_it_is_given(capsys, monkeypatch):
     argv = ["reproduce", "--table", "cfer", "--cells", CELL, "--episodes", "10", "--seeds", "2"]
     assert run(capsys, *argv)[0] == 0
     assert seen == {"cells": [CELL], "seeds": 2, "episodes": 10}
+
+
+def test_a_second_flag_run_is_not_offered_resume(capsys, tmp_path):
+    """A flag-state run keeps no checkpoint, so the hint for an occupied --out names --force."""
+    argv = ["train", "specs/cfer/flag-charging.toml", "--episodes", "100", "--out", str(tmp_path)]
+    assert run(capsys, *argv)[0] == 0
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and "already holds a run" in err and "Traceback" not in err
+    assert "--force" in err and "--resume" not in err

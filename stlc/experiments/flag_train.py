@@ -33,7 +33,7 @@ def train_flag_command(
             hint="train again without --resume: a run is a function of its seed",
         )
     plan = flag_plan(experiment)
-    with run_directory(out, force=force):
+    with run_directory(out, force=force, resumable=False):  # a flag run keeps no checkpoint
         print(flag_plan_text(plan), file=sys.stderr)
         result = run_flag(experiment, seed)
         lines = ["episode,exact_value", *(f"{ep},{v:.10g}" for ep, v in result.curve)]
