@@ -141,3 +141,14 @@ def test_state_protocol_mismatch_from_the_cli(
         prepare(config, "product", "naive")
     code, _, err = run(capsys, "train", flag_config(tmp_path), "--protocol", "long", "--dry-run")
     assert code == 1 and "not a protocol of state 'flag'" in err
+
+
+def test_a_flag_state_on_another_world_blames_the_world_before_the_protocol(tmp_path):
+    """A sweep axis learning.state = "flag" on a paper config keeps its protocol ('authors'):
+    the error names the world, the real fault, not the protocol."""
+    specs = Path(__file__).resolve().parents[1] / "specs"
+    text = (specs / "patrol-1A.toml").read_text().replace('state = "tau"', 'state = "flag"')
+    text = text.replace('spec = "', f'spec = "{specs}/')
+    (tmp_path / "x.toml").write_text(text)
+    with pytest.raises(ConfigError, match=r"learning.state: 'flag' needs the follow-up's world"):
+        load_config(tmp_path / "x.toml")

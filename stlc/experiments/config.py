@@ -138,7 +138,10 @@ def load_config(path: str | Path) -> ExperimentConfig:
     spec = task.get("spec", _str, "a path")
     name = task.get("name", _str, "a formula name", None)
     task.done()
-    learning, state, protocol, seed, flag = _learning(data.get("learning", {}), f"{p}: learning")
+    raw = data.get("learning", {})
+    if isinstance(raw, dict) and raw.get("state") == "flag":  # the world first: it is the cause
+        _check_flag_world(p, data["world"])
+    learning, state, protocol, seed, flag = _learning(raw, f"{p}: learning")
     evaluation = _Section(data.get("evaluation", {}), f"{p}: evaluation")
     rollouts = evaluation.get("rollouts", lambda v: is_int(v) and v >= 1, "an integer >= 1", 1000)
     eval_seed = evaluation.get("seed", _nonneg_int, "an integer >= 0", DEFAULT_EVAL_SEED)
@@ -209,16 +212,21 @@ FLAG_SUPPORTS = (
 def check_flag_config(config: ExperimentConfig) -> None:
     """Refuse, naming the file and key, a config the flag state cannot run (the world and the
     problem; the formula's shape is checked when it is loaded, stlc.experiments.flag_run)."""
-    if config.world.get("kind") != "cfer":
-        raise ConfigError(
-            f"{config.path}: learning.state: 'flag' needs the follow-up's world ([world] "
-            f'kind = "cfer"), got kind = {config.world.get("kind")!r}',
-            hint=FLAG_SUPPORTS,
-        )
+    _check_flag_world(config.path, config.world)
     if config.problem != "1A":
         raise ConfigError(
             f"{config.path}: task.problem: the flag state learns Problem 1 (the authors' TRB "
             f"reward), got {config.problem!r}",
+            hint=FLAG_SUPPORTS,
+        )
+
+
+def _check_flag_world(path: Path, world: Any) -> None:
+    if not isinstance(world, dict) or world.get("kind") != "cfer":
+        kind = world.get("kind") if isinstance(world, dict) else None
+        raise ConfigError(
+            f"{path}: learning.state: 'flag' needs the follow-up's world ([world] "
+            f'kind = "cfer"), got kind = {kind!r}',
             hint=FLAG_SUPPORTS,
         )
 
