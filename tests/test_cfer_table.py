@@ -26,6 +26,9 @@ def test_reference_data_covers_every_cell() -> None:
 def test_unknown_cell_is_an_error() -> None:
     with pytest.raises(StlcError, match="no bundled cell"):
         cell_paths(["charging-grid7-*"])
+    with pytest.raises(StlcError) as typo:
+        cell_paths(["chargin-grid5-tau5-delta4"])
+    assert typo.value.hint.startswith("did you mean charging-grid5-tau5-delta4")
 
 
 def test_reproduce_table_cfer_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -19,6 +19,7 @@ exact values of the authors' saved policies for that cell and learner.
 
 from __future__ import annotations
 
+import difflib
 import re
 import time
 import warnings
@@ -83,8 +84,12 @@ def cell_paths(names: Sequence[str] | None = None) -> list[Path]:
             )
         hits = [p for p in every if p in folder.glob(f"{name}.toml")]
         if not hits:
-            known = ", ".join(p.stem for p in every[:3])
-            raise StlcError(f"no bundled cell matches {name!r} (cells are named like {known})")
+            close = difflib.get_close_matches(name, [p.stem for p in every], 3, 0.8)
+            known = ", ".join(close or [p.stem for p in every[:3]])
+            raise StlcError(
+                f"no bundled cell matches {name!r}",
+                hint=f"did you mean {known}?" if close else f"cells are named like {known}",
+            )
         chosen += [p for p in hits if p not in chosen]
     return chosen
 
