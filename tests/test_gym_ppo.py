@@ -163,3 +163,16 @@ def test_the_table_shows_each_cell_over_its_seeds():
     assert entry["pr_sat"]["median"] == 1.0 and entry["pr_sat"]["low"] <= entry["pr_sat"]["iqm"]
     text = deep_rl.table([entry])
     assert "reach  2A" in text and "3 (1 failed)" in text and "sat|d=1" in text
+
+
+def test_a_wrapper_error_of_a_sweep_cell_names_the_cell(tmp_path):
+    """CartPole's phi has no flag form: the wrapper's refusal is named by the sweep cell."""
+    from stlc.sweep.plan import check_cell
+    from stlc.sweep.sweepfile import load_sweep
+
+    sweep = tmp_path / "s.toml"
+    configs = f'configs = ["{CONFIGS / "cartpole.toml"}"]'
+    sweep.write_text(f'[sweep]\n{configs}\nseeds = 1\n[sweep.axes]\n"task.reward" = ["1A+flag"]\n')
+    (cell,) = load_sweep(sweep).cells
+    with pytest.raises(ConfigError, match=r'cell cartpole task.reward="1A\+flag": .*flag state'):
+        check_cell(cell)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from stlc.errors import ConfigError, StlcError
 from stlc.experiments.flag_run import FlagExperiment
 from stlc.experiments.run import TrainPlan, prepare_any, train_plan
 from stlc.gym import ppo
@@ -51,7 +52,10 @@ def check_cell(cell: Cell, plan: bool = False) -> CellInfo:
     episodes); errors name the cell. With `plan`, also its training plan."""
     if ppo.is_gym(cell.document):  # a deep-RL run: a PPO step costs about PPO_STEP steps
         run = ppo.parse(cell.document, f"cell {cell.key}")
-        ppo.check(run, cell.spec_text)
+        try:
+            ppo.check(run, cell.spec_text)
+        except StlcError as exc:  # the wrapper's own errors do not know the cell
+            raise ConfigError(f"cell {cell.key}: {exc.message}", hint=exc.hint) from None
         return CellInfo(cell, int(run.ppo["steps"]), PPO_STEP, run.episodes * (run.delta + 1))
     with materialized(cell) as config:
         experiment = prepare_any(config)
