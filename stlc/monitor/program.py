@@ -92,6 +92,18 @@ def _pow2(n: int) -> int:
     return 1 << max(n - 1, 0).bit_length()
 
 
+def _from_zero(
+    node: A.Until | A.Since, kids: list[A.Formula], hold: type, reach: type
+) -> A.Formula:
+    """l U[a,b) r (a > 0) as G[0,a) l & F[a,a+1) (l U[0,b-a) r) (module docstring), and S as
+    its mirror image with H and O."""
+    assert node.interval is not None  # only bounded operators with a > 0 are rewritten
+    a, b = node.interval.start, node.interval.end
+    left, right = kids
+    shifted = type(node)(A.Interval(0, b - a), left, right)
+    return A.And(hold(A.Interval(0, a), left), reach(A.Interval(a, a + 1), shifted))
+
+
 def _lower(phi: A.Formula) -> dict[A.Formula, A.Formula]:
     """Each sub-formula of phi -> what the engine runs: U[a,b) with a > 0 rewritten (module
     docstring), everything else rebuilt over its rewritten children. No recursion."""
@@ -102,22 +114,12 @@ def _lower(phi: A.Formula) -> dict[A.Formula, A.Formula]:
         kids = [out[c] for c in A.children(node)]
         new: A.Formula
         match node:
-            case A.Until(interval=A.Interval(start=a, end=b)) if a > 0:
-                left, right = kids
-                later = A.Until(A.Interval(0, b - a), left, right)
-                new = A.And(
-                    A.Always(A.Interval(0, a), left),
-                    A.Eventually(A.Interval(a, a + 1), later),
-                )
+            case A.Until(interval=A.Interval(start=a)) if a > 0:
+                new = _from_zero(node, kids, A.Always, A.Eventually)
             case A.Until():
                 new = A.Until(node.interval, *kids)
-            case A.Since(interval=A.Interval(start=a, end=b)) if a > 0:
-                left, right = kids  # the mirror image of until's rewrite
-                earlier = A.Since(A.Interval(0, b - a), left, right)
-                new = A.And(
-                    A.Historically(A.Interval(0, a), left),
-                    A.Once(A.Interval(a, a + 1), earlier),
-                )
+            case A.Since(interval=A.Interval(start=a)) if a > 0:  # the mirror image of until's
+                new = _from_zero(node, kids, A.Historically, A.Once)
             case A.Since():
                 new = A.Since(node.interval, *kids)
             case A.Once() | A.Historically():

@@ -240,7 +240,6 @@ def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) ->
     ext = {k: np.concatenate([v, hold[k]], axis=-1) for k, v in cols.items()}
     leaves: dict[str, Array] = {}
     names: dict[A.Formula, str] = {}
-    signs: dict[str, Array] = {}  # chi at the first sample (theta 0 has no sign)
 
     def leaf(node: A.Formula) -> A.Formula | None:
         if not isinstance(node, A.Compare | A.Atom):
@@ -248,14 +247,15 @@ def _synchronous_signal(phi: A.Formula, cols: Mapping[str, Array], side: str) ->
         if node not in names:
             names[node] = f" leaf{len(names)}"  # a space: never a user's signal name
             leaves[names[node]] = _theta_signal(node, ext, side, False)
-            signs[names[node]] = chi(sat_signal(node, {k: v[..., :1] for k, v in ext.items()}))
         return A.Atom(names[node])
 
     tree = rebuild(phi, leaf)
     front = settle(phi) + 1 if side == "right" and has_past(phi) else 0
     if front:  # past-time operators read leaves before the trace, where theta+ is not held
-        unbounded = past_depth(phi) is None
-        leaves = {k: theta_before(v, signs[k], front, unbounded) for k, v in leaves.items()}
+        unbounded, first = past_depth(phi) is None, {k: v[..., :1] for k, v in ext.items()}
+        for node, name in names.items():  # chi at the first sample: a theta of 0 has no sign
+            sign = chi(sat_signal(node, first))
+            leaves[name] = theta_before(leaves[name], sign, front, unbounded)
     base = next(iter(ext.values())).shape
     shape = (*base[:-1], base[-1] + front)
     return rho_signal(tree, leaves, shape)[..., front : front + n]
