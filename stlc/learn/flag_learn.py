@@ -38,6 +38,20 @@ def counterfactual_combos(machine: FlagMachine, counterfactuals: str) -> NDArray
     return np.array(out, dtype=np.int64)
 
 
+def flag_tables(machine: FlagMachine, world: World) -> K.FlagTables:
+    """The one record the flag kernels read (stlc.learn.flag_learn_kernel.FlagTables)."""
+    return K.FlagTables(
+        succ=world.successors,
+        cum=world.cumulative,
+        start=world.start,
+        initial=machine.initial,
+        pattern=machine.pattern,
+        next_flag=machine.next_flag,
+        reward=machine.reward,
+        steps=machine.steps,
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class FlagRun:
     """A trained learner: its Q table, seen states and exact learning curve."""
@@ -71,16 +85,13 @@ def train_flag(
     p = protocol
     hp = np.array([p.lr, p.gamma, p.eps_start, p.eps_end, p.eps_decay, p.batch, p.period])
     cf = counterfactual_combos(machine, p.counterfactuals)
+    tables, kind = flag_tables(machine, world), ALGORITHMS[p.algorithm]
     block = check_every or p.episodes
     curve = []
     done = 0
     while done < p.episodes:
         count = min(block, p.episodes - done)
-        K.train_block(
-            ALGORITHMS[p.algorithm], world.successors, world.cumulative, world.start,
-            machine.initial, machine.pattern, machine.next_flag, machine.reward, cf,
-            machine.steps, done, count, hp, q, seen, buf, buf_r, fill, rng,
-        )  # fmt: skip
+        K.train_block(tables, kind, cf, hp, done, count, q, seen, buf, buf_r, fill, rng)
         done += count
         if check_every and done < p.episodes:
             policy = _greedy(machine, world, q, seen)
@@ -108,10 +119,7 @@ def greedy_paths(
     rng = np.random.default_rng(seed)
     paths = np.empty((n, machine.steps + 1), dtype=np.int64)
     q = run.q.reshape(world.n_nodes * machine.n_combos, -1)
-    K.greedy_paths(
-        world.successors, world.cumulative, world.start, machine.initial, machine.pattern,
-        machine.next_flag, q, machine.steps, n, rng, paths,
-    )  # fmt: skip
+    K.greedy_paths(flag_tables(machine, world), q, n, rng, paths)
     return paths
 
 

@@ -18,16 +18,46 @@ the flags update from the new node, the reward is that of the new flags. Then
   enters the buffer, then the same replay.
 
 Looking a state up marks it seen (the authors' table gains a zero row).
+
+Both kernels read one record, `FlagTables`: the world's and the flag automaton's tables, read
+by name (numba compiles a named tuple into a struct). A state is node * n_combos + combination.
 """
 
 import math
+from typing import NamedTuple
 
 from numba import njit
 
+from stlc._arrays import Array, IntArray
 from stlc.kernel_cache import drop_stale_caches
 from stlc.worlds.world import sample_successor
 
 NAIVE, NAIVE_ER, CFER = 0, 1, 2
+
+
+class FlagTables(NamedTuple):
+    """The tables every flag-state kernel reads (N world nodes, A actions, K successors at
+    most per node and action, C flag combinations, P = 2 ** (sub-formulas) predicate
+    patterns); built by stlc.learn.flag_learn.flag_tables, in this field order.
+
+    succ: (N, A, K) int64 the world's successors of each node and action, -1 where padded.
+    cum: (N, A, K) float64 their cumulative probabilities (what the sampler draws from).
+    start: the world's start node.
+    initial: the flag combination at the start (flags 0, g = -1).
+    pattern: (N,) int64 the predicate pattern of each node: bit i set iff P_i holds there.
+    next_flag: (C, P) int64 the combination after a move to a node of pattern p.
+    reward: (C,) float64 the step reward of arriving in a combination (getReward).
+    steps: actions per episode and rollout, H = T + max(tau).
+    """
+
+    succ: IntArray
+    cum: Array
+    start: int
+    initial: int
+    pattern: IntArray
+    next_flag: IntArray
+    reward: Array
+    steps: int
 
 
 @njit(cache=True, inline="always")
@@ -62,39 +92,33 @@ def _update(q, seen, s, a, r, s2, lr, gamma):
 
 
 @njit(cache=True)
-def train_block(
-    kind,
-    succ,
-    cum,
-    start,
-    initial,
-    pattern,
-    next_flag,
-    reward,
-    cf,
-    steps,
-    first,
-    count,
-    hp,
-    q,
-    seen,
-    buf,
-    buf_r,
-    fill,
-    rng,
-):
-    """Episodes first .. first + count - 1. hp = (lr, gamma, eps_start, eps_end, eps_decay,
-    batch, period); buf (B, 3) int64 rows (s, a, s2) with rewards buf_r; fill = [stored,
-    next write position]. A state is node * n_combos + combination."""
+def train_block(t, kind, cf, hp, first, count, q, seen, buf, buf_r, fill, rng):
+    """Episodes first .. first + count - 1 of one learner, updating its tables in place.
+
+    Parameters
+    ----------
+    t : FlagTables.
+    kind : NAIVE, NAIVE_ER or CFER, the learner.
+    cf : (n,) int64 the flag combinations CFER adds an experience for at every step.
+    hp : (7,) float64 (lr, gamma, eps_start, eps_end, eps_decay, batch, period).
+    first, count : the episodes done before this block, and the block's episodes.
+    q : (N * C, A) float64 the Q table, updated in place.
+    seen : (N * C,) bool the states looked up, updated in place.
+    buf, buf_r : (B, 3) int64 the replay buffer's rows (s, a, s2), (B,) float64 their
+        rewards, updated in place.
+    fill : (2,) int64 [rows stored, next write position], updated in place.
+    rng : np.random.Generator, every draw.
+    """
     lr, gamma = hp[0], hp[1]
     batch, period = int(hp[5]), int(hp[6])
+    succ, cum, pattern, next_flag, reward = t.succ, t.cum, t.pattern, t.next_flag, t.reward
     n_combos = next_flag.shape[0]
     n_actions = q.shape[1]
     size = buf.shape[0]
     for episode in range(first, first + count):
         eps = hp[3] + (hp[2] - hp[3]) * math.exp(-episode / hp[4])
-        node, combo = start, initial
-        for step in range(steps):
+        node, combo = t.start, t.initial
+        for step in range(t.steps):
             s = node * n_combos + combo
             seen[s] = True
             a = _greedy(q, s, rng)
@@ -130,16 +154,25 @@ def _push(buf, buf_r, fill, s, a, s2, r):
 
 
 @njit(cache=True)
-def greedy_paths(succ, cum, start, initial, pattern, next_flag, q, steps, n, rng, out):
-    """n rollouts of the greedy flag-state policy (ties uniform): node paths into out."""
-    n_combos = next_flag.shape[0]
+def greedy_paths(t, q, n, rng, out):
+    """n rollouts of the greedy flag-state policy (ties uniform).
+
+    Parameters
+    ----------
+    t : FlagTables.
+    q : (N * C, A) float64 the Q table, read only.
+    n : the rollouts.
+    rng : np.random.Generator, every draw.
+    out : (n, steps + 1) int64, filled with the world nodes of rollout k in row k.
+    """
+    n_combos = t.next_flag.shape[0]
     for k in range(n):
-        node, combo = start, initial
+        node, combo = t.start, t.initial
         out[k, 0] = node
-        for step in range(steps):
+        for step in range(t.steps):
             a = _greedy(q, node * n_combos + combo, rng)
-            node = sample_successor(succ, cum, node, a, rng.random())
-            combo = next_flag[combo, pattern[node]]
+            node = sample_successor(t.succ, t.cum, node, a, rng.random())
+            combo = t.next_flag[combo, t.pattern[node]]
             out[k, step + 1] = node
 
 
