@@ -28,19 +28,35 @@ from numpy.typing import NDArray
 
 from stlc._arrays import Array
 from stlc.compiler.exact_kernel import fold, start
-from stlc.compiler.reward import Compiled, SpecLike, compiled_from
+from stlc.compiler.reward import SpecLike, compiled_from
 from stlc.errors import StlcError
 from stlc.monitor.online import Monitor
 from stlc.semantics.robustness import rho_signal, sat_signal
+from stlc.syntax import ast as A
+from stlc.syntax.printer import to_text
 
 EXACT_PROBLEMS = ("1", "2")
 
 
 @dataclass(frozen=True)
-class ExactObjective(Compiled):
-    """Problem 1 or 2 of the paper, exactly, as a terminal reward over the product state."""
+class ExactObjective:
+    """Problem 1 or 2 of the paper, exactly, as a terminal reward over the product state: one
+    frozen value, as a step reward's header is (stlc.compiler.header)."""
 
-    signals: tuple[str, ...]
+    problem: str  # "1" or "2"
+    name: str  # the formula's name in its spec
+    formula: str  # Phi as written
+    inner: A.Formula  # phi, its predicates inlined (Phi itself outside the fragment)
+    outer: str  # "F" or "G"
+    H: int
+    hrz_inner: int  # hrz(phi)
+    delta: int
+    signals: tuple[str, ...]  # the columns phi reads, in order
+
+    @property
+    def last(self) -> int:
+        """T = H + hrz(phi) - 2: the index of the last sample."""
+        return self.H + self.hrz_inner - 2
 
     @property
     def identity(self) -> float:
@@ -74,7 +90,18 @@ def compile_exact(
     """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
     if problem not in EXACT_PROBLEMS:
         raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
-    return ExactObjective(problem=problem, **compiled_from(spec, delta, name, exact=True)[1])
+    f, fragment, delta = compiled_from(spec, delta, name, exact=True)
+    return ExactObjective(
+        problem=problem,
+        name=f.name,
+        formula=to_text(f.formula),
+        inner=fragment.inner_expanded,
+        outer=fragment.outer,
+        H=fragment.H,
+        hrz_inner=fragment.hrz_inner,
+        delta=delta,
+        signals=f.signals,
+    )
 
 
 class ProductTracker:

@@ -46,15 +46,7 @@ from stlc.compiler.normalize import auto_beta, normalise
 from stlc.errors import ArgumentError, StlcError, require, warn
 from stlc.semantics.forms import real, shown
 from stlc.semantics.robustness import evaluate
-from stlc.spec import (
-    Fragment,
-    FragmentView,
-    Spec,
-    SpecFormula,
-    check_delta,
-    load_spec,
-    loads_spec,
-)
+from stlc.spec import Fragment, Spec, SpecFormula, check_delta, load_spec, loads_spec
 from stlc.syntax.printer import to_text
 
 PROBLEMS = ("1A", "2A")
@@ -89,19 +81,6 @@ def _short(value: Any, width: int = 60) -> str:
     text = repr(value)
     text = text if len(text) <= width else text[: width - 3] + "..."
     return f"{type(value).__name__} {text}"
-
-
-@dataclass(frozen=True)
-class Compiled(FragmentView):
-    """What an exact objective holds first (stlc.compiler.exact): the problem, the formula's
-    name and text, its fragment and delta (see `compiled_from`). A step reward holds its
-    `RewardHeader` instead."""
-
-    problem: str
-    name: str
-    formula: str
-    fragment: Fragment
-    delta: int
 
 
 class OneWindow:
@@ -214,21 +193,13 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
 
 def compiled_from(
     spec: SpecLike, delta: int, name: str | None, exact: bool = False
-) -> tuple[SpecFormula, dict[str, Any]]:
-    """The formula, and the fields every object compiled from it holds: its name, text,
-    fragment (refused with a located error outside F[0,H) / G[0,H), unless `exact`: the exact
-    objectives take any bounded formula as G[0,1) Phi), delta and signals."""
+) -> tuple[SpecFormula, Fragment, int]:
+    """The formula, its fragment and delta, checked: what every object compiled from a spec
+    reads. The fragment is refused with a located error outside F[0,H) / G[0,H), unless
+    `exact`: the exact objectives take any bounded formula as G[0,1) Phi."""
     f = spec_formula(spec, name)
     fragment = f.exact_fragment() if exact else f.require_fragment()
-    delta = check_delta(delta)
-    common = {
-        "name": f.name,
-        "formula": to_text(f.formula),
-        "fragment": fragment,
-        "delta": delta,
-        "signals": f.signals,
-    }
-    return f, common
+    return f, fragment, check_delta(delta)
 
 
 def compile_reward(
@@ -287,9 +258,7 @@ def _compile(
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     check_beta(beta)
-    f = spec_formula(spec, name)
-    fragment = f.require_fragment()
-    delta = check_delta(delta)
+    f, fragment, delta = compiled_from(spec, delta, name)
     n = normalise(f, problem, normalize, rho_bounds, signal_ranges, refuse)
     if beta == "auto":
         steps = fragment.last  # the rewards of one episode

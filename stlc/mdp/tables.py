@@ -258,7 +258,7 @@ def build_mdp(
         raise ConfigError(f"rewards must be 'authors' or 'normalized', got {rewards!r}")
     exact = padded if problem == "2A" else (padded > 0).astype(np.float64)
     return LearningMDP(
-        fragment=objective.fragment,
+        fragment=f.exact_fragment(),
         delta=delta,
         state=state,
         problem=problem,
