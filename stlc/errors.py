@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import difflib
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TypeVar
@@ -151,16 +151,24 @@ def require(
     kind: type | tuple[type, ...],
     argument: str,
     error: type[StlcError] = ArgumentError,
+    expected: str = "",
+    valid: Callable[[T], bool] | None = None,
+    show: bool = False,
+    hint: str = "",
 ) -> T:
-    """`value` if it is an instance of `kind` (never a bool where a number is asked for), else an
-    `error` (an `ArgumentError` unless said) that names the argument: the one type check of the
-    public entry points."""
+    """`value` if it is an instance of `kind` (never a bool where a number is asked for) and,
+    with `valid`, passes that test; else an `error` (an `ArgumentError` unless said) that
+    names the argument, says what it must be (`expected`, or the names of the types) and what
+    it got (its type's name; with `show` also its repr, at most 60 characters): the one type
+    check of the public entry points. `hint` is the error's hint."""
     numeric = kind in (int, float) or (isinstance(kind, tuple) and int in kind)
-    if isinstance(value, kind) and not (numeric and isinstance(value, bool)):
+    typed = isinstance(value, kind) and not (numeric and isinstance(value, bool))
+    if typed and (valid is None or valid(value)):
         return value
     kinds = kind if isinstance(kind, tuple) else (kind,)
-    expected = " or ".join(k.__name__ for k in kinds)
-    raise error(f"{argument} must be a {expected}, got {type(value).__name__}")
+    expected = expected or "a " + " or ".join(k.__name__ for k in kinds)
+    got = type(value).__name__ + (f" {value!r:.60}" if show else "")
+    raise error(f"{argument} must be {expected}, got {got}", hint=hint)
 
 
 def require_int(
@@ -169,13 +177,18 @@ def require_int(
     low: int = 0,
     error: type[StlcError] = ArgumentError,
     shown: str | None = None,
+    high: int | None = None,
 ) -> int:
-    """`value` as an int if it is an integer (a Python or numpy one, never a bool) >= `low`,
-    else an `error` (an `ArgumentError` unless said) that names the argument and shows the
-    value (`shown`, or its repr): the one integer check of the public entry points."""
-    if isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= low:
-        return int(value)
-    raise error(f"{argument} must be an integer >= {low}, got {shown or repr(value)}")
+    """`value` as an int if it is an integer (a Python or numpy one, never a bool) >= `low`
+    (and <= `high`, if given), else an `error` (an `ArgumentError` unless said) that names the
+    argument and shows the value (`shown`, or its repr): the one integer check of the public
+    entry points."""
+    if isinstance(value, int | np.integer) and not isinstance(value, bool):
+        n = int(value)
+        if low <= n and (high is None or n <= high):
+            return n
+    bound = f">= {low}" if high is None else f"in [{low}, {high}]"
+    raise error(f"{argument} must be an integer {bound}, got {shown or repr(value)}")
 
 
 def escape(text: str) -> str:

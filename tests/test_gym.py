@@ -328,7 +328,7 @@ def test_end_truncated_reports_a_time_limit():
         ({"horizon": 20, "observe": "product"}, "horizon must be <= hrz\\(Phi\\) - 1 = 12"),
         ({"horizon": 0}, "horizon must be an integer >= 1"),
         ({"delta": -1}, "delta must be an integer >= 0"),
-        ({"labels": {"x": 0, "y": 2}}, "labels\\['y'\\] = 2 is not an index .* 2 entries"),
+        ({"labels": {"x": 0, "y": 2}}, "labels\\['y'\\] must be an index .* 2 entries"),
         ({"labels": {"x": 0}}, "no observation index for signal 'y'"),
         ({"labels": {"x": 0, "y": 1, "z": 1}}, "labels maps signal 'z'"),
         ({"labels": 3}, "labels must be None, a callable"),

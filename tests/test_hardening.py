@@ -503,7 +503,10 @@ CALLS = {
     # load_csv's signals: a collection of str (a TypeError once)
     "load_csv(signals=3)": (lambda: stlc.load_csv(PATROL_CSV, 3), "signals must be a collection"),
     "load_csv(signals='x')": (lambda: stlc.load_csv(PATROL_CSV, "x"), "got str 'x'"),
-    "load_csv(signals=['x', 3])": (lambda: stlc.load_csv(PATROL_CSV, ["x", 3]), "holds int 3"),
+    "load_csv(signals=['x', 3])": (
+        lambda: stlc.load_csv(PATROL_CSV, ["x", 3]),
+        "in signals must be a str, got int 3",
+    ),
     # the gym: env and slip (a TypeError and an AttributeError once)
     "TemporalRobustReward(env=None)": (
         lambda: stlc.gym.TemporalRobustReward(None, SPEC),
@@ -591,6 +594,12 @@ def test_the_one_validator_names_the_argument_and_refuses_bools():
         require_int(0, "horizon", 1, ConfigError)
     with pytest.raises(ArgumentError, match=r"n must be a int or float, got bool$"):
         require(True, (int, float), "n")
+    with pytest.raises(ConfigError, match=r"k must be an integer in \[1, 3\], got 4$"):
+        require_int(4, "k", 1, ConfigError, high=3)
+    assert require_int(3, "k", 1, high=3) == 3
+    with pytest.raises(ArgumentError, match=r"a name must be a non-empty str, got str ''") as e:
+        require("", str, "a name", expected="a non-empty str", valid=bool, show=True, hint="h")
+    assert e.value.hint == "h" and require("a", str, "a name", valid=bool) == "a"
     for call in (  # numpy integers are integers at every entry point that takes one
         lambda: stlc.delayed_robustness_signal("x > 2", {"x": [1.0, 3.0]}, np.int64(1)),
         lambda: stlc.compile_reward(SPEC, "1A", np.int64(1)),

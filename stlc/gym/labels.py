@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 
 from stlc._arrays import Array
-from stlc.errors import ConfigError, TraceError, did_you_mean
+from stlc.errors import ConfigError, TraceError, did_you_mean, require
 
 #: The largest label magnitude: the observation is float32, and robustness stays finite.
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -83,13 +83,15 @@ class InfoLabels(LabelSource):
     """info["labels"]: a mapping signal -> value."""
 
     def values(self, obs: Any, info: dict[str, Any]) -> Any:
-        labels = info.get("labels")
-        if not isinstance(labels, Mapping):
-            raise TraceError(
-                f"info['labels'] must be a mapping signal -> value, got {labels!r}",
-                hint="pass labels= (a callable or {signal: observation index}) to the wrapper",
-            )
-        return labels
+        return require(
+            info.get("labels"),
+            Mapping,
+            "info['labels']",
+            TraceError,
+            expected="a mapping signal -> value",
+            show=True,
+            hint="pass labels= (a callable or {signal: observation index}) to the wrapper",
+        )
 
 
 class IndexLabels(LabelSource):
@@ -111,13 +113,17 @@ class IndexLabels(LabelSource):
                 f"labels has no observation index for signal '{missing[0]}' "
                 f"(the spec reads: {', '.join(signals)})"
             )
+        entry = f"an index into the observation, which has {size} entries (0..{size - 1})"
         for s in signals:
-            i = index[s]
-            if isinstance(i, bool) or not isinstance(i, int | np.integer) or not 0 <= i < size:
-                raise ConfigError(
-                    f"labels['{s}'] = {i!r} is not an index into the observation, "
-                    f"which has {size} entries (0..{size - 1})"
-                )
+            require(
+                index[s],
+                (int, np.integer),
+                f"labels['{s}']",
+                ConfigError,
+                expected=entry,
+                valid=lambda i: 0 <= i < size,
+                show=True,
+            )
         self.index = np.array([int(index[s]) for s in signals], dtype=np.int64)
         low = np.asarray(box.low, dtype=np.float64).reshape(-1)[self.index]
         high = np.asarray(box.high, dtype=np.float64).reshape(-1)[self.index]

@@ -13,7 +13,7 @@ from typing import TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.errors import TraceError
+from stlc.errors import TraceError, require
 from stlc.limits import MAX_TRACE_BYTES, check_memory
 from stlc.semantics.trace import TIME_COLUMNS, signal_names
 
@@ -141,8 +141,7 @@ def load_csv(
     sample (e.g. `stlc monitor --all`); the rows read so far, and the next block, are checked
     against the budget of `stlc.limits` as they are read, so a trace that would not fit is
     refused before it is all read."""
-    if not isinstance(path, str | Path):
-        raise TraceError(f"a trace path must be a str or Path, got {type(path).__name__}")
+    require(path, (str, Path), "a trace path", TraceError)
     names = signal_names(signals)
     p = Path(path)
     try:

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TypeAlias
 
-from stlc.errors import ArgumentError
+from stlc.errors import ArgumentError, require
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
@@ -67,8 +67,7 @@ def _explicit(
     inside = set(postorder(phi))
     shown = []
     for name, formula in nodes.items():
-        if not isinstance(name, str) or not name:
-            raise ArgumentError(f"a node's name must be a non-empty string, got {name!r}")
+        require(name, str, "a node's name", expected="a non-empty string", valid=bool, show=True)
         sub = as_formula(formula)
         if sub not in inside:
             raise ArgumentError(

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
-from stlc.errors import StlcError, TraceError, require_int
+from stlc.errors import StlcError, TraceError, require, require_int
 from stlc.limits import check_memory
 from stlc.semantics import kernels as K
 from stlc.semantics.forms import shown
@@ -68,9 +68,8 @@ def _columns(
 
 
 def _check_time(phi: A.Formula, n: int, t: int) -> int:
-    if isinstance(t, bool) or not isinstance(t, int | np.integer):
-        raise TraceError(f"the time t must be an integer sample index, got {t!r}")
-    t = int(t)
+    index = "an integer sample index"
+    t = int(require(t, (int, np.integer), "the time t", TraceError, index, show=True))
     h = hrz(phi)
     if not 0 <= t < n:
         raise TraceError(f"time t = {shown(t)} is outside the trace (samples 0..{n - 1})")

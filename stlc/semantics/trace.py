@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.errors import ArgumentError, TraceError, did_you_mean
+from stlc.errors import ArgumentError, TraceError, did_you_mean, require
 from stlc.limits import check_memory
 from stlc.semantics.forms import (
     TraceLike,
@@ -138,9 +138,5 @@ def signal_names(signals: object) -> tuple[str, ...]:
         )
     names = tuple(signals)
     for name in names:
-        if not isinstance(name, str):
-            raise ArgumentError(
-                f"signals must be a collection of signal names (str), but it holds "
-                f"{type(name).__name__} {name!r:.60}"
-            )
+        require(name, str, "every name in signals", show=True)
     return names

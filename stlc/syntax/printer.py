@@ -5,7 +5,7 @@ The law `parse(to_text(phi)) == phi` holds for every AST the parser can produce.
 
 from __future__ import annotations
 
-from stlc.errors import ArgumentError, SpecError
+from stlc.errors import SpecError, require
 from stlc.limits import MAX_NODES
 from stlc.syntax import ast as A
 from stlc.syntax.parser import MAX_DEPTH
@@ -13,14 +13,14 @@ from stlc.syntax.structure import size_and_depth
 
 # precedence levels, loosest first (see grammars/stl.lark)
 _IFF, _IMPLIES, _OR, _AND, _UNTIL, _UNARY, _CMP, _SUM, _PRODUCT, _NEG, _ATOM = range(1, 12)
+_KINDS = "a formula or an expression"
 
 
 def to_text(node: A.Formula | A.Expr) -> str:
     """The canonical text of a formula or an arithmetic expression, of at most MAX_NODES nodes
     as a tree and MAX_DEPTH levels (the text of a formula that shares sub-formulas is as long
     as the tree)."""
-    if not isinstance(node, A.FORMULA_TYPES + A.EXPR_TYPES):
-        raise ArgumentError(f"to_text: node must be a formula or an expression, got {node!r:.80}")
+    require(node, A.FORMULA_TYPES + A.EXPR_TYPES, "to_text: node", expected=_KINDS, show=True)
     size, depth = size_and_depth(node, arithmetic=True)
     if size > MAX_NODES or depth > MAX_DEPTH:
         raise SpecError(
