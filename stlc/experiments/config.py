@@ -75,8 +75,9 @@ class ExperimentConfig:
         return self.path.stem
 
 
-class _Section:
-    """Typed access to one TOML table; remembers which keys were read."""
+class Section:
+    """Typed access to one TOML table; remembers which keys were read. `get` is the one check
+    of a config file's values: its errors name the file, the table and the key."""
 
     def __init__(self, table: Any, where: str) -> None:
         if not isinstance(table, dict):
@@ -114,24 +115,30 @@ def _cell(v: Any) -> bool:
     return isinstance(v, list) and len(v) == 2 and all(_nonneg_int(c) for c in v)
 
 
-def load_config(path: str | Path) -> ExperimentConfig:
-    """Read and validate an experiment config; every error names the file and key."""
-    p = Path(require(path, (str, Path), "config path"))
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The TOML document of a config or sweep file (`what` names it in the size error), within
+    stlc.limits.MAX_CONFIG_BYTES; every failure is a `ConfigError` that names the file."""
     try:
-        data = tomllib.loads(read_limited(p, MAX_CONFIG_BYTES, "config").decode("utf-8"))
+        return tomllib.loads(read_limited(path, MAX_CONFIG_BYTES, what).decode("utf-8"))
     except StlcError as exc:
         raise ConfigError(exc.message, hint=exc.hint) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
     except RecursionError:
-        raise ConfigError(f"{p}: not valid TOML: nested too deeply") from None
+        raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    """Read and validate an experiment config; every error names the file and key."""
+    p = Path(require(path, (str, Path), "config path"))
+    data = read_toml(p, "config")
     unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
         raise ConfigError(f"{p}: unknown sections {unknown} (known: {list(SECTIONS)})")
     for name in ("world", "task"):
         if not isinstance(data.get(name), dict):
             raise ConfigError(f"{p}: missing section [{name}]")
-    task = _Section(data["task"], f"{p}: task")
+    task = Section(data["task"], f"{p}: task")
     problem = task.get("problem", _one_of(("1A", "2A")), "'1A' or '2A'")
     delta = task.get("delta", lambda v: _nonneg_int(v) and v <= MAX_STEPS, DELTAS)
     beta = task.get("beta", lambda v: is_number(v) and 0 < v < float("inf"), "a number > 0", 50.0)
@@ -142,11 +149,11 @@ def load_config(path: str | Path) -> ExperimentConfig:
     if isinstance(raw, dict) and raw.get("state") == "flag":  # the world first: it is the cause
         _check_flag_world(p, data["world"])
     learning, state, protocol, seed, flag = _learning(raw, f"{p}: learning")
-    evaluation = _Section(data.get("evaluation", {}), f"{p}: evaluation")
+    evaluation = Section(data.get("evaluation", {}), f"{p}: evaluation")
     rollouts = evaluation.get("rollouts", lambda v: is_int(v) and v >= 1, "an integer >= 1", 1000)
     eval_seed = evaluation.get("seed", _nonneg_int, "an integer >= 0", DEFAULT_EVAL_SEED)
     evaluation.done()
-    paper = _Section(data.get("paper", {}), f"{p}: paper")
+    paper = Section(data.get("paper", {}), f"{p}: paper")
     numbers = {k: paper.get(k, is_number, "a number", None) for k in PAPER_KEYS}
     paper.done()
     config = ExperimentConfig(
@@ -173,7 +180,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
 
 
 def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int, dict[str, Any]]:
-    section = _Section(table, where)
+    section = Section(table, where)
     options = f"one of {list(STATE_OPTIONS)}"
     state = section.get("state", _one_of(STATE_OPTIONS), options, "tau")
     names = list(FLAG_PROTOCOLS) if state == "flag" else list(PROTOCOLS)
@@ -233,7 +240,7 @@ def _check_flag_world(path: Path, world: Any) -> None:
 
 def _check_world(config: ExperimentConfig) -> None:
     """Validate [world] fully (types and unknown keys) without building it."""
-    section = _Section(config.world, f"{config.path}: world")
+    section = Section(config.world, f"{config.path}: world")
     kind = section.get("kind", _one_of(("grid", "graph", "cfer")), "'grid', 'graph' or 'cfer'")
     if kind == "cfer":
         section.get("size", lambda v: is_int(v) and v in CFER_SIZES, "5 or 10")

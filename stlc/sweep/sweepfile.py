@@ -27,16 +27,16 @@ for the files it matches, in sorted order.
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass
 from itertools import product
 from pathlib import Path
 from typing import Any
 
-from stlc.errors import ConfigError, StlcError
-from stlc.experiments.config import SECTIONS
+from stlc.errors import ConfigError, StlcError, require_int
+from stlc.experiments.config import SECTIONS, Section, read_toml
 from stlc.experiments.reproduce import labels
 from stlc.fileio import read_limited
+from stlc.learn.config import is_int
 from stlc.limits import MAX_CONFIG_BYTES, MAX_SEEDS
 from stlc.sweep.document import with_value
 
@@ -89,23 +89,16 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read a sweep file and build its cells; errors name the file and the key (a cell's
     config is validated later, by stlc.sweep.materialize)."""
     p = Path(path)
-    data = _toml(p, "sweep file")
+    data = read_toml(p, "sweep file")
     where = f"{p}: sweep"
-    unknown = sorted(set(data) - {"sweep"})
-    if unknown or not isinstance(data.get("sweep"), dict):
+    if set(data) != {"sweep"}:
         raise ConfigError(f"{p}: expected one section [sweep], got {sorted(data)}")
-    table = data["sweep"]
-    bad = sorted(set(table) - set(SWEEP_KEYS))
-    if bad:
-        raise ConfigError(f"{where}: unknown keys {bad} (known: {list(SWEEP_KEYS)})")
-    configs = table.get("configs")
-    if not isinstance(configs, list) or not configs or not all(isinstance(c, str) for c in configs):
-        raise ConfigError(f"{where}.configs: expected a non-empty list of paths, got {configs!r}")
-    seeds = table.get("seeds")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
-        raise ConfigError(f"{where}.seeds: expected an integer in [1, {MAX_SEEDS}], got {seeds!r}")
-    axes = _axes(table.get("axes", {}), f"{where}.axes")
-    given = table.get("variants")
+    table = Section(data["sweep"], where)
+    table.done(SWEEP_KEYS)  # an unknown key first: a typo is the likeliest cause of the rest
+    configs = table.get("configs", _paths, "a non-empty list of paths")
+    seeds = table.get("seeds", _seeds, f"an integer in [1, {MAX_SEEDS}]")
+    axes = _axes(table.get("axes", _table, "a table of axes", {}), f"{where}.axes")
+    given = table.get("variants", _tables, "a non-empty list of tables", None)
     variants: list[tuple[tuple[str, Any], ...]] = [()]  # none: each cell is the axes' alone
     if given is not None:
         variants = _variants(given, [a for a, _ in axes], f"{where}.variants")
@@ -114,7 +107,7 @@ def load_sweep(path: str | Path) -> Sweep:
         names = labels(list(paths))
     except ConfigError as exc:  # a config given twice (by a glob and by name, say)
         raise ConfigError(f"{where}.configs: {exc.message}") from None
-    documents = {str(c): _toml(c, "config") for c in paths}
+    documents = {str(c): read_toml(c, "config") for c in paths}
     count = len(paths) * len(variants)
     for _, values in axes:
         count *= len(values)
@@ -135,21 +128,23 @@ def load_sweep(path: str | Path) -> Sweep:
     return Sweep(path=p, configs=paths, seeds=seeds, axes=shown, cells=cells)
 
 
-def _toml(path: Path, what: str) -> dict[str, Any]:
-    try:
-        text = read_limited(path, MAX_CONFIG_BYTES, what).decode("utf-8")
-        return tomllib.loads(text)
-    except StlcError as exc:
-        raise ConfigError(exc.message, hint=exc.hint) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
+def _paths(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(c, str) for c in v)
 
 
-def _axes(table: Any, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
-    if not isinstance(table, dict):
-        raise ConfigError(f"{where}: expected a table of axes, got {table!r}")
+def _seeds(v: Any) -> bool:
+    return is_int(v) and 1 <= v <= MAX_SEEDS
+
+
+def _table(v: Any) -> bool:
+    return isinstance(v, dict)
+
+
+def _tables(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(map(_table, v))
+
+
+def _axes(table: dict[str, Any], where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     out = []
     for key, values in table.items():
         if isinstance(values, dict):  # an unquoted dotted key: task.delta = [...] nests
@@ -186,11 +181,11 @@ def _config_paths(folder: Path, entry: str, where: str) -> list[Path]:
     return found
 
 
-def _variants(table: Any, axes: list[str], where: str) -> list[tuple[tuple[str, Any], ...]]:
+def _variants(
+    table: list[dict[str, Any]], axes: list[str], where: str
+) -> list[tuple[tuple[str, Any], ...]]:
     """The variants of a sweep file: (axis, value) tuples, each key an axis key not swept by
-    `axes`; [()] when the file has none."""
-    if not isinstance(table, list) or not table or not all(isinstance(v, dict) for v in table):
-        raise ConfigError(f"{where}: expected a non-empty list of tables, got {table!r}")
+    `axes`."""
     out = []
     for n, variant in enumerate(table):
         if not variant:
@@ -270,11 +265,10 @@ def sweep_of(
     sweep in its summary."""
     if not runs:
         raise ConfigError(f"{path}: a sweep needs at least one cell")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
-        raise ConfigError(f"{path}: seeds must be an integer in [1, {MAX_SEEDS}], got {seeds!r}")
+    seeds = require_int(seeds, f"{path}: seeds", 1, ConfigError, high=MAX_SEEDS)
     configs = tuple(dict.fromkeys(c for c, _ in runs))
     names = labels(list(configs))
-    documents = {str(c): _toml(c, "config") for c in configs}
+    documents = {str(c): read_toml(c, "config") for c in configs}
     cells = tuple(_cell(c, names[str(c)], documents[str(c)], values) for c, values in runs)
     keys = [c.key for c in cells]
     if len(set(keys)) != len(keys):
