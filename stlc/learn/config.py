@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from stlc.errors import ConfigError
+from stlc.errors import ConfigError, require
 
 STATE_OPTIONS = ("tau", "tau+time", "product", "flag")
 #: The state options of stlc's own tables (stlc.mdp); "flag" is the follow-up's flag state
@@ -131,8 +131,7 @@ class QLearningConfig:
                     f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
                 )
         for name in ("decay_before", "bootstrap_last", "backward", "optimistic"):
-            if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+            require(getattr(self, name), bool, name, ConfigError, "true or false", show=True)
 
     def decays(self) -> tuple[float, float]:
         """The per-episode factors of alpha and epsilon."""

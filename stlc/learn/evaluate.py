@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from stlc._arrays import IntArray
-from stlc.errors import StlcError
+from stlc.errors import StlcError, require_int
 from stlc.learn import evaluate_kernel as K
 from stlc.learn.config import QLearningConfig
 from stlc.learn.qlearning import QTable
@@ -84,8 +84,7 @@ def rollouts(
 ) -> IntArray:
     """n trajectories of the evaluation policy as world nodes, shape (n, steps + 1)."""
     steps = mdp.steps(config)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise StlcError(f"the number of rollouts must be an integer >= 1, got {n!r}")
+    n = require_int(n, "the number of rollouts", 1, StlcError)
     nodes = size_and_depth(mdp.formula.expanded)[0]
     check_rollouts(n, steps, len(mdp.world.signals), nodes)  # the paths and the metrics' work
     paths = np.zeros((n, steps + 1), dtype=np.int64)
