@@ -33,7 +33,6 @@ from stlc.errors import StlcError
 from stlc.monitor.online import Monitor
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
-from stlc.syntax.printer import to_text
 
 EXACT_PROBLEMS = ("1", "2")
 
@@ -90,18 +89,7 @@ def compile_exact(
     """The exact objective of Problem 1 (Pr[theta- >= delta]) or 2 (E[rho_delta])."""
     if problem not in EXACT_PROBLEMS:
         raise StlcError(f"the exact problem must be 1 or 2, got {problem!r}")
-    f, fragment, delta = compiled_from(spec, delta, name, exact=True)
-    return ExactObjective(
-        problem=problem,
-        name=f.name,
-        formula=to_text(f.formula),
-        inner=fragment.inner_expanded,
-        outer=fragment.outer,
-        H=fragment.H,
-        hrz_inner=fragment.hrz_inner,
-        delta=delta,
-        signals=f.signals,
-    )
+    return ExactObjective(problem=problem, **compiled_from(spec, delta, name, exact=True)[2])
 
 
 class ProductTracker:

@@ -193,13 +193,25 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
 
 def compiled_from(
     spec: SpecLike, delta: int, name: str | None, exact: bool = False
-) -> tuple[SpecFormula, Fragment, int]:
-    """The formula, its fragment and delta, checked: what every object compiled from a spec
-    reads. The fragment is refused with a located error outside F[0,H) / G[0,H), unless
-    `exact`: the exact objectives take any bounded formula as G[0,1) Phi."""
+) -> tuple[SpecFormula, Fragment, dict[str, Any]]:
+    """The formula, its fragment, and the fields every value compiled from it holds (a
+    reward's header, an exact objective): its name and text, phi, the outer operator, H,
+    hrz(phi), delta and the signals. The fragment is refused with a located error outside
+    F[0,H) / G[0,H), unless `exact`: the exact objectives take any bounded formula as
+    G[0,1) Phi."""
     f = spec_formula(spec, name)
     fragment = f.exact_fragment() if exact else f.require_fragment()
-    return f, fragment, check_delta(delta)
+    fields = {
+        "name": f.name,
+        "formula": to_text(f.formula),
+        "inner": fragment.inner_expanded,
+        "outer": fragment.outer,
+        "H": fragment.H,
+        "hrz_inner": fragment.hrz_inner,
+        "delta": check_delta(delta),
+        "signals": f.signals,
+    }
+    return f, fragment, fields
 
 
 def compile_reward(
@@ -258,26 +270,19 @@ def _compile(
     if problem not in PROBLEMS:
         raise StlcError(f"problem must be 1A or 2A, got {problem!r}")
     check_beta(beta)
-    f, fragment, delta = compiled_from(spec, delta, name)
+    f, fragment, fields = compiled_from(spec, delta, name)
     n = normalise(f, problem, normalize, rho_bounds, signal_ranges, refuse)
     if beta == "auto":
         steps = fragment.last  # the rewards of one episode
         beta = auto_beta(problem, fragment.outer, n.rho_low, n.rho_high, n.offset, steps)
     reward = Reward(
         problem=problem,
-        name=f.name,
-        formula=to_text(f.formula),
-        inner=fragment.inner_expanded,
-        outer=fragment.outer,
-        H=fragment.H,
-        hrz_inner=fragment.hrz_inner,
-        tau=fragment.tau(delta),
-        delta=delta,
+        tau=fragment.tau(fields["delta"]),
         beta=float(beta),
-        signals=f.signals,
         rho_low=n.rho_low,
         rho_high=n.rho_high,
         normalization=n.normalization,
         offset=n.offset,
+        **fields,
     )
     return reward, f, n.unranged
