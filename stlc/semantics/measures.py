@@ -9,17 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
-from stlc.semantics.api import (
-    Names,
-    delayed_robustness,
-    delayed_robustness_signal,
-    robustness,
-    robustness_signal,
-    satisfied,
-    satisfied_signal,
-    temporal_robustness,
-    temporal_robustness_signal,
-)
+from stlc.semantics import api
+from stlc.semantics.api import Names
 from stlc.semantics.trace import TraceLike, as_trace
 from stlc.spec import SpecFormula
 from stlc.syntax import ast as A
@@ -44,11 +35,13 @@ def measures(f: SpecFormula, trace: TraceLike, t: int, delta: int | None) -> Mea
     return Measures(
         name=f.name,
         t=t,
-        satisfied=bool(satisfied(f, trace, t)),
-        robustness=float(robustness(f, trace, t)),
-        theta_left=float(temporal_robustness(f, trace, t)),
-        theta_right=float(temporal_robustness(f, trace, t, side="right")),
-        delayed_robustness=None if delta is None else float(delayed_robustness(f, trace, delta, t)),
+        satisfied=bool(api.satisfied(f, trace, t)),
+        robustness=float(api.robustness(f, trace, t)),
+        theta_left=float(api.temporal_robustness(f, trace, t)),
+        theta_right=float(api.temporal_robustness(f, trace, t, side="right")),
+        delayed_robustness=None
+        if delta is None
+        else float(api.delayed_robustness(f, trace, delta, t)),
     )
 
 
@@ -86,9 +79,9 @@ def measure_signals(
     return MeasureSignals(
         name=f.name,
         signals=tuple(needed),
-        satisfied=satisfied_signal(f, cols),
-        robustness=robustness_signal(f, cols),
-        theta_left=temporal_robustness_signal(f, cols),
-        theta_right=temporal_robustness_signal(f, cols, side="right"),
-        delayed_robustness=None if delta is None else delayed_robustness_signal(f, cols, delta),
+        satisfied=api.satisfied_signal(f, cols),
+        robustness=api.robustness_signal(f, cols),
+        theta_left=api.temporal_robustness_signal(f, cols),
+        theta_right=api.temporal_robustness_signal(f, cols, side="right"),
+        delayed_robustness=None if delta is None else api.delayed_robustness_signal(f, cols, delta),
     )
