@@ -13,10 +13,11 @@ from hypothesis import strategies as st
 import stlc
 from stlc import strategies as sst
 from stlc.compiler.emit import checksum, emit_plugin
-from stlc.compiler.exact import ProductTracker, compile_exact
+from stlc.compiler.exact import compile_exact
 from stlc.compiler.plugin import load_plugin, write_plugin
 from stlc.compiler.reward import compile_reward
 from stlc.errors import FragmentError, PluginError, StlcError
+from stlc.monitor.product import ProductTracker
 from stlc.syntax.horizon import hrz
 from stlc.syntax.printer import to_text
 from tests import reference as ref

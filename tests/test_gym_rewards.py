@@ -12,12 +12,13 @@ import pytest
 
 from stlc.compiler import degeneracy
 from stlc.compiler.degeneracy import TINY32
-from stlc.compiler.exact import ProductTracker, compile_exact
+from stlc.compiler.exact import compile_exact
 from stlc.compiler.normalize import EPS32
 from stlc.compiler.reward import compile_reward
 from stlc.errors import ConfigError, StlcError, StlcWarning
 from stlc.gym import CASE_STUDIES, TemporalRobustReward
 from stlc.gym.world_env import WorldEnv
+from stlc.monitor.product import ProductTracker
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import uniform_slip
 

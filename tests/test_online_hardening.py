@@ -67,7 +67,8 @@ def test_a_copy_behaves_exactly_like_the_original(how, delta):
 
 
 def test_the_product_tracker_copy_pays_like_the_original():
-    from stlc.compiler.exact import ProductTracker, compile_exact
+    from stlc.compiler.exact import compile_exact
+    from stlc.monitor.product import ProductTracker
 
     objective = compile_exact(stlc.load_spec("specs/patrol.stl"), "2", 1, "patrol")
     one = ProductTracker(objective)

@@ -7,7 +7,7 @@ walk through the world is stepped by the shared function, and then:
 - the dynamic program's successors (stlc.learn.optimum_kernel) contain each step;
 - the learner's observed transitions (one episode of stlc.learn.qlearning_kernel) are the same
   states in the same order, with the same return;
-- the Gymnasium wrapper's stream tracker (stlc.compiler.exact.ProductTracker), fed the walk's
+- the Gymnasium wrapper's stream tracker (stlc.monitor.product.ProductTracker), fed the walk's
   labels, holds the same M after every sample and the same objective;
 - on the same world without slip, the evaluation's rollout (stlc.learn.evaluate_kernel) follows
   the path of its policy, and its exact value is the objective at the end of that path.
@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 
 import stlc
 from stlc import strategies as sst
-from stlc.compiler.exact import ProductTracker, compile_exact
+from stlc.compiler.exact import compile_exact
 from stlc.learn import optimum_kernel as D
 from stlc.learn import qlearning_kernel as Q
 from stlc.learn.config import QLearningConfig
@@ -33,6 +33,7 @@ from stlc.learn.qlearning import QTable, train
 from stlc.mdp import layout as L
 from stlc.mdp import product_kernel as P
 from stlc.mdp.tables import LearningMDP, build_mdp
+from stlc.monitor.product import ProductTracker
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import no_slip, uniform_slip
 from stlc.worlds.world import world_from_graph

@@ -6,7 +6,7 @@ for delay d so far. Under G the objective is min_d M_d, the minimum over every w
 counts for some delay, so that running minimum is a sufficient statistic: every M_d that has
 started holds it, which merges product states with the same future. The values are generic:
 the kernels fold mids (int64 ids of phi's values, stlc.mdp.layout), the stream tracker
-(stlc.compiler.exact.ProductTracker) folds phi's float values, with the same code.
+(stlc.monitor.product.ProductTracker) folds phi's float values, with the same code.
 """
 
 from numba import njit

@@ -45,13 +45,14 @@ from numpy.typing import NDArray
 from stlc._arrays import Array
 from stlc.compiler import degeneracy
 from stlc.compiler.bounds import Bounds
-from stlc.compiler.exact import ExactObjective, ProductTracker, compile_exact
+from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward, spec_formula
 from stlc.errors import ArgumentError, StlcError, StlcWarning, warn
 from stlc.gym import options as O
 from stlc.gym.flags import FlagTracker
 from stlc.gym.labels import LabelsArg, label_source, signal_bounds
 from stlc.gym.observe import OBSERVE, Layout
+from stlc.monitor.product import ProductTracker
 from stlc.semantics.api import delayed_robustness, robustness, satisfied, temporal_robustness
 from stlc.spec import Spec, SpecFormula, check_delta
 
