@@ -19,8 +19,9 @@ from hypothesis import strategies as st
 import stlc
 from stlc import strategies as sst
 from stlc.learn import qtable_kernel as K
-from stlc.learn.protocols import MATLAB_EPS, PROTOCOLS, authors_reward
+from stlc.learn.protocols import MATLAB_EPS, PROTOCOLS
 from stlc.learn.qlearning import train
+from stlc.mdp.rewards import authors_reward
 from stlc.mdp.tables import build_mdp
 from stlc.syntax import ast as A
 from stlc.worlds.slip import no_slip, uniform_slip

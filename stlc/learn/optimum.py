@@ -22,6 +22,7 @@ from tqdm import tqdm
 from stlc._arrays import IntArray
 from stlc.errors import StlcError
 from stlc.learn import optimum_kernel as D
+from stlc.learn.config import QLearningConfig
 from stlc.limits import memory_limit
 from stlc.mdp.machine import FormulaMachine, MachineTooLarge
 from stlc.mdp.tables import LearningMDP, build_mdp
@@ -129,7 +130,7 @@ def _mdp(
 
 def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[IntArray]:
     """Every layer's unsettled reachable states, within the memory budget."""
-    tables = mdp.tables()
+    tables = mdp.tables(QLearningConfig())  # the tables alone: any config
     layers = [D.initial_state(tables)]
     kept = KEEP_BYTES
     with _bar(progress, f"{label}: layers", mdp.last) as bar:
@@ -152,7 +153,7 @@ def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[In
 def _backward(
     mdp: LearningMDP, layers: list[IntArray], label: str, progress: Progress | None
 ) -> float:
-    tables = mdp.tables()
+    tables = mdp.tables(QLearningConfig())  # the tables alone: any config
     values = D.terminal_values(tables, layers[-1])
     with _bar(progress, f"{label}: values", mdp.last) as bar:
         for k in range(mdp.last - 1, -1, -1):

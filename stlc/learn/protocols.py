@@ -10,7 +10,7 @@
   gamma = 0.9999;
 - an action: draw u; if u > eps, greedy with ties broken uniformly at random; else uniformly
   among the actions whose Q is exactly 0, or among all 9 if there are none;
-- the reward of entering s_tau' is the scripts' per-task constant form (`authors_reward`) of
+- the reward of entering s_tau' is the scripts' per-task constant form (stlc.mdp.rewards) of
   rb = min_d sat (sat in {-1, +1}) or rho_d = min_d rho, d = 0..delta;
 - the update q(a) += alpha (r + gamma max Q(s_tau') - q(a)) at every step, the last included;
 - a state becomes a key of the table when it is queried (s_tau and s_tau' alike); "#Q entries"
@@ -41,9 +41,6 @@ so exploring costs only samples.
 """
 
 from __future__ import annotations
-
-import numpy as np
-from numpy.typing import NDArray
 
 from stlc.learn.config import QLearningConfig
 
@@ -82,30 +79,3 @@ PROTOCOLS: dict[str, QLearningConfig] = {
         epsilon=1.0, epsilon_min=0.05, epsilon_floor_at=0.8, explore="uniform"
     ),
 }
-
-
-# ---------------------------------------------------------------- getReward.m's constants
-
-#: The scripts' step rewards, per problem and outer operator, as text (for reports).
-AUTHORS_REWARDS = {
-    ("1A", "F"): "100 / e^beta * e^(beta * rb) - 1",
-    ("1A", "G"): "-100 / e^beta * e^(-beta * rb) + 10",
-    ("2A", "F"): "100 / e^(beta / 2) * e^(beta * rho_d) - 1",
-    ("2A", "G"): "rho_d - 0.40",
-}
-
-
-def authors_reward(
-    x: NDArray[np.float64], problem: str, outer: str, beta: float
-) -> NDArray[np.float64]:
-    """The step reward of the authors' getReward.m for x = rb in {-1, +1} (Problem 1) or
-    x = rho_d (Problem 2). The scripts have one constant per task (reachability is F-outer,
-    patrolling G-outer); other specs get the constants of their outer operator."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        if problem == "1A" and outer == "F":
-            return 100 / np.exp(beta) * np.exp(beta * x) - 1
-        if problem == "1A":
-            return -100 / np.exp(beta) * np.exp(-beta * x) + 10
-        if outer == "F":
-            return 100 / np.exp(beta / 2) * np.exp(beta * x) - 1
-        return x - 0.40

@@ -29,13 +29,13 @@ from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective, compile_exact
 from stlc.compiler.reward import Reward, compile_reward
 from stlc.errors import ConfigError, StlcWarning
-from stlc.learn.config import MDP_STATES, STATE_OPTIONS, QLearningConfig
-from stlc.learn.protocols import authors_reward
 from stlc.limits import check_steps
 from stlc.mdp import layout as K
 from stlc.mdp.bounds import stops_at_bound
+from stlc.mdp.learner import LearnerConfig
 from stlc.mdp.machine import FormulaMachine, formula_machine
 from stlc.mdp.quotient import WindowQuotient, best_case
+from stlc.mdp.rewards import authors_reward
 from stlc.mdp.staged import optimum_machine
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
@@ -70,7 +70,7 @@ class LearningMDP(FragmentView):
     quotient: WindowQuotient | None  # the classes of windows the product state moves through
     best: IntArray  # (T + 1, C) the best case of phi's counted windows ahead (product), or ()
 
-    def steps(self, config: QLearningConfig) -> int:
+    def steps(self, config: LearnerConfig) -> int:
         """Actions per training episode and evaluation rollout."""
         if config.episode_length == "horizon":
             steps = self.last
@@ -84,10 +84,9 @@ class LearningMDP(FragmentView):
         check_steps(f"'{self.formula.name}'", steps)
         return steps
 
-    def tables(self, config: QLearningConfig | None = None) -> K.Tables:
+    def tables(self, config: LearnerConfig) -> K.Tables:
         """The one record the kernels read (stlc.mdp.layout.Tables), its scalars from `config`
         (the default config where only the tables matter, as in the dynamic program)."""
-        config = QLearningConfig() if config is None else config
         ip = np.zeros(K.N_IP, dtype=np.int64)
         ip[K.KIND] = _KINDS[self.state]
         ip[K.BITS] = node_bits(self.world.n_nodes)
@@ -192,8 +191,8 @@ def build_mdp(
     `staged`: the product state over phi's machine layered by sample where its time-free one is
     large (stlc.mdp.staged), which only the optimum's dynamic program reads; `prebuilt`: phi's
     machine for this world and problem, already built (it does not depend on delta)."""
-    if state not in MDP_STATES:  # "flag" is prepared by stlc.experiments.flag_run
-        raise ConfigError(f"state must be one of {', '.join(MDP_STATES)}, got {state!r}")
+    if state not in _KINDS:  # "flag" is prepared by stlc.experiments.flag_run
+        raise ConfigError(f"state must be one of {', '.join(_KINDS)}, got {state!r}")
     if problem not in EXACT_OF:
         raise ConfigError(f"problem must be 1A or 2A, got {problem!r}")
     missing = [s for s in f.signals if s not in world.signals]
@@ -366,4 +365,4 @@ def _repeat(node: int, length: int, bits: int) -> int:
     return code
 
 
-__all__ = ["EXACT_OF", "STATE_OPTIONS", "LearningMDP", "build_mdp"]
+__all__ = ["EXACT_OF", "LearningMDP", "build_mdp"]
