@@ -1,7 +1,8 @@
-"""The house rules of the source tree: no import cycle, no module over 400 lines, and compiled
-kernels whose cache follows every file compiled into them.
+"""The house rules of the source tree: no import cycle between modules or between packages, no
+module over 400 lines, and compiled kernels whose cache follows every file compiled into them.
 
-Run as a script (`python -m tests.test_house`) to print the import cycles and the long modules.
+Run as a script (`python -m tests.test_house`) to print the import cycles (of modules, then of
+packages) and the long modules.
 """
 
 from __future__ import annotations
@@ -87,6 +88,25 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return sorted(found)
 
 
+def package_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The module graph folded into stlc's packages (stlc.x for stlc/x/ and stlc/x.py): p -> q
+    when a module of p imports one of q."""
+
+    def package(module: str) -> str:
+        return ".".join(module.split(".")[:2])
+
+    out: dict[str, set[str]] = {package(m): set() for m in graph}
+    for module, targets in graph.items():
+        out[package(module)].update(package(t) for t in targets if package(t) != package(module))
+    return out
+
+
+#: The package loops still to be cut: experiments <-> sweep (the paper tables' drivers,
+#: experiments/reproduce.py and cfer_table.py, run sweeps, which run experiments) and report
+#: (typed by experiments' results, used by experiments.flag_train). A new loop fails the test.
+KNOWN_PACKAGE_CYCLES = [["stlc.experiments", "stlc.report", "stlc.sweep"]]
+
+
 def long_modules() -> dict[str, int]:
     """The modules of MAX_LINES lines or more, with their line counts."""
     counts = {
@@ -104,6 +124,14 @@ def test_the_graph_sees_imports_at_every_level() -> None:
 
 def test_no_import_cycle() -> None:
     assert cycles(import_graph()) == []
+
+
+def test_no_package_import_cycle_but_the_known_one() -> None:
+    assert package_graph({"stlc.a.x": {"stlc.b.y"}, "stlc.b.y": set()}) == {
+        "stlc.a": {"stlc.b"},
+        "stlc.b": set(),
+    }
+    assert cycles(package_graph(import_graph())) == KNOWN_PACKAGE_CYCLES
 
 
 def test_every_module_is_under_the_line_limit() -> None:
@@ -180,5 +208,7 @@ def test_a_kernel_cache_follows_the_files_compiled_into_it(tmp_path: Path) -> No
 if __name__ == "__main__":
     for component in cycles(import_graph()):
         print("import cycle:", " <-> ".join(component))
+    for component in cycles(package_graph(import_graph())):
+        print("package import cycle:", " <-> ".join(component))
     for name, n in long_modules().items():
         print(f"{n:5d} lines: {name}")
