@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from stlc.compiler.bounds import Bounds, rho_bounds
-from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean
+from stlc.errors import ArgumentError, SpecError, StlcError, did_you_mean, require
 from stlc.semantics.forms import fits_float64, is_number, shown
 from stlc.spec import SpecFormula
 
@@ -147,8 +147,7 @@ def check_bounds(
     """User-given (low, high) pairs as floats, each a pair of numbers with low <= high. With
     `names` (a formula's signals), each key must be one of them and the pairs finite, as a
     declared range is (`signal x in [lo, hi]`)."""
-    if not isinstance(bounds, Mapping):
-        raise StlcError(f"{what} must map names to (low, high), got {type(bounds).__name__}")
+    require(bounds, Mapping, what, StlcError, "a mapping of names to (low, high)")
     out: dict[str, Bounds] = {}
     for name, pair in bounds.items():
         label = what if name == what else f"{what}: {name!r}"

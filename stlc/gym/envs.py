@@ -31,7 +31,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from stlc.bundled import specs_dir
-from stlc.errors import ArgumentError, ConfigError
+from stlc.errors import ConfigError, require
 from stlc.gym.point import PointEnv
 from stlc.gym.world_env import WorldEnv
 from stlc.spec import SpecFormula, load_spec
@@ -127,10 +127,13 @@ def _task(task: str) -> CaseStudy:
 def grid_env(task: str, slip: SlipModel | None = None, horizon: int | None = None) -> WorldEnv:
     """The grid of `task` (a key of TASKS) with the authors' slip by default."""
     case = _task(task)
-    if slip is not None and not isinstance(slip, SlipModel):
-        raise ArgumentError(
-            f"slip must be None (the authors' slip) or a SlipModel, got {type(slip).__name__} "
-            f"{slip!r}",
+    if slip is not None:
+        require(
+            slip,
+            SlipModel,
+            "slip",
+            expected="None (the authors' slip) or a SlipModel",
+            show=True,
             hint="build one with stlc.worlds.slip.paper_slip(p), uniform_slip(p) or no_slip()",
         )
     world = grid_world(case.size, case.start, slip)
