@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from stlc.errors import ArgumentError, TraceError, did_you_mean, require
+from stlc.errors import TraceError, did_you_mean, require
 from stlc.limits import check_memory
 from stlc.semantics.forms import (
     TraceLike,
@@ -128,15 +128,19 @@ def require_signals(trace: Mapping[str, Any], names: tuple[str, ...] | list[str]
             )
 
 
-def signal_names(signals: object) -> tuple[str, ...]:
+def signal_names(signals: Any) -> tuple[str, ...]:
     """`signals` as a tuple, if it is a collection of signal names (a lone str is not)."""
-    if isinstance(signals, str | bytes) or not isinstance(signals, Iterable):
-        raise ArgumentError(
-            f"signals must be a collection of signal names (str), got {type(signals).__name__} "
-            f"{signals!r:.60}",
+    names = tuple(
+        require(
+            signals,
+            Iterable,
+            "signals",
+            expected="a collection of signal names (str)",
+            valid=lambda s: not isinstance(s, str | bytes),  # a str is one name, not several
+            show=True,
             hint="e.g. signals=['x', 'y']" if isinstance(signals, str) else "",
         )
-    names = tuple(signals)
+    )
     for name in names:
         require(name, str, "every name in signals", show=True)
     return names
