@@ -2,6 +2,7 @@
 shape is a precise StlcError that names it briefly, and nothing is allocated past the budget."""
 
 import re
+from decimal import Decimal
 from fractions import Fraction
 
 import numpy as np
@@ -33,6 +34,63 @@ def test_a_pushed_number_too_large_for_float64_is_named_by_its_size(value, how):
     assert len(str(info.value)) < 150  # never the 401 digits
     if isinstance(value, int):
         assert "an integer of about" in str(info.value)
+
+
+NOT_NUMBERS = [
+    np.timedelta64(3),  # has __float__ (3.0): a duration is still not a sample value
+    np.timedelta64(3, "s"),
+    np.datetime64("2020-01-01"),
+    np.complex128(1 + 2j),  # its __float__ drops the imaginary part
+    1 + 2j,
+    Decimal("1.5"),
+    "0.5",
+    b"1",
+    None,
+    np.array([0.5]),
+]
+
+
+def _monitor(how):
+    if how == "eager":
+        spec = stlc.loads_spec("signal x in [-1, 1]\nspec s := F[0,3) x > 0")["s"]
+        return stlc.Monitor(spec, eager=True)
+    return stlc.Monitor("F[0,3) x > 0")
+
+
+@pytest.mark.parametrize("value", NOT_NUMBERS, ids=repr)
+@pytest.mark.parametrize("how", ["push", "push_values", "second push", "eager", "push_many"])
+def test_a_pushed_value_that_is_not_a_real_number_is_refused_as_in_a_chunk(value, how):
+    m = _monitor(how)
+    if how != "push":
+        m.push({"x": 0.5})
+    with pytest.raises(TraceError, match=r"signal 'x' (is not|must be)") as info:
+        if how == "push_values":
+            m.push_values(value)
+        elif how == "push_many":
+            m.push_many({"x": [value]})
+        else:
+            m.push({"x": value})
+    if how != "push_many":  # a single value is named
+        assert f"signal 'x' is not a number: {value!r:.20}" in str(info.value)
+    assert m.samples == (0 if how == "push" else 1)  # nothing was taken
+    m.push({"x": -0.5})
+    assert m.finish().robustness.tolist() == ([0.5, -0.5] if how != "push" else [-0.5])
+
+
+REALS = [True, np.True_, Fraction(1, 4), np.float32(0.25), np.int8(1), np.array(0.25)]
+
+
+@pytest.mark.parametrize("value", REALS, ids=repr)
+@pytest.mark.parametrize("how", ["push", "push_values", "eager"])
+def test_every_real_number_a_chunk_takes_is_pushed_as_its_float(value, how):
+    m, chunk = _monitor(how), _monitor(how)
+    m.push({"x": 0.5})
+    if how == "push_values":
+        m.push_values(value)
+    else:
+        m.push({"x": value})
+    chunk.push_many({"x": [0.5, value]})
+    assert m.finish().robustness.tolist() == chunk.finish().robustness.tolist()
 
 
 def test_a_sample_that_cannot_be_read_is_shown_briefly():

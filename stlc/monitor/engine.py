@@ -33,7 +33,8 @@ accepted so far.
 """
 
 import numpy as np
-from numba import njit
+from numba import carray, njit, types
+from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from stlc.monitor.past import past_all, past_window, since
@@ -71,7 +72,11 @@ H_ERROR, H_ERROR_ROW, H_ERROR_ARG = range(13, 16)  # what the last run stopped a
 H_SHOW, H_NSHOW = 16, 17  # the nodes whose values each verdict row also carries (int offset)
 H_LAST = 18  # the last accepted sample (float offset): what finish() holds
 H_AT, H_EMITTED, H_ROW = 19, 20, 21  # `one`: its output row; verdicts so far; its sample
-HEADER = 22
+# `one`'s arguments, which it finds from the address of the int array (`Monitor` writes them):
+# the int array's length; the float array (address, length); the block the verdicts go to
+# (address, rows, columns); whether a single push may take the short way (else `one` returns -3)
+H_NINTS, H_FLOATS, H_NFLOATS, H_OUT, H_OUT_ROWS, H_WIDTH, H_FAST = range(22, 29)
+HEADER = 29
 # fields of a node: kind, children, interval [a, b), first step it runs (its input lag), lag,
 # ring buffer (float offset, capacity - 1), state (float offset, int offset, capacity - 1),
 # comparison code (int offset, instruction count), and an argument (signal column, or +-1)
@@ -280,12 +285,46 @@ def _root(ints: Ints, floats: Floats, e0: int, size: int, out: Floats, count: in
     return count
 
 
+@intrinsic
+def _floats_at(typingctx, address):  # type: ignore[no-untyped-def]
+    """The float64 pointer at an address (an int64)."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _ints_at(typingctx, address):  # type: ignore[no-untyped-def]
+    """The int64 pointer at an address (an int64)."""
+    sig = types.CPointer(types.int64)(types.int64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
 @njit(cache=True, error_model="numpy")
-def one(ints: Ints, floats: Floats, out: Floats) -> int:
-    """Feed the one sample at H_ROW; write its verdict, if one becomes final, into row H_AT
-    of `out` and return its t; -1 if none, -2 if the sample is rejected (as `run`)."""
-    n = ints[H_NSIG]
-    row = floats[ints[H_ROW] : ints[H_ROW] + n].reshape((1, n))
+def one(address: int) -> int:
+    """Feed the one sample at H_ROW of the state whose int array is at `address` (the header
+    gives the rest: H_NINTS .. H_WIDTH); write its verdict, if one becomes final, into row
+    H_AT of the block at H_OUT and return its t; -1 if none, -2 if the sample is rejected (as
+    `run`), -3 if the state is not ready for a single step (H_FAST is 0: nothing done).
+
+    One int argument instead of arrays: numba's wrapper turns each array argument into a
+    reference-counted array (most of the cost of a call that steps once), while arrays over
+    raw memory carry no count. The caller keeps the arrays alive and the addresses current."""
+    ints = carray(_ints_at(address), (HEADER,))
+    if not ints[H_FAST]:
+        return -3
+    ints = carray(_ints_at(address), (ints[H_NINTS],))
+    start = ints[H_FLOATS]
+    floats = carray(_floats_at(start), (ints[H_NFLOATS],))
+    out = carray(_floats_at(ints[H_OUT]), (ints[H_OUT_ROWS], ints[H_WIDTH]))
+    row = carray(_floats_at(start + 8 * ints[H_ROW]), (1, ints[H_NSIG]))
     at = ints[H_AT]
     count = run(ints, floats, row, out, at)
     if count == 1:
@@ -334,12 +373,12 @@ def run(ints: Ints, floats: Floats, rows: Floats, out: Floats, at: int) -> int:
     return count if ints[H_ERROR] == OK else -1 - count
 
 
-def one_entry(ints: Ints, floats: Floats) -> object:
-    """`one`'s compiled entry point, without numba's dispatch on argument types (a third of
-    the cost of a single push), loaded by one call on a copy of a program's initial state.
-    The caller passes exactly (int64 array, float64 array, 2-D float64 array), all
-    C-contiguous, as the monitor's state always is."""
-    one(ints.copy(), floats.copy(), np.zeros((1, COLUMNS + ints[H_NSHOW])))
+def one_entry() -> object:
+    """`one`'s compiled entry point, without numba's dispatch on argument types, loaded by one
+    call on a state that is not ready (it returns at once). The caller passes exactly one
+    Python int: the address of a monitor's int array, whose header is current."""
+    idle = np.zeros(HEADER, dtype=np.int64)
+    one(idle.ctypes.data)
     try:
         return one.overloads[one.signatures[0]].entry_point
     except (AttributeError, IndexError, KeyError):  # another numba: its dispatcher

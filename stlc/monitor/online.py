@@ -50,8 +50,15 @@ from stlc._arrays import Array
 from stlc.errors import ArgumentError, StlcError, TraceError
 from stlc.monitor.eager import Pending, eager_context, kept, no_pending, pending
 from stlc.monitor.nodes import NodesLike, shown_nodes
-from stlc.monitor.samples import bad_sample, chunk_rows, given_ranges, one_entry
-from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts, columns_of, flat_view
+from stlc.monitor.samples import (
+    PLAIN,
+    bad_sample,
+    chunk_rows,
+    given_ranges,
+    one_entry,
+    sample_value,
+)
+from stlc.monitor.verdicts import COLUMNS, Block, One, Verdict, Verdicts
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.semantics.trace import TraceLike
 from stlc.spec import check_delta
@@ -66,6 +73,7 @@ _new = object.__new__
 
 #: rows of the block that single pushes write their verdicts into (then a new block)
 _OUT_ROWS = 512
+_LAST_ROW = _OUT_ROWS - 1
 #: the most steps fed to the engine at once when padding (hold before the start, after the end)
 _PIECE = 1 << 14
 
@@ -119,29 +127,41 @@ class Monitor:
         self._attach()
 
     def _attach(self) -> None:
-        """The parts that are not state: the engine, views, the block single pushes fill."""
+        """The parts that are not state: the engine, views, the block single pushes fill, and
+        the addresses `engine.one` finds them at (current whenever the arrays change)."""
         from stlc.monitor import engine as E
 
         self._E = E
-        self._run, self._one = E.run, one_entry(self._ints, self._floats)
+        self._run, self._one = E.run, one_entry()
         self._columns = tuple(enumerate(self.signals))
-        at, self._n_signals = int(self._ints[E.H_ROW]), len(self.signals)
+        ints, floats = self._ints, self._floats
+        at, self._n_signals = int(ints[E.H_ROW]), len(self.signals)
         # where a push writes the sample: a memoryview of the state takes a Python float
-        # faster than numpy, and refuses text (TypeError)
-        self._values: Any = self._floats.data[at : at + self._n_signals]
+        # faster than numpy (the values are checked before: it takes anything with __float__)
+        self._values: Any = floats.data[at : at + self._n_signals]
         self._kind = (self.delta is not None, self.node_names)
         self._width = COLUMNS + len(self.node_names)
+        self._address = ints.ctypes.data
+        ints[E.H_NINTS], ints[E.H_NFLOATS] = len(ints), len(floats)
+        ints[E.H_FLOATS] = floats.ctypes.data
+        ints[E.H_OUT_ROWS], ints[E.H_WIDTH] = _OUT_ROWS, self._width
         self._new_block()
         self._none = Verdicts.empty(0, *self._kind)
-        # a single push takes the short way: after the first sample, nothing pending
-        self._fast = bool(self._ints[E.H_STEP]) and self._pending is None and not self._finished
-        self._fast = self._fast and self._ranges is None
+        self._refresh_fast()
+
+    def _refresh_fast(self) -> None:
+        """Whether a single push takes the short way (`engine.one` runs): after the first
+        sample, nothing pending, not finished, not eager."""
+        fast = bool(self._ints[self._E.H_STEP]) and self._pending is None
+        fast = fast and not self._finished and self._ranges is None
+        self._ints[self._E.H_FAST] = fast
 
     def _new_block(self) -> None:
         """A new block for the verdict rows of single pushes (the old one stays with the
         verdicts that point into it)."""
-        self._out = np.empty((_OUT_ROWS, self._width))
-        self._cols, self._mv = columns_of(self._out), flat_view(self._out)
+        out = np.empty((_OUT_ROWS, self._width))
+        self._blk = Block(out, self._kind)
+        self._ints[self._E.H_OUT] = out.ctypes.data
         self._at = self._ints[self._E.H_AT] = 0
 
     def _reset(self) -> None:
@@ -202,30 +222,30 @@ class Monitor:
         values = self._values
         try:
             for j, name in self._columns:
-                values[j] = sample[name]
+                value = sample[name]
+                if type(value) not in PLAIN:
+                    value = sample_value(name, value)
+                values[j] = value
         except (LookupError, TypeError, ValueError, OverflowError):
             return self._refuse(sample)
-        if not self._fast:
-            return self._first_or_pending()
-        out = self._out  # the rest is `_step`, inlined: a third of the cost of a push
-        t = self._one(self._ints, self._floats, out)
+        t = self._one(self._address)  # the rest is `_step`, inlined: most of a push's cost
         if t < 0:
-            return self._no_verdict(t)
-        at = self._at
-        v = _new(Verdicts)
-        v._t0, v._base, v._cols, v._mv, v._lo = t, out, self._cols, self._mv, at
-        v._n, v._kind = 1, self._kind
-        if at == _OUT_ROWS - 1:
+            return self._not_one(t)
+        v = _new(One)
+        v._t0, v._lo, v._blk = t, self._at, self._blk
+        if v._lo == _LAST_ROW:
             self._new_block()
         else:
-            self._at = at + 1
+            self._at += 1
         return v
 
     def push_values(self, *values: float) -> Verdicts:
         """`push` with the values in the order of `signals` (no mapping to build or read)."""
-        row = self._values
+        row, names = self._values, self.signals
         try:
             for j, value in enumerate(values):
+                if type(value) not in PLAIN:
+                    value = sample_value(names[j], value)
                 row[j] = value
         except IndexError:
             raise self._count_error(values) from None
@@ -237,21 +257,16 @@ class Monitor:
 
     def _step(self) -> Verdicts:
         """Run the sample in `_values`: one step, at most one verdict, written into row `_at`
-        of the block `_out` (a full block is left to the verdicts that point into it)."""
-        if not self._fast:
-            return self._first_or_pending()
-        out = self._out
-        t = self._one(self._ints, self._floats, out)
+        of the block `_blk` (a full block is left to the verdicts that point into it)."""
+        t = self._one(self._address)
         if t < 0:
-            return self._no_verdict(t)
-        at = self._at
-        v = _new(Verdicts)
-        v._t0, v._base, v._cols, v._mv, v._lo = t, out, self._cols, self._mv, at
-        v._n, v._kind = 1, self._kind
-        if at == _OUT_ROWS - 1:
+            return self._not_one(t)
+        v = _new(One)
+        v._t0, v._lo, v._blk = t, self._at, self._blk
+        if v._lo == _LAST_ROW:
             self._new_block()
         else:
-            self._at = at + 1
+            self._at += 1
         return v
 
     def _refuse(self, sample: Any) -> Verdicts:
@@ -266,17 +281,16 @@ class Monitor:
             f"got {len(values)}"
         )
 
-    def _first_or_pending(self) -> Verdicts:
-        """The slow way of a single push: the first sample, verdicts pending, or finished."""
+    def _not_one(self, code: int) -> Verdicts:
+        """A single push that made no verdict final (-1: the first hrz - 1), was rejected (-2),
+        or takes the slow way (-3: the first sample, verdicts pending, eager, or finished)."""
+        if code == -1:
+            return self._none
+        if code == -2:
+            raise self._error(np.array(self._values, dtype=np.float64))
         if self._finished:
             raise self._after_finish()
         return self._feed(np.array(self._values, dtype=np.float64).reshape(1, -1))
-
-    def _no_verdict(self, code: int) -> Verdicts:
-        """A single push that made no verdict final (the first hrz - 1), or was rejected."""
-        if code == -2:
-            raise self._error(np.array(self._values, dtype=np.float64))
-        return self._none
 
     def push_many(self, columns: TraceLike, *, signals: Sequence[str] | None = None) -> Verdicts:
         """Take a chunk (signal -> 1-D array of equal lengths, or any form of trace: a data
@@ -294,7 +308,8 @@ class Monitor:
         if self._finished:
             raise self._after_finish()
         self._final = self.samples
-        self._finished, self._fast = True, False
+        self._finished = True
+        self._refresh_fast()
         if not self._final:
             return self._take_pending(self._none)
         out = np.empty((self.hrz - 1, self._width))
@@ -318,34 +333,33 @@ class Monitor:
         """Run `rows`; the very first sample is preceded by `pre` copies of itself."""
         E = self._E
         if not self._ints[E.H_STEP] and self._program.pre:
-            if self._run(self._ints, self._floats, rows[:1], self._out[:0], 0) < 0:
+            if self._run(self._ints, self._floats, rows[:1], self._blk.base[:0], 0) < 0:
                 error = self._error(rows[0])  # the first sample is rejected: nothing is kept
                 self._reset()
                 raise error
             self._reset()
-            self._hold(rows[:1], self._program.pre, self._out[:0])
+            self._hold(rows[:1], self._program.pre, self._blk.base[:0])
         out = np.empty((len(rows), self._width))
         t0 = int(self._ints[E.H_EMITTED])
         count = self._run(self._ints, self._floats, rows, out, 0)
         rejected, count = count < 0, max(count, -1 - count)
         verdicts = self._take_pending(Verdicts(t0, out[:count], *self._kind))
-        self._fast = bool(self._ints[E.H_STEP]) and self._ranges is None
         if self._ranges is not None:
             accepted = int(self._ints[E.H_ERROR_ROW])
             self._recent = kept(self._recent, rows[:accepted], self.hrz, self._context)
         if rejected:
             error = self._error(rows[int(self._ints[E.H_ERROR_ROW])])
             self._pending = verdicts if len(verdicts) else None
-            self._fast = self._fast and self._pending is None
+            self._refresh_fast()
             raise error
+        self._refresh_fast()
         return verdicts
 
     def _take_pending(self, verdicts: Verdicts) -> Verdicts:
         if self._pending is None:
             return verdicts
         pending, self._pending = self._pending, None
-        self._fast = bool(self._ints[self._E.H_STEP]) and not self._finished
-        self._fast = self._fast and self._ranges is None
+        self._refresh_fast()
         return Verdicts.concat([pending, verdicts])
 
     def _error(self, row: Array) -> TraceError:

@@ -11,7 +11,7 @@ import numpy as np
 from stlc._arrays import Array
 from stlc.errors import TraceError, did_you_mean
 from stlc.semantics.api import FormulaLike
-from stlc.semantics.forms import shown
+from stlc.semantics.forms import is_number, shown
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula
 
@@ -24,13 +24,33 @@ def given_ranges(formula: FormulaLike) -> dict[str, tuple[float, float]]:
 _ENTRY: list[Any] = []
 
 
-def one_entry(ints: Any, floats: Array) -> Any:
+def one_entry() -> Any:
     """The engine's single step, loaded once per process."""
     if not _ENTRY:
         from stlc.monitor.engine import one_entry as load
 
-        _ENTRY.append(load(ints, floats))
+        _ENTRY.append(load())
     return _ENTRY[0]
+
+
+#: the types of a sample value that need no check: Python's and numpy's reals (a subclass of
+#: one of them, or a 0-d array, is checked by `sample_value`)
+PLAIN: frozenset[type] = frozenset(
+    {float, int, bool, np.float64, np.float32, np.float16, np.bool_}
+    | {np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16, np.uint32, np.uint64}
+)
+
+
+def sample_value(name: str, value: Any) -> Any:
+    """A value of a pushed sample whose type is not in PLAIN, if it is a number by the one
+    rule of `stlc.semantics.forms` (or a 0-d numeric array, as a chunk's column reads it);
+    else the TraceError that names the signal and the value. Whatever has `__float__` is not
+    a number for that: a duration, a complex number, a Decimal are refused, as in a chunk."""
+    if is_number(value):
+        return value
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "biuf":
+        return value
+    raise TraceError(f"signal '{name}' is not a number: {shown(value)}")
 
 
 def missing(mapping: Mapping[str, Any], name: str, what: str) -> TraceError:
@@ -50,10 +70,10 @@ def bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
     for name in signals:
         if name not in sample:
             return missing(sample, name, "sample")
-        if isinstance(sample[name], str | bytes):  # text is never read as a number
-            return TraceError(f"signal '{name}' is not a number: {shown(sample[name])}")
         try:
-            float(sample[name])
+            float(sample_value(name, sample[name]))
+        except TraceError as exc:
+            return exc
         except (TypeError, ValueError):
             return TraceError(f"signal '{name}' is not a number: {shown(sample[name])}")
         except OverflowError:

@@ -25,22 +25,24 @@ from stlc.errors import StlcError
 COLUMNS = 4
 
 
-_new = object.__new__
 _tuple = tuple.__new__
 
 
-def columns_of(block: Array) -> tuple[Array, ...]:
-    """Read-only views of the columns of a block of verdict rows."""
-    cols = tuple([block[:, j] for j in range(block.shape[1])])  # no generator: its frame and
-    # the block make a reference cycle, garbage that waits for the cycle collector
-    for c in cols:
-        c.setflags(write=False)
-    return cols
+class Block:
+    """A block of verdict rows (rho, satisfied, theta-, rho_delta, then the shown nodes), with
+    what reads it fast: read-only views of its columns, its numbers as a flat memoryview, its
+    width, and `kind` = (whether there is rho_delta, the names of the shown nodes)."""
 
+    __slots__ = ("base", "cols", "delayed", "kind", "mv", "width")
 
-def flat_view(block: Array) -> memoryview:
-    """The numbers of a C-contiguous block as a flat memoryview (reads Python floats fast)."""
-    return block.reshape(-1).data
+    def __init__(self, base: Array, kind: tuple[bool, tuple[str, ...]]) -> None:
+        self.base, self.kind, self.delayed, self.width = base, kind, kind[0], base.shape[1]
+        # no generator: its frame and the block would make a reference cycle, garbage that
+        # waits for the cycle collector
+        self.cols = tuple([base[:, j] for j in range(self.width)])
+        for c in self.cols:
+            c.setflags(write=False)
+        self.mv = base.reshape(-1).data  # reads Python floats fast
 
 
 class Verdict(NamedTuple):
@@ -59,31 +61,12 @@ class Verdicts:
     delta), and `nodes` (name -> rho of that sub-formula, for a monitor with nodes).
     Immutable; `len()` counts them; iterating gives `Verdict` rows."""
 
-    __slots__ = ("_base", "_cols", "_kind", "_lo", "_mv", "_n", "_t0")
+    __slots__ = ("_blk", "_lo", "_n", "_t0")
 
     def __init__(self, t0: int, block: Array, delayed: bool, names: tuple[str, ...] = ()) -> None:
         block = np.ascontiguousarray(block, dtype=np.float64)
         block.setflags(write=False)  # so are its views (and cheaper than flags.writeable)
-        self._t0, self._base, self._lo, self._n = t0, block, 0, len(block)
-        self._cols, self._mv, self._kind = columns_of(block), flat_view(block), (delayed, names)
-
-    @classmethod
-    def row_of(
-        cls,
-        t0: int,
-        base: Array,
-        cols: tuple[Array, ...],
-        mv: memoryview,
-        row: int,
-        kind: tuple[bool, tuple[str, ...]],
-    ) -> Verdicts:
-        """One verdict, row `row` of a block the caller never writes at or before that row
-        again; `cols` and `mv` are `columns_of(base)` and `flat_view(base)`, `kind` is
-        (whether there is rho_delta, the names of the shown nodes)."""
-        v = _new(cls)
-        v._t0, v._base, v._cols, v._mv, v._lo, v._n = t0, base, cols, mv, row, 1
-        v._kind = kind
-        return v
+        self._t0, self._lo, self._n, self._blk = t0, 0, len(block), Block(block, (delayed, names))
 
     @classmethod
     def empty(cls, t0: int = 0, delayed: bool = False, names: tuple[str, ...] = ()) -> Verdicts:
@@ -97,24 +80,24 @@ class Verdicts:
         if not items:
             return every[0] if every else cls.empty()
         for before, after in itertools.pairwise(items):
-            if after._t0 != before._t0 + len(before) or after._kind != before._kind:
+            if after._t0 != before._t0 + len(before) or after._blk.kind != before._blk.kind:
                 raise StlcError(
                     f"cannot concatenate verdicts for t = {before._t0}..{before._t0 + len(before)}"
                     f" with verdicts from t = {after._t0}: they do not follow each other"
                 )
         block = np.concatenate([v._rows() for v in items])
-        return cls(items[0]._t0, block, *items[0]._kind)
+        return cls(items[0]._t0, block, *items[0]._blk.kind)
 
     def _rows(self) -> Array:
-        rows = self._base[self._lo : self._lo + self._n]
+        rows = self._blk.base[self._lo : self._lo + self._n]
         rows.setflags(write=False)
         return rows
 
     def _column(self, j: int) -> Array:
-        return self._cols[j][self._lo : self._lo + self._n]  # a view of a read-only view
+        return self._blk.cols[j][self._lo : self._lo + self._n]  # a view of a read-only view
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (Verdicts, (self._t0, self._rows().copy(), *self._kind))
+        return (Verdicts, (self._t0, self._rows().copy(), *self._blk.kind))
 
     @property
     def t(self) -> NDArray[np.int64]:
@@ -139,23 +122,19 @@ class Verdicts:
     @property
     def delayed_robustness(self) -> Array | None:
         """rho_delta at t (the worst rho under delays 0..delta), or None without delta."""
-        return self._column(3) if self._kind[0] else None
+        return self._column(3) if self._blk.delayed else None
 
     @property
     def nodes(self) -> dict[str, Array]:
         """rho of each shown sub-formula at t, by name (empty for a monitor without nodes)."""
-        return {name: self._column(COLUMNS + j) for j, name in enumerate(self._kind[1])}
+        return {name: self._column(COLUMNS + j) for j, name in enumerate(self._blk.kind[1])}
 
     def __len__(self) -> int:
         return self._n
 
     def __iter__(self) -> Iterator[Verdict]:
-        delayed, make = self._kind[0], _tuple
-        if self._n == 1:  # a single push's verdict, the common case, kept short
-            mv, i = self._mv, self._lo * self._base.shape[1]
-            d = mv[i + 3] if delayed else None
-            return iter((make(Verdict, (self._t0, mv[i], mv[i + 1] > 0, mv[i + 2], d)),))
-        rows = self._base[self._lo : self._lo + self._n, :COLUMNS].tolist()
+        delayed, make = self._blk.delayed, _tuple
+        rows = self._blk.base[self._lo : self._lo + self._n, :COLUMNS].tolist()
         return iter(
             [
                 make(Verdict, (k, rho, sat > 0, theta, d if delayed else None))
@@ -167,3 +146,21 @@ class Verdicts:
         if not self._n:
             return "Verdicts(none)"
         return f"Verdicts(t={self._t0}..{self._t0 + self._n - 1})"
+
+
+class One(Verdicts):
+    """The one verdict of a single push: row `_lo` of a block that the caller only ever writes
+    after that row (built by `Monitor.push` with `_new(One)` and three attributes, `_t0`,
+    `_lo` and `_blk`); `_lo` counts rows of the block."""
+
+    __slots__ = ()
+    _n = 1  # shadows the slot: every One holds one verdict
+
+    def __len__(self) -> int:
+        return 1
+
+    def __iter__(self) -> Iterator[Verdict]:
+        blk = self._blk
+        mv, i = blk.mv, self._lo * blk.width
+        d = mv[i + 3] if blk.delayed else None
+        return iter((_tuple(Verdict, (self._t0, mv[i], mv[i + 1] > 0, mv[i + 2], d)),))
