@@ -228,7 +228,9 @@ class Monitor:
                 values[j] = value
         except (LookupError, TypeError, ValueError, OverflowError):
             return self._refuse(sample)
-        t = self._one(self._address)  # the rest is `_step`, inlined: most of a push's cost
+        # one step, at most one verdict, written into row `_at` of the block `_blk` (a full
+        # block is left to the verdicts that point into it)
+        t = self._one(self._address)
         if t < 0:
             return self._not_one(t)
         v = _new(One)
@@ -241,24 +243,17 @@ class Monitor:
 
     def push_values(self, *values: float) -> Verdicts:
         """`push` with the values in the order of `signals` (no mapping to build or read)."""
-        row, names = self._values, self.signals
+        if len(values) != self._n_signals:
+            raise self._count_error(values)
+        row = self._values
         try:
             for j, value in enumerate(values):
                 if type(value) not in PLAIN:
-                    value = sample_value(names[j], value)
+                    value = sample_value(self.signals[j], value)
                 row[j] = value
-        except IndexError:
-            raise self._count_error(values) from None
         except (TypeError, ValueError, OverflowError):
-            return self._refuse(dict(zip(self.signals, values, strict=False)))
-        if len(values) != self._n_signals:
-            raise self._count_error(values)
-        return self._step()
-
-    def _step(self) -> Verdicts:
-        """Run the sample in `_values`: one step, at most one verdict, written into row `_at`
-        of the block `_blk` (a full block is left to the verdicts that point into it)."""
-        t = self._one(self._address)
+            return self._refuse(dict(zip(self.signals, values, strict=True)))
+        t = self._one(self._address)  # as in `push`
         if t < 0:
             return self._not_one(t)
         v = _new(One)
