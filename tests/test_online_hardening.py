@@ -343,3 +343,14 @@ def test_all_nodes_rows_are_the_monitors_node_values(tmp_path, capsys):
     assert main(["monitor", str(spec), str(csv), "--all", "--nodes=all"]) == 0
     assert "s.node_0," in capsys.readouterr().out
     assert main(["monitor", str(spec), str(csv), "--nodes"]) == 2
+
+
+def test_a_monitor_pickled_under_another_state_layout_is_refused(monkeypatch):
+    from stlc.monitor import engine
+
+    saved = Monitor(BENCH)
+    saved.push_many({k: v[:20] for k, v in _trace(20).items()})
+    data = pickle.dumps(saved)
+    monkeypatch.setattr(engine, "LAYOUT", engine.LAYOUT + 1)  # a later stlc reads another layout
+    with pytest.raises(StlcError, match=r"state layout \d+ by another version of stlc"):
+        pickle.loads(data)

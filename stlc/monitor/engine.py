@@ -77,6 +77,8 @@ H_AT, H_EMITTED, H_ROW = 19, 20, 21  # `one`: its output row; verdicts so far; i
 # (address, rows, columns); whether a single push may take the short way (else `one` returns -3)
 H_NINTS, H_FLOATS, H_NFLOATS, H_OUT, H_OUT_ROWS, H_WIDTH, H_FAST = range(22, 29)
 HEADER = 29
+# the layout of the state arrays; a Monitor pickled under another layout is refused on loading
+LAYOUT = 2
 # fields of a node: kind, children, interval [a, b), first step it runs (its input lag), lag,
 # ring buffer (float offset, capacity - 1), state (float offset, int offset, capacity - 1),
 # comparison code (int offset, instruction count), and an argument (signal column, or +-1)

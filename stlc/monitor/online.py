@@ -172,9 +172,19 @@ class Monitor:
     def __getstate__(self) -> dict[str, Any]:
         keep = ("formula", "delta", "node_names", "_program", "signals", "hrz", "_ints")
         more = ("_floats", "_finished", "_final", "_pending", "_ranges", "_recent", "_context")
-        return {k: self.__dict__[k] for k in (*keep, *more)}
+        from stlc.monitor.engine import LAYOUT
+
+        return {"_layout": LAYOUT, **{k: self.__dict__[k] for k in (*keep, *more)}}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        from stlc.monitor.engine import LAYOUT
+
+        layout = state.pop("_layout", None)
+        if layout != LAYOUT:  # the state arrays hold addresses and offsets of one layout
+            raise StlcError(
+                f"this Monitor was saved with state layout {layout} by another version of stlc, "
+                f"which reads layout {LAYOUT}: build a new Monitor and push the stream again"
+            )
         self.__dict__.update(state)
         self._attach()
 
