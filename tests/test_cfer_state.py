@@ -105,7 +105,8 @@ def test_stlc_train_flag_config(tmp_path: Path, capsys: pytest.CaptureFixture[st
         ("", "", 'state = "flag"\nprotocol = "authors"', "protocols of state 'flag'"),
         ("", "", 'state = "flag"\nalpha0 = 0.5', "unknown keys ['alpha0'] for state 'flag'"),
         ("", "", 'state = "flag"\nlr = 2', "lr must be a number in [0, 1]"),
-        ("", "", 'state = "tau"\nprotocol = "cfer"', "one of ['authors'"),
+        ("", "", 'state = "tau"\nprotocol = "cfer"', "state 'tau' has none"),
+        ("", "", 'state = "tau"\nprotocol = "naiveER"', "one of ['authors'"),
     ],
 )
 def test_configs_the_flag_state_cannot_run(

@@ -60,16 +60,17 @@ def test_reproduce_table_cfer_json(tmp_path: Path, capsys: pytest.CaptureFixture
 def test_table_sweep_cells() -> None:
     cells = cell_paths(["charging-grid5-tau5-delta1", "reaching-grid5-tau5-delta0"])
     sweep, meaning = table_sweep(cells, 3, "corrected")
-    assert [(p.stem, learner, state) for p, learner, state in meaning][:4] == [
+    assert [(p.stem, learner, state) for p, learner, state in meaning][:5] == [
         ("charging-grid5-tau5-delta1", "naive", "flag"),
         ("charging-grid5-tau5-delta1", "naiveER", "flag"),
         ("charging-grid5-tau5-delta1", "cfer", "flag"),
         ("charging-grid5-tau5-delta1", "long", "product"),
+        ("charging-grid5-tau5-delta1", "cfer", "product"),
     ]
     assert sweep.cells[2].key == (
         'charging-grid5-tau5-delta1 learning.state="flag" learning.protocol="cfer-corrected"'
     )
-    assert sweep.runs == 8 * 3
+    assert sweep.runs == 10 * 3
     assert "flag-charging" not in {p.stem for p in cell_paths()}  # the example is not a cell
 
 
@@ -100,7 +101,13 @@ def test_bundled_sweep_file_is_the_default_table() -> None:
 
     bundled = load_sweep(specs_dir() / "sweeps" / TABLE_SWEEP)
     sweep, meaning = table_sweep(cell_paths(), 20)
-    assert len(bundled.cells) == len(sweep.cells) == 4 * 69 and bundled.seeds == sweep.seeds
+    assert len(bundled.cells) == len(sweep.cells) == 5 * 69 and bundled.seeds == sweep.seeds
     for a, b in zip(bundled.cells, sweep.cells, strict=True):
         assert (a.key, a.document, a.spec_text) == (b.key, b.document, b.spec_text)
-    assert {learner for _, learner, _ in meaning} == {"naive", "naiveER", "cfer", "long"}
+    assert {(learner, state) for _, learner, state in meaning} == {
+        ("naive", "flag"),
+        ("naiveER", "flag"),
+        ("cfer", "flag"),
+        ("long", "product"),
+        ("cfer", "product"),
+    }

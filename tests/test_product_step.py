@@ -29,7 +29,7 @@ from stlc.learn import optimum_kernel as D
 from stlc.learn import qlearning_kernel as Q
 from stlc.learn.config import QLearningConfig
 from stlc.learn.evaluate import exact_value, rollouts
-from stlc.learn.qlearning import QTable, train
+from stlc.learn.qlearning import QTable, RowLists, train
 from stlc.mdp import layout as L
 from stlc.mdp import product_kernel as P
 from stlc.mdp.tables import LearningMDP, build_mdp
@@ -95,7 +95,8 @@ def _check_learner(mdp, seed):
     schedule = np.array([CONFIG.alpha0, CONFIG.epsilon])
     t = mdp.tables(CONFIG)
     rng = np.random.default_rng(seed)
-    Q.train_episodes(t, *table.arrays(), schedule, returns, paths, 0, 0, 1, rng)
+    lists = RowLists.none().arrays()
+    Q.train_episodes(t, *table.arrays(), *lists, schedule, returns, paths, 0, 0, 1, rng)
     path = paths[0]
     states, lows = walk(mdp, path)
     keys = [((k << int(t.ip[L.SHIFT_K])) | c, P.m_code(t, m)) for k, c, m in states]

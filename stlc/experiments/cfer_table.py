@@ -7,13 +7,15 @@ Ray backend; the default table's cells are those of specs/sweeps/table-cfer.toml
 
 * the follow-up's learners on its flag state (`state = "flag"`): naive, naiveER and cfer with
   the authors' protocol (`cfer-corrected` instead of `cfer` with corrected counterfactuals);
-* stlc's learners on the exact product state (PRODUCT_LEARNERS: `long`).
+* stlc's learners on the exact product state (PRODUCT_LEARNERS): `long`, and `cfer`, its
+  counterfactual variant (every world step replayed for every machine state seen at it).
 
 Per cell it shows the exact optima (max Pr[Phi], max Pr[theta- >= delta] by Definition 2 and
 max Pr[the authors' flag criterion]), and per learner the exact value of the final greedy
 policy for Problem 1 over the seeds (mean and sd, and over the optimum: mean, and the IQM
 with a 95 % percentile-bootstrap interval from scipy.stats.bootstrap), the episodes to 0.95 of
-the optimum, Pr[sat] over 500 greedy rollouts as the follow-up tests, the #Q entries, and the
+the optimum (the first exact check of the greedy policy at 0.95 of it, on the same checks for
+both states), Pr[sat] over 500 greedy rollouts as the follow-up tests, the #Q entries, and the
 exact values of the authors' saved policies for that cell and learner.
 """
 
@@ -44,22 +46,15 @@ FLAG_LEARNERS = {
     "corrected": (("naive", "naive"), ("naiveER", "naiveER"), ("cfer", "cfer-corrected")),
 }
 #: stlc's learners on the exact product state, as (row name, protocol).
-PRODUCT_LEARNERS: tuple[tuple[str, str], ...] = (
-    ("long", "long"),
-    # PLACE FOR stlc's counterfactual learner on the product state: once a product-state
-    # protocol for it exists, add ("cfer", "<its protocol>") here; its rows then appear under
-    # `long`'s in every cell, with the same columns.
-)
+PRODUCT_LEARNERS: tuple[tuple[str, str], ...] = (("long", "long"), ("cfer", "cfer"))
 #: The names of the bundled cells (other configs in specs/cfer/ are examples).
 CELL_NAME = re.compile(r"(reaching|charging|patrolling)-(T\d+-)?grid\d+-tau\d+-delta\d+")
-#: What the ep95 column counts, printed under the table (the two states measure it differently:
-#: an exact check every 100 episodes is affordable on the flag state's 4000, not on `long`'s
-#: million episodes).
+#: What the ep95 column counts, printed under the table: the same exact checks on both states
+#: (stlc.learn.qlearning.next_check; the flag runs check every 100 of their 4000 or 10000).
 EP95_NOTE = (
-    "ep95: median episodes to 0.95 of the optimum over the seeds that reach it (reached/seeds);",
-    "  flag rows: the first exact check (every 100 episodes) with the greedy policy at 0.95 of",
-    "  max Pr[theta- >= d]; product rows: the first episode at which training's Pr[sat] over",
-    "  the last 100 episodes reaches 0.95 of max Pr[Phi].",
+    "ep95: median episodes to 0.95 of the optimum over the seeds that reach it (reached/seeds):",
+    "  the first exact value of the greedy policy at 0.95 of max Pr[theta- >= d], checked",
+    "  every 100 episodes up to 10^4, every 1000 up to 10^5, every 10^4 up to 10^6 (both states)",
 )
 #: The bundled sweep file of the default table (the same cells, keys and seeds as
 #: `table_sweep(cell_paths())`), and the store both write by default.
@@ -215,10 +210,19 @@ def _aggregate(
         got = [r[field] for r in ok if r.get(field) is not None]
         row[name] = float(np.mean(got)) if got else None
     row["q_entries"] = float(np.mean([r["q_entries"] for r in ok])) if ok else None
-    reached = [r["episodes_to_095"] for r in ok if r.get("episodes_to_095") is not None]
+    reached = [e for e in (_ep95(r, state) for r in ok) if e is not None]
     row["episodes_to_95"] = float(np.median(reached)) if reached else None
     row["seeds_reaching_95"] = len(reached)
     return row
+
+
+def _ep95(run: dict[str, Any], state: str) -> int | None:
+    """A run's first exact check at 0.95 of the optimum (a flag row stored before the field
+    had its name has it as episodes_to_095, the same checks)."""
+    if "exact_episodes_to_095" in run:
+        found: int | None = run["exact_episodes_to_095"]
+        return found
+    return run.get("episodes_to_095") if state == "flag" else None
 
 
 def _spread(name: str, x: np.ndarray, key: str) -> dict[str, Any]:
@@ -262,13 +266,19 @@ def _cell_summary(stem: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _count(n: int, noun: str) -> str:
+    """'1 seed', '2 seeds'."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _num(x: float | None, width: int = 6, digits: int = 3) -> str:
     return f"{x:{width}.{digits}f}" if x is not None else f"{'n/a':>{width}}"
 
 
 def render(result: dict[str, Any]) -> str:
     """Table II as text: per cell a line of optima, then one line per learner."""
-    title = f"Table II ({result['seeds']} seeds per row, exact values of the greedy policies)"
+    seeds = _count(result["seeds"], "seed")
+    title = f"Table II ({seeds} per row, exact values of the greedy policies)"
     if result.get("counterfactuals", "faithful") != "faithful":
         title += f", CFER with {result['counterfactuals']} counterfactuals"
     head = (
@@ -290,7 +300,8 @@ def render(result: dict[str, Any]) -> str:
         for r in (r for r in result["rows"] if r["cell"] == cell["cell"]):
             lines.append(_line(r))
     lines += ["", *EP95_NOTE]
-    lines.append(f"({result['seconds']:.0f} s, {result['ran']} runs run, store {result['store']})")
+    ran = _count(result["ran"], "new run")
+    lines.append(f"({result['seconds']:.0f} s, {ran}, store {result['store']})")
     return "\n".join(lines)
 
 

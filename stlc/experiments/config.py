@@ -184,6 +184,12 @@ def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int, d
     if state == "flag":
         return PROTOCOLS["normalized"], state, protocol, seed, check_overrides(overrides, where)
     learning = QLearningConfig.from_dict(overrides, PROTOCOLS[protocol], where)
+    if learning.counterfactual and state != "product":
+        raise ConfigError(
+            f"{where}: counterfactual updates (protocol {protocol!r}) replay a step for the "
+            f"product state's other machine states; state {state!r} has none",
+            hint='use state = "product", or counterfactual = false',
+        )
     return learning, state, protocol, seed, {}
 
 

@@ -205,6 +205,7 @@ def versus_optimum(result: FlagResult, best: FlagValues, share: float) -> dict[s
         "optimum_pr_flag": best.pr_flag,
         "value_over_optimum": value / target if target > 0 else None,
         "episodes_to_095": hits[0] if hits else None,
+        "exact_episodes_to_095": hits[0] if hits else None,
         "curve": {
             "episode": [ep for ep, _ in result.curve],
             "exact_value": [v for _, v in result.curve],

@@ -17,10 +17,10 @@ from stlc.experiments.flag_run import FlagExperiment, prepare_flag
 from stlc.experiments.visited import warn_constant_reward
 from stlc.fileio import write_atomic
 from stlc.learn.config import MAX_AUTO_EPISODES, QLearningConfig
-from stlc.learn.evaluate import Evaluation, evaluate
+from stlc.learn.evaluate import Evaluation, evaluate, exact_value
 from stlc.learn.optimum import reachable_states
 from stlc.learn.protocols import PROTOCOLS
-from stlc.learn.qlearning import TrainResult, check_curve, row_bytes, train
+from stlc.learn.qlearning import QTable, TrainResult, check_curve, row_bytes, train
 from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
@@ -94,6 +94,12 @@ def prepare(
             f"{state!r} takes one of {list(PROTOCOLS)}"
         )
     name, chosen = choose_learning(config, state, protocol, episodes)
+    if chosen.counterfactual and state != "product":
+        raise ConfigError(
+            f"{config.path}: protocol {name!r} replays each step for the product state's other "
+            f"machine states (counterfactual updates); state {state!r} has none",
+            hint="use --state product",
+        )
     world, f = build_world(config), load_formula(config)
     rewards = (learning or chosen).rewards
     mdp = build_mdp(world, f, config.problem, config.delta, state, config.beta, rewards)
@@ -182,6 +188,10 @@ class RunResult:
     seed: int
     training: TrainResult
     evaluation: Evaluation
+    exact_curve: tuple[tuple[int, float | None], ...] = ()
+    """(episodes done, the exact value of the greedy policy then) at every check
+    (stlc.learn.qlearning.next_check) when the run was asked for it; None where it is not
+    computed (exact_value)."""
 
     def row(self) -> dict[str, Any]:
         config = self.experiment.config
@@ -210,8 +220,15 @@ def run_experiment(
     resume: bool = False,
     progress: bool | None = None,
     curve: bool = True,
+    exact_curve: bool = False,
 ) -> RunResult:
-    """Train with `seed`, then evaluate the greedy policy (rollouts and exact value)."""
+    """Train with `seed`, then evaluate the greedy policy (rollouts and exact value); with
+    `exact_curve`, also value the greedy policy exactly at every check as it learns."""
+    checks: list[tuple[int, float | None]] = []
+
+    def check(done: int, table: QTable) -> None:
+        checks.append((done, exact_value(experiment.mdp, table, experiment.learning)))
+
     trained = train(
         experiment.mdp,
         experiment.learning,
@@ -220,6 +237,7 @@ def run_experiment(
         resume=resume,
         progress=progress,
         curve=curve,
+        on_check=check if exact_curve else None,
     )
     warn_constant_reward(experiment.mdp, trained.table)
     config = experiment.config
@@ -230,7 +248,7 @@ def run_experiment(
         n=config.rollouts,
         seed=evaluation_seed(config, seed),
     )
-    return RunResult(experiment=experiment, seed=seed, training=trained, evaluation=ev)
+    return RunResult(experiment, seed, trained, ev, tuple(checks))
 
 
 #: Rows of a learning curve at most: longer runs are summarised in equal blocks of episodes.

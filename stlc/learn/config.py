@@ -100,6 +100,12 @@ class QLearningConfig:
     bootstrap_last: bool = False
     """On the untimed tau state: bootstrap after an episode's last action too (the scripts), an
     infinite-horizon reading; False makes the last target the reward alone."""
+    counterfactual: bool = False
+    """The product state only: after each episode, replay each of its world steps (node,
+    action, next node) for every other machine state (window class, M) already seen at the
+    same (k, node), from its last step back to its first: the machine's move is deterministic
+    and known, so each is a true sample of that state's transition (counterfactual experience,
+    as for reward machines). The successors it reaches get rows as the real ones do."""
 
     def __post_init__(self) -> None:
         if not is_int(self.episodes) or not 1 <= self.episodes <= MAX_EPISODES:
@@ -130,7 +136,7 @@ class QLearningConfig:
                 raise ConfigError(
                     f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
                 )
-        for name in ("decay_before", "bootstrap_last", "backward", "optimistic"):
+        for name in ("decay_before", "bootstrap_last", "backward", "optimistic", "counterfactual"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
 

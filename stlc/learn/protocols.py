@@ -37,6 +37,13 @@ that noise pushed below the others (with epsilon = 0 optimism alone locks such a
 0.86-0.92 of the optimum on the delivery task against 0.97-0.99). The learned policy is greedy,
 so exploring costs only samples.
 
+`cfer` is `long` with counterfactual updates, stlc's own counterfactual learner on the exact
+product state (the follow-up's CFER, docs/cfer.md, generates experiences over flag values; on
+the product state they are exact): after each episode every world step (node, action, next node)
+is replayed for every other machine state (window class, M) seen at the same (k, node), whose
+move the machine fixes. An episode costs about ten times `long`'s, so it runs a tenth of the
+episodes: 10^5, and at least 4 per product state the optimum reaches.
+
 `decay` is a plain epsilon-greedy whose epsilon decays from 1 to its floor at 80 % of the run.
 """
 
@@ -77,6 +84,17 @@ PROTOCOLS: dict[str, QLearningConfig] = {
         explore="uniform",
         backward=True,
         optimistic=True,
+    ),
+    "cfer": QLearningConfig(
+        episodes=100_000,
+        episodes_per_state=4.0,
+        alpha_visits_power=0.7,
+        gamma=1.0,
+        epsilon=0.1,
+        explore="uniform",
+        backward=True,
+        optimistic=True,
+        counterfactual=True,
     ),
     "decay": QLearningConfig(
         epsilon=1.0, epsilon_min=0.05, epsilon_floor_at=0.8, explore="uniform"

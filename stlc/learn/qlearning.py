@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,9 +24,10 @@ from stlc._arrays import Array, IntArray
 from stlc.errors import ConfigError
 from stlc.learn.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
 from stlc.learn.config import QLearningConfig
-from stlc.learn.qlearning_kernel import train_episodes
+from stlc.learn.qlearning_kernel import link_rows, room, train_episodes
 from stlc.learn.qtable_kernel import rehash
 from stlc.limits import check_memory
+from stlc.mdp import layout as L
 from stlc.mdp.tables import LearningMDP
 from stlc.semantics.api import satisfied_batch
 
@@ -34,6 +36,9 @@ Slots = NDArray[np.int32]
 
 #: Episodes per kernel call (the learning curve is scored between calls).
 BLOCK = 10_000
+#: The exact checks of a run (`next_check`): every CHECK_FIRST episodes up to 100 times that,
+#: then ten times as far apart for each tenfold of episodes.
+CHECK_FIRST = 100
 
 
 @dataclass
@@ -103,6 +108,60 @@ class QTable:
         rehash(self.slots, self.keys, n)
 
 
+@dataclass
+class RowLists:
+    """The rows of each (k, world node) of a product-state table, for counterfactual updates
+    (stlc.learn.qlearning_kernel.replay): a list per (k, node) through `link`, newest first.
+    Without them (`none`), the kernel gets empty arrays and never reads them."""
+
+    head: IntArray  # (T + 1, N) the newest row at (k, node), or -1
+    link: IntArray  # (capacity,) the row added at the same (k, node) before each row, or -1
+    sizes: IntArray  # (T + 1, N) rows at (k, node)
+
+    @classmethod
+    def none(cls) -> RowLists:
+        empty = np.zeros((0, 0), dtype=np.int64)
+        return cls(head=empty, link=np.zeros(0, dtype=np.int64), sizes=empty)
+
+    @classmethod
+    def of(cls, table: QTable, tables: L.Tables) -> RowLists:
+        """The lists of the table's rows (k and the node are read from each key)."""
+        shape = (int(tables.ip[L.LAST]) + 1, tables.succ.shape[0])
+        lists = cls(
+            head=np.full(shape, -1, dtype=np.int64),
+            link=np.full(table.keys.shape[0], -1, dtype=np.int64),
+            sizes=np.zeros(shape, dtype=np.int64),
+        )
+        shift_k, node_mask = int(tables.ip[L.SHIFT_K]), (1 << int(tables.ip[L.BITS])) - 1
+        link_rows(table.keys, table.n, shift_k, node_mask, lists.head, lists.link, lists.sizes)
+        return lists
+
+    def longest(self) -> int:
+        """The most rows at one (k, node), or -1 without lists (see `room`)."""
+        return int(self.sizes.max()) if self.sizes.size else -1
+
+    def fit(self, capacity: int) -> None:
+        """Room for `capacity` rows (after the table grew)."""
+        if self.sizes.size and self.link.shape[0] < capacity:
+            self.link = np.concatenate(
+                [self.link, np.full(capacity - self.link.shape[0], -1, dtype=np.int64)]
+            )
+
+    def arrays(self) -> tuple[IntArray, IntArray, IntArray]:
+        return self.head, self.link, self.sizes
+
+
+def next_check(done: int) -> int:
+    """The episode count of the check after `done` episodes: every 100 episodes up to 10^4,
+    every 1000 up to 10^5, every 10^4 up to 10^6, and so on (at most 90 checks a decade, at a
+    resolution of 1 % of the episodes beyond 10^4). The follow-up's flag runs (4000 or 10000
+    episodes, checked every 100) are checked at the same episodes."""
+    step = CHECK_FIRST
+    while done >= 100 * step:
+        step *= 10
+    return (done // step + 1) * step
+
+
 def check_curve(episodes: int) -> None:
     """Refuse a run whose learning curve (a return and a flag per episode) outgrows memory."""
     check_memory(
@@ -156,6 +215,7 @@ def train(
     progress: bool | None = None,
     stop_after: int | None = None,
     curve: bool = True,
+    on_check: Callable[[int, QTable], object] | None = None,
 ) -> TrainResult:
     """Train for `config.episodes` episodes.
 
@@ -165,7 +225,8 @@ def train(
     run early after that many episodes (as if killed right after a checkpoint), for testing
     resumption. `curve` scores every training trajectory for the learning curve (it costs about
     as much as the
-    training itself on short episodes).
+    training itself on short episodes). `on_check(episodes done, table)` is called at every
+    `next_check` and at the end (for the exact value of the greedy policy as it learns).
     """
     steps = mdp.steps(config)
     tables = mdp.tables(config)
@@ -185,20 +246,26 @@ def train(
         schedule[:] = state.schedule
         done = state.episodes_done
         returns[:done], satisfied[:done] = state.returns, state.satisfied
+    lists = RowLists.of(table, tables) if config.counterfactual else RowLists.none()
     end = config.episodes if stop_after is None else min(config.episodes, done + stop_after)
     bar = _progress(config.episodes, done, progress)
     saved = time.monotonic()
     while done < end:
         stop = min(end, done + BLOCK, (done // checkpoint_every + 1) * checkpoint_every)
+        check = next_check(done) if on_check is not None else stop
+        stop = min(stop, check)
         paths = np.zeros((stop - done, steps + 1), dtype=np.int64)
         episode = done
         while episode < stop:
             # room for a few more episodes: a compact table stays in cache; the kernel returns
             # early when it could overflow, and the table doubles
-            table.reserve(table.n + 64 * (steps + 1))
+            longest = lists.longest()
+            table.reserve(table.n + 64 * (steps + 1) + room(steps, longest) - steps - 2)
+            lists.fit(table.keys.shape[0])
             episode = train_episodes(
                 tables,
                 *table.arrays(),
+                *lists.arrays(),
                 schedule,
                 returns[done:stop],
                 paths,
@@ -212,6 +279,8 @@ def train(
         if bar is not None:
             bar.update(stop - done)
         done = stop
+        if on_check is not None and (done == check or done == config.episodes):
+            on_check(done, table)
         due = done % checkpoint_every == 0 and time.monotonic() - saved >= checkpoint_seconds
         if checkpoint is not None and (due or done == end):
             saved = time.monotonic()

@@ -31,9 +31,33 @@ def _prior(t, k, ci, m):
     return t.terminal_by_mid[bound]
 
 
+@njit(cache=True, inline="always")
+def room(steps, longest):
+    """The rows an episode of `steps` actions may add: one per state it enters, and with
+    counterfactual updates (longest >= 0, the most rows at one (k, node)) one successor per
+    replayed row of each step."""
+    return steps + 2 + (steps * (longest + 1) if longest >= 0 else 0)
+
+
 @njit(cache=True)
 def train_episodes(
-    t, slots, keys, count, q, acted, visits, schedule, returns, paths, first, start, stop, rng
+    t,
+    slots,
+    keys,
+    count,
+    q,
+    acted,
+    visits,
+    head,
+    link,
+    sizes,
+    schedule,
+    returns,
+    paths,
+    first,
+    start,
+    stop,
+    rng,
 ):
     """Episodes start..stop-1 of epsilon-greedy Q-learning, updating the Q table in place.
 
@@ -47,6 +71,10 @@ def train_episodes(
     q : (capacity, A) float64, the Q table.
     acted : (capacity,) bool, set where the learner chose an action.
     visits : (capacity, A) float32, the updates of each (s, a), for visit-count rates.
+    head, link, sizes : the rows of each (k, node), for ip[COUNTERFACTUAL] (else unread):
+        head (T + 1, N) int64 the last row added at (k, node) or -1, link (capacity,) int64
+        the row added there before each row, sizes (T + 1, N) int64 the rows at (k, node)
+        (`link_rows` builds them from `keys`).
     schedule : (2,) float64, (alpha, epsilon), updated before or after each episode
         (ip[DECAY_BEFORE]).
     returns : (stop - first,) float64, returns[e - first] gets episode e's unshaped return.
@@ -58,7 +86,8 @@ def train_episodes(
     Returns
     -------
     The next episode to run: `stop`, or earlier when the table could overflow in an episode
-    (the caller grows it and calls again).
+    (the caller grows it and calls again): an episode may add steps + 1 rows, and with
+    counterfactual updates steps x (the longest list + 1) more (`room`).
 
     With fp[ALPHA_POWER] > 0 the learning rate of (s, a) is (1 + n)^-power instead of alpha,
     n its earlier updates. The product state moves by a copy of the one product step
@@ -79,6 +108,8 @@ def train_episodes(
     gamma, power = fp[L.GAMMA], fp[L.ALPHA_POWER]
     kind = ip[L.KIND]
     product = kind == L.PRODUCT
+    counterfactual = product and ip[L.COUNTERFACTUAL] == 1
+    longest = sizes.max() if counterfactual else 0
     ties_random, untried_first = ip[L.TIES_RANDOM], ip[L.EXPLORE_UNTRIED]
     backward, bootstrap_last = ip[L.BACKWARD] == 1, ip[L.BOOTSTRAP_LAST] == 1
     optimistic, upper = ip[L.OPTIMISTIC] == 1, fp[L.UPPER]
@@ -97,7 +128,7 @@ def train_episodes(
     phi0 = P.potential(t, m0, 0) if product else 0.0
     prior0 = (_prior(t, 0, w0 >> bits, m0) - phi0) if product else upper * steps
     for e in range(start, stop):
-        if count[0] + steps + 2 > keys.shape[0]:
+        if count[0] + room(steps, longest if counterfactual else -1) > keys.shape[0]:
             return e
         if ip[L.DECAY_BEFORE] == 1:
             schedule[0] = max(schedule[0] * fp[L.ALPHA_DECAY], fp[L.ALPHA_MIN])
@@ -110,6 +141,10 @@ def train_episodes(
         s = insert(slots, keys, count, a0, b0)
         if optimistic and count[0] > seen:
             q[s, :] = prior0
+        if counterfactual and count[0] > seen:
+            link[s], head[0, ip[L.START]] = head[0, ip[L.START]], s
+            sizes[0, ip[L.START]] += 1
+            longest = max(longest, sizes[0, ip[L.START]])
         total = 0.0
         paths[e - first, 0] = ip[L.START]
         k = 0
@@ -163,6 +198,10 @@ def train_episodes(
                     q[s2, :] = upper * (steps - step - 1)
                 else:
                     q[s2, :] = upper * steps
+            if counterfactual and count[0] > seen:
+                link[s2], head[k, nxt] = head[k, nxt], s2
+                sizes[k, nxt] += 1
+                longest = max(longest, sizes[k, nxt])
             total += reward
             shaped = reward + gamma * phi_s2 - phi_s
             # an episode ends at the horizon (time-indexed states) or after its last action,
@@ -192,11 +231,91 @@ def train_episodes(
                 q[us, ua] += rate * (target - q[us, ua])  # the Q-learning update
             paths[e - first, step + 1] = nxt
             s, phi_s = s2, phi_s2
+        if counterfactual:
+            longest = replay(
+                t, slots, keys, count, q, visits, head, link, sizes, trail, alpha, rates
+            )
         returns[e - first] = total
         if ip[L.DECAY_BEFORE] == 0:
             schedule[0] = max(schedule[0] * fp[L.ALPHA_DECAY], fp[L.ALPHA_MIN])
             schedule[1] = max(schedule[1] * fp[L.EPS_DECAY], fp[L.EPS_MIN])
     return stop
+
+
+@njit(cache=True)
+def replay(t, slots, keys, count, q, visits, head, link, sizes, trail, alpha, rates):
+    """The counterfactual updates of one product-state episode (ip[COUNTERFACTUAL]).
+
+    Step u of the episode moved the world from node v to node v' under action a, from the
+    learner's row trail[u, 0] at sample u. The world's move depends on (v, a) alone and the
+    machine's on its state and v' alone, so the same step is a sample of the transition of every
+    other machine state (window class, M) at (u, v): each row at (u, v) but the real one gets
+    its Q-learning update for a with that move's successor, reward and shaping, as the real
+    update computes them (the successor gets a row, and its prior, if it is new). The steps go
+    from the last back to the first, so a reward reaches the earlier layers in one episode.
+
+    Parameters
+    ----------
+    t : Tables; slots, keys, count, q, visits : the Q table, as `train_episodes` takes it.
+    head, link, sizes : the rows of each (k, node), as `train_episodes` takes them; updated.
+    trail : (steps, 3) int64, the episode's (row, action, next row) of each step.
+    alpha : the episode's learning rate; rates : the visit-count rates (1 + n)^-power of
+        n = 0, 1, ... (with fp[ALPHA_POWER] > 0), as `train_episodes` computes them.
+
+    Returns
+    -------
+    The most rows at one (k, node) after the updates.
+    """
+    ip, fp = t.ip, t.fp
+    bits, shift_k, last, radix = ip[L.BITS], ip[L.SHIFT_K], ip[L.LAST], ip[L.RADIX]
+    node_mask, w_mask = (1 << bits) - 1, (1 << shift_k) - 1
+    gamma, power = fp[L.GAMMA], fp[L.ALPHA_POWER]
+    optimistic = ip[L.OPTIMISTIC] == 1
+    n_actions = q.shape[1]
+    m = np.empty(t.active.shape[1], dtype=np.int64)
+    for u in range(trail.shape[0] - 1, -1, -1):
+        real, action = trail[u, 0], trail[u, 1]
+        node, nxt = keys[real, 0] & node_mask, keys[trail[u, 2], 0] & node_mask
+        k2 = u + 1
+        r = head[u, node]
+        while r >= 0:
+            if r != real:
+                P.decode(t, keys[r, 1], m)
+                phi_r = P.potential(t, m, u)
+                w2, low = P.step(t, keys[r, 0] & w_mask, m, k2, nxt)
+                phi_r2 = P.potential(t, m, k2)
+                seen = count[0]
+                r2 = insert(slots, keys, count, (k2 << shift_k) | w2, P.code(radix, m))
+                if count[0] > seen:
+                    link[r2], head[k2, nxt] = head[k2, nxt], r2
+                    sizes[k2, nxt] += 1
+                    if optimistic:
+                        q[r2, :] = _prior(t, k2, w2 >> bits, m) - phi_r2
+                target = P.reward(t, low, k2) + gamma * phi_r2 - phi_r
+                if k2 != last:
+                    best = q[r2, 0]
+                    for a in range(1, n_actions):
+                        if q[r2, a] > best:
+                            best = q[r2, a]
+                    target += gamma * best
+                rate = alpha
+                if power > 0.0:
+                    n_sa = int(visits[r, action])
+                    rate = rates[n_sa] if n_sa < rates.shape[0] else (1.0 + n_sa) ** -power
+                visits[r, action] += 1.0
+                q[r, action] += rate * (target - q[r, action])
+            r = link[r]
+    return sizes.max()
+
+
+@njit(cache=True)
+def link_rows(keys, n, shift_k, node_mask, head, link, sizes):
+    """Fill head, link and sizes (as `train_episodes` takes them, head all -1 and sizes all 0)
+    with rows 0..n-1 of `keys`, in the order the kernel adds them."""
+    for r in range(n):
+        k, node = keys[r, 0] >> shift_k, keys[r, 0] & node_mask
+        link[r], head[k, node] = head[k, node], r
+        sizes[k, node] += 1
 
 
 drop_stale_caches(__name__)

@@ -25,8 +25,8 @@ TAU, TAU_TIME, PRODUCT = 0, 1, 2
 # slots of the integer scalars `ip`
 KIND, BITS, WINDOW, HRZ, DELTA, LAST, RADIX, START, MAXIMUM, STEPS = range(10)
 EXPLORE_UNTRIED, TIES_RANDOM, BOOTSTRAP_LAST, DECAY_BEFORE, BACKWARD, OPTIMISTIC = range(10, 16)
-SHIFT_K, START_STATE, START_MID, SETTLE = range(16, 20)
-N_IP = 20
+SHIFT_K, START_STATE, START_MID, SETTLE, COUNTERFACTUAL = range(16, 21)
+N_IP = 21
 
 # slots of the float scalars `fp`
 GAMMA, ALPHA_DECAY, ALPHA_MIN, EPS_DECAY, EPS_MIN, ALPHA_POWER, UPPER = range(7)
@@ -45,7 +45,8 @@ class Tables(NamedTuple):
         TIES_RANDOM, BOOTSTRAP_LAST, DECAY_BEFORE, BACKWARD, OPTIMISTIC the learner's switches
         (0/1, see QLearningConfig); SHIFT_K the bits of w below k in a key; START_STATE the
         code w of the start s0 s0 ... s0; START_MID phi's mid on the start's window; SETTLE the
-        min_d M_d at or beyond which (up for F, down for G) the objective is fixed.
+        min_d M_d at or beyond which (up for F, down for G) the objective is fixed;
+        COUNTERFACTUAL 1 for the product state's counterfactual updates (QLearningConfig).
     fp: (N_FP,) float64 scalars. GAMMA; ALPHA_DECAY, ALPHA_MIN, EPS_DECAY, EPS_MIN the
         schedules; ALPHA_POWER the visit-count learning-rate power (0: off); UPPER a bound of
         the reward (the optimistic tau-state prior).

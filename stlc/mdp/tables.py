@@ -88,6 +88,12 @@ class LearningMDP(FragmentView):
         """The one record the kernels read (stlc.mdp.layout.Tables), its scalars from `config`
         (the default config where only the tables matter, as in the dynamic program)."""
         config = QLearningConfig() if config is None else config
+        if config.counterfactual and self.state != "product":
+            raise ConfigError(
+                f"counterfactual updates replay a step for the product state's other machine "
+                f"states; state {self.state!r} has none",
+                hint="use state 'product' (the protocol 'cfer'), or counterfactual = false",
+            )
         ip = np.zeros(K.N_IP, dtype=np.int64)
         ip[K.KIND] = _KINDS[self.state]
         ip[K.BITS] = node_bits(self.world.n_nodes)
@@ -105,6 +111,7 @@ class LearningMDP(FragmentView):
         ip[K.DECAY_BEFORE] = config.decay_before
         ip[K.BACKWARD] = config.backward
         ip[K.OPTIMISTIC] = config.optimistic
+        ip[K.COUNTERFACTUAL] = config.counterfactual
         ip[K.SETTLE] = self.settle
         bits = int(ip[K.BITS])
         if self.quotient is not None:

@@ -117,7 +117,8 @@ def _run(
 ) -> dict[str, Any]:
     start = time.perf_counter()
     try:
-        result = run_experiment(experiment, seed, progress=False)
+        product = experiment.state == "product"
+        result = run_experiment(experiment, seed, progress=False, exact_curve=product)
         curve = learning_curve(result.training, window=WINDOW)
         small = learning_curve(result.training, window=WINDOW, points=CURVE_POINTS)
     except Exception as exc:  # any failure of one run is recorded; the rest go on
@@ -137,11 +138,27 @@ def _run(
             exact / target if exact is not None and target is not None and target > 0 else None
         ),
         "episodes_to_095": episodes_to(curve, SHARE * best.pr_sat),
+        **exact_checks(result.exact_curve, target if problem == "1A" else None),
         "curve": {
             "episode": [int(e) + 1 for e in small["episode"]],
             "rolling_satisfied": small["rolling_satisfied"].tolist(),
         },
         "timing": _timing(time.perf_counter() - start),
+    }
+
+
+def exact_checks(
+    checks: tuple[tuple[int, float | None], ...], target: float | None
+) -> dict[str, Any]:
+    """A product-state run's exact curve (the greedy policy's exact value at each check) and
+    "exact_episodes_to_095", its first check at SHARE of `target` (max Pr[theta- >= delta];
+    None for Problem 2, an optimum of 0, or none reached); nothing for the other states."""
+    if not checks:
+        return {}
+    hits = [e for e, v in checks if target and v is not None and v >= SHARE * target]
+    return {
+        "exact_episodes_to_095": hits[0] if hits else None,
+        "exact_curve": {"episode": [e for e, _ in checks], "exact_value": [v for _, v in checks]},
     }
 
 
