@@ -183,3 +183,12 @@ def test_product_rows_carry_the_exact_curve_that_table_ii_reads(tmp_path: Path) 
     result = {"seeds": 1, "cells": [], "rows": table, "ran": 1, "store": "s", "seconds": 0.0}
     text = render(result)
     assert text.startswith("Table II (1 seed per row,") and "(0 s, 1 new run, store s)" in text
+
+
+def test_a_resumed_counterfactual_run_is_the_whole_run(tmp_path: Path) -> None:
+    e = prepare(load_config(CELLS + "charging-grid5-tau5-delta1.toml"), "product", "cfer", 400)
+    whole = train(e.mdp, e.learning, seed=2, progress=False)
+    every = {"checkpoint": tmp_path / "ck.npz", "checkpoint_every": 100, "checkpoint_seconds": 0}
+    train(e.mdp, e.learning, seed=2, stop_after=300, progress=False, **every)
+    resumed = train(e.mdp, e.learning, seed=2, resume=True, progress=False, **every)
+    assert _digest(resumed) == _digest(whole)  # the lists are rebuilt from the keys alike
