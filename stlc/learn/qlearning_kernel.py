@@ -1,5 +1,6 @@
 """The compiled Q-learning episodes: epsilon-greedy episodes over a row's learner state,
-updating its Q table in place (the readable driver around them is stlc.learn.qlearning).
+updating its Q table in place (the readable driver around them is stlc.learn.qlearning), and
+the product state's counterfactual updates after each episode (`replay`).
 
 The learner state, its hash table and the choice of action are stlc.learn.qtable_kernel'; the
 product state's step is stlc.mdp.product_kernel's; the tables it reads are one `Tables` record
