@@ -26,6 +26,8 @@ from stlc.errors import ConfigError
 from stlc.experiments.cfer_table import _aggregate, render
 from stlc.experiments.config import load_config
 from stlc.experiments.run import prepare
+from stlc.learn import checkpoint
+from stlc.learn.config import QLearningConfig
 from stlc.learn.evaluate import exact_value
 from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import TrainResult, next_check, train
@@ -192,3 +194,20 @@ def test_a_resumed_counterfactual_run_is_the_whole_run(tmp_path: Path) -> None:
     train(e.mdp, e.learning, seed=2, stop_after=300, progress=False, **every)
     resumed = train(e.mdp, e.learning, seed=2, resume=True, progress=False, **every)
     assert _digest(resumed) == _digest(whole)  # the lists are rebuilt from the keys alike
+
+
+def test_a_checkpoint_from_before_the_field_resumes(tmp_path: Path, monkeypatch) -> None:
+    e = prepare(load_config(CELLS + "charging-grid5-tau5-delta1.toml"), "product", "long", 300)
+    whole = train(e.mdp, e.learning, seed=2, progress=False)
+    every = {"checkpoint": tmp_path / "ck.npz", "checkpoint_every": 100, "checkpoint_seconds": 0}
+    written = checkpoint.asdict
+
+    def before(config: QLearningConfig) -> dict:  # the config as it was written before the field
+        return {k: v for k, v in written(config).items() if k != "counterfactual"}
+
+    monkeypatch.setattr(checkpoint, "asdict", before)
+    train(e.mdp, e.learning, seed=2, stop_after=200, progress=False, **every)
+    monkeypatch.undo()
+    assert "counterfactual" not in checkpoint.read_meta(every["checkpoint"])["config"]
+    resumed = train(e.mdp, e.learning, seed=2, resume=True, progress=False, **every)
+    assert _digest(resumed) == _digest(whole)

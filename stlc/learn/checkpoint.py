@@ -92,6 +92,11 @@ def read_meta(path: str | Path) -> dict[str, Any]:
     return _read(Path(path), ())[0]
 
 
+#: Learning-config fields added after checkpoints were first written, with the value that an
+#: older checkpoint was trained with.
+ADDED_FIELDS: dict[str, Any] = {"counterfactual": False}
+
+
 def load_checkpoint(
     path: str | Path,
     n_actions: int,
@@ -112,6 +117,8 @@ def load_checkpoint(
                 f"{_tables_differ(str(meta['fingerprint']), fingerprint)}",
                 hint="use the config and state option it was trained with",
             )
+        if isinstance(meta["config"], dict):  # a checkpoint from before a field existed
+            meta["config"] = {**ADDED_FIELDS, **meta["config"]}
         if config is not None and (meta["config"] != asdict(config) or meta["seed"] != seed):
             raise ConfigError(
                 f"checkpoint {p} was written with another learning config or seed: "
