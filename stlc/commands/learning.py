@@ -320,7 +320,7 @@ def add_reproduce(sub: Any) -> None:
         "--episodes",
         type=episodes_int,
         help="Table II: the flag-state learners' episodes instead of the authors' counts "
-        "(the product state's long rows keep theirs: --no-product for a quick table)",
+        "(the product state's long and cfer rows keep theirs: --no-product for a quick table)",
     )
     p.add_argument(
         "--counterfactuals",
