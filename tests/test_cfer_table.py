@@ -10,7 +10,7 @@ import pytest
 from stlc.cli import main
 from stlc.errors import StlcError
 from stlc.experiments.cfer_reference import OPTIMA, SAVED
-from stlc.experiments.cfer_table import authors_runs, cell_paths, table_sweep
+from stlc.paper.cfer_table import authors_runs, cell_paths, table_sweep
 from stlc.sweep import read_rows
 
 
@@ -96,7 +96,7 @@ def test_sweep_of_refuses_empty_and_repeated_cells() -> None:
 
 def test_bundled_sweep_file_is_the_default_table() -> None:
     from stlc.bundled import specs_dir
-    from stlc.experiments.cfer_table import TABLE_SWEEP
+    from stlc.paper.cfer_table import TABLE_SWEEP
     from stlc.sweep import load_sweep
 
     bundled = load_sweep(specs_dir() / "sweeps" / TABLE_SWEEP)

@@ -23,7 +23,6 @@ import numpy as np
 import pytest
 
 from stlc.errors import ConfigError
-from stlc.experiments.cfer_table import _aggregate, render
 from stlc.experiments.config import load_config
 from stlc.experiments.run import prepare
 from stlc.learn import checkpoint
@@ -33,6 +32,7 @@ from stlc.learn.protocols import PROTOCOLS
 from stlc.learn.qlearning import TrainResult, next_check, train
 from stlc.mdp import layout as L
 from stlc.mdp import product_kernel as P
+from stlc.paper.cfer_table import _aggregate, render
 from stlc.sweep import load_sweep
 from stlc.sweep.worker import Chunk, run_chunk
 from tests.reference_counterfactual import reference_product_train

@@ -8,7 +8,7 @@ import threading
 import pytest
 
 from stlc.cli import main
-from stlc.experiments import cfer_table
+from stlc.paper import cfer_table
 from tests.cli_helpers import run
 
 CELL = "charging-grid10-tau10-delta0"

@@ -101,10 +101,8 @@ def package_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
     return out
 
 
-#: The package loops still to be cut: experiments <-> sweep (the paper tables' drivers,
-#: experiments/reproduce.py and cfer_table.py, run sweeps, which run experiments) and report
-#: (typed by experiments' results, used by experiments.flag_train). A new loop fails the test.
-KNOWN_PACKAGE_CYCLES = [["stlc.experiments", "stlc.report", "stlc.sweep"]]
+#: Package loops allowed for now: none, so a new loop fails the test.
+KNOWN_PACKAGE_CYCLES: list[list[str]] = []
 
 
 def long_modules() -> dict[str, int]:
@@ -126,7 +124,7 @@ def test_no_import_cycle() -> None:
     assert cycles(import_graph()) == []
 
 
-def test_no_package_import_cycle_but_the_known_one() -> None:
+def test_no_package_import_cycle() -> None:
     assert package_graph({"stlc.a.x": {"stlc.b.y"}, "stlc.b.y": set()}) == {
         "stlc.a": {"stlc.b"},
         "stlc.b": set(),

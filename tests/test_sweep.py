@@ -261,7 +261,7 @@ def test_the_dry_run_in_the_docs_is_exact(capsys):
 
 
 def test_an_unreachable_ray_address_is_refused_at_once():
-    from stlc.sweep.raycluster import check_reachable
+    from stlc.raycluster import check_reachable
 
     with pytest.raises(StlcError, match=r"cannot reach the Ray cluster at 127\.0\.0\.1:1"):
         check_reachable("127.0.0.1:1")

@@ -118,7 +118,7 @@ def test_reproduce_on_ray_gives_the_local_rows(tmp_path, cluster, selected):
 
 
 def test_table_ii_on_ray_stores_the_local_rows(tmp_path, cluster):
-    from stlc.experiments.cfer_table import cell_paths, cfer_table
+    from stlc.paper.cfer_table import cell_paths, cfer_table
 
     cells = cell_paths(["patrolling-T5-grid5-tau5-delta0"])
     kwargs = {"seeds": 1, "episodes": 100, "product": False}

@@ -258,7 +258,7 @@ def _cmd_table_i(args: argparse.Namespace) -> int:
 
 
 def _cmd_cfer_table(args: argparse.Namespace) -> int:
-    from stlc.experiments.cfer_table import DEFAULT_STORE, cell_paths, cfer_table, render
+    from stlc.paper.cfer_table import DEFAULT_STORE, cell_paths, cfer_table, render
 
     table_i = args.configs or args.ablations or args.plots is not None or args.protocol
     if table_i or args.states != STATES:

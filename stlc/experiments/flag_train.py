@@ -20,7 +20,7 @@ from stlc.experiments.flag_run import (
     run_flag,
 )
 from stlc.fileio import run_directory, write_atomic
-from stlc.report import json_text
+from stlc.jsontext import json_text
 
 
 def train_flag_command(

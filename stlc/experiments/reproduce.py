@@ -132,7 +132,7 @@ def reproduce(
 ) -> dict[str, Any]:
     """Run every config x state option x seed and aggregate per row; with `ablations`, also
     the authors' protocol on the tau state with each of ABLATIONS (rows in "ablations");
-    `backend` "ray" runs the blocks as Ray tasks at `address` (stlc.sweep.raycluster)."""
+    `backend` "ray" runs the blocks as Ray tasks at `address` (stlc.raycluster)."""
     paths = configs or table_i_configs()
     names = labels(paths)
     loaded = {str(p): load_config(p) for p in paths}  # every config is validated up front
@@ -241,7 +241,7 @@ class _Serial(Executor):
 
 def _executor(jobs: int, backend: str = "local", address: str | None = None) -> Executor:
     if backend == "ray":
-        from stlc.sweep.raycluster import RayExecutor
+        from stlc.raycluster import RayExecutor
 
         return RayExecutor(jobs, address)
     return ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else _Serial()

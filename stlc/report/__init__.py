@@ -4,16 +4,13 @@ are in stlc.report.tables."""
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from stlc.errors import SpecWarning, StlcWarning
+from stlc.jsontext import json_text as json_text  # re-exported: the CLI's encoder
 from stlc.limits import size_text
 from stlc.monitor.verdicts import Verdicts
 from stlc.report.tables import ablation_report as ablation_report  # re-exported
@@ -173,26 +170,6 @@ def sample_lines(results: Sequence[MeasureSignals], json_lines: bool) -> Iterato
                 yield json_text(dict(zip(names, (m.name, *row), strict=True)))
             else:
                 yield ",".join((m.name, *map(str, row)))
-
-
-def json_text(payload: Any) -> str:
-    """One line of JSON, the one encoder of the CLI: JSON has no infinities or NaN, so they are
-    the strings "inf", "-inf" and "nan"."""
-    return json.dumps(_plain(payload), allow_nan=False)
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    return value
 
 
 def _num(value: float) -> str:

@@ -14,7 +14,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from typing import Any
 
 from stlc.errors import StlcError
-from stlc.sweep.raycluster import RAY_RETRIES, connect
+from stlc.raycluster import RAY_RETRIES, connect
 from stlc.sweep.worker import Chunk, run_chunk
 
 BACKENDS = ("local", "ray")

@@ -12,7 +12,7 @@ from typing import Any
 from tqdm import tqdm
 
 from stlc.errors import StlcError
-from stlc.report import json_text
+from stlc.jsontext import json_text
 from stlc.sweep.backends import run_chunks
 from stlc.sweep.plan import check_cells, chunks
 from stlc.sweep.store import RUNS, open_store

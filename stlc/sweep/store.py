@@ -22,7 +22,7 @@ from typing import Any
 
 from stlc.errors import StlcError
 from stlc.fileio import run_directory
-from stlc.report import json_text
+from stlc.jsontext import json_text
 
 RUNS = "runs.jsonl"
 REQUIRED = ("cell", "seed_index", "seed", "timing")
