@@ -252,7 +252,8 @@ def test_bad_chunks():
 def test_division_by_zero_is_the_offline_trace_error_and_the_monitor_goes_on():
     with pytest.raises(TraceError, match="undefined"):
         stlc.robustness("x / y > 0", {"x": [0.0], "y": [0.0]})
-    assert Monitor("x / y > 0").push({"x": 1.0, "y": 0.0}).robustness.tolist() == [math.inf]
+    with pytest.raises(TraceError, match=r"'x / y > 0' divides by zero .* at sample 0"):
+        Monitor("x / y > 0").push({"x": 1.0, "y": 0.0})  # 1 / 0 is no robustness either
     monitor = Monitor("G[0,4) x / y > 0", delta=6)
     with pytest.raises(TraceError, match=r"'x / y > 0' is undefined \(NaN\) at sample 0"):
         monitor.push({"x": 0.0, "y": 0.0})  # the first sample: nothing is kept

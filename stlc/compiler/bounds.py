@@ -14,14 +14,33 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+from stlc.errors import SpecError
 from stlc.syntax import ast as A
+from stlc.syntax.printer import to_text
 
 Bounds = tuple[float, float]
 UNBOUNDED: Bounds = (-math.inf, math.inf)
 
 
+class _Overflow(ArithmeticError):
+    """A bound of finite numbers that float64 cannot hold (caught and named in expr_bounds)."""
+
+
 def _mul(x: float, y: float) -> float:
-    return 0.0 if x == 0 or y == 0 else x * y
+    if x == 0 or y == 0:
+        return 0.0
+    return _checked(x * y, x, y)
+
+
+def _add(x: float, y: float) -> float:
+    return _checked(x + y, x, y)
+
+
+def _checked(value: float, x: float, y: float) -> float:
+    """`value`, computed from x and y: an infinity made of finite operands is an overflow."""
+    if math.isinf(value) and math.isfinite(x) and math.isfinite(y):
+        raise _Overflow
+    return value
 
 
 Linear = dict[str, float]  # an affine form: signal -> coefficient, "" -> the constant
@@ -52,7 +71,7 @@ def _linear(node: A.Expr, kids: list[Linear | None]) -> Linear | None:
                 sign = 1.0 if op == "+" else -1.0
                 out = dict(left)
                 for k, v in right.items():
-                    out[k] = out.get(k, 0.0) + sign * v
+                    out[k] = _add(out.get(k, 0.0), sign * v)
                 return out
             lc, rc = _constant(left), _constant(right)
             if op == "*" and lc is not None:
@@ -60,7 +79,7 @@ def _linear(node: A.Expr, kids: list[Linear | None]) -> Linear | None:
             if op == "*" and rc is not None:
                 return _scale(left, rc)
             if op == "/" and rc is not None and rc != 0:
-                return _scale(left, 1.0 / rc)
+                return _scale(left, _checked(1.0 / rc, 1.0, rc))
     return None
 
 
@@ -79,16 +98,40 @@ def linear_bounds(form: Linear, ranges: Mapping[str, Bounds]) -> Bounds:
         if name == "" or c == 0:
             continue
         a, b = ranges.get(name, UNBOUNDED)
-        lo, hi = (lo + _mul(c, a), hi + _mul(c, b)) if c > 0 else (lo + _mul(c, b), hi + _mul(c, a))
+        if c > 0:
+            lo, hi = _add(lo, _mul(c, a)), _add(hi, _mul(c, b))
+        else:
+            lo, hi = _add(lo, _mul(c, b)), _add(hi, _mul(c, a))
     return lo, hi
 
 
 def expr_bounds(e: A.Expr, ranges: Mapping[str, Bounds]) -> Bounds:
-    """[low, high] containing every value of `e` for signals within `ranges`."""
-    form = linear_form(e)
-    if form is not None:
-        return linear_bounds(form, ranges)
-    return _interval(e, ranges)
+    """[low, high] containing every value of `e` for signals within `ranges`. A bound that
+    float64 cannot hold although the ranges and constants are finite (`x * 1e308 * 10` with x
+    in [0, 1]) is a SpecError: the expression overflows for signals in their ranges, which the
+    semantics refuse at run time (stlc.semantics.undefined)."""
+    try:
+        form = linear_form(e)
+        if form is not None:
+            return linear_bounds(form, ranges)
+        return _interval(e, ranges)
+    except _Overflow:
+        raise _overflow_error(e, ranges) from None
+
+
+def _overflow_error(e: A.Expr, ranges: Mapping[str, Bounds]) -> SpecError:
+    text = to_text(e)
+    text = text if len(text) <= 80 else text[:77] + "..."
+    names = sorted({x.name for x in A.walk_expr(e) if isinstance(x, A.Var)})
+    shown = ", ".join(
+        f"{n} in [{ranges.get(n, UNBOUNDED)[0]:g}, {ranges.get(n, UNBOUNDED)[1]:g}]" for n in names
+    )
+    return SpecError(
+        f"'{text}' overflows float64 for signals in their declared ranges"
+        + (f" ({shown})" if shown else "")
+        + ": its bounds are beyond +-1.8e308",
+        hint="rescale the signals or the constants, or narrow the declared ranges",
+    )
 
 
 def _interval(e: A.Expr, ranges: Mapping[str, Bounds]) -> Bounds:
@@ -104,13 +147,13 @@ def _interval(e: A.Expr, ranges: Mapping[str, Bounds]) -> Bounds:
         case A.BinOp(op=op, left=left, right=right):
             (a, b), (c, d) = expr_bounds(left, ranges), expr_bounds(right, ranges)
             if op == "+":
-                return (a + c, b + d)
+                return (_add(a, c), _add(b, d))
             if op == "-":
-                return (a - d, b - c)
+                return (_add(a, -d), _add(b, -c))
             if op == "/":
                 if c <= 0 <= d:
                     return UNBOUNDED
-                c, d = 1 / d, 1 / c
+                c, d = _checked(1 / d, 1.0, d), _checked(1 / c, 1.0, c)
             products = [_mul(a, c), _mul(a, d), _mul(b, c), _mul(b, d)]
             return (min(products), max(products))
         case A.Call(func="abs", args=(arg,)):
@@ -131,7 +174,12 @@ def _margin(lhs: A.Expr, rhs: A.Expr, op: str, ranges: Mapping[str, Bounds]) -> 
     """Bounds of a comparison's margin, lhs - rhs for > and >=, rhs - lhs for < and <=: the
     difference is taken as one expression, so that it is exact when both sides are affine."""
     big, small = (lhs, rhs) if op in (">", ">=") else (rhs, lhs)
-    return expr_bounds(A.BinOp("-", big, small), ranges)
+    try:
+        return expr_bounds(A.BinOp("-", big, small), ranges)
+    except SpecError:
+        expr_bounds(big, ranges)  # name the side that overflows, if one does
+        expr_bounds(small, ranges)
+        raise
 
 
 def rho_bounds(phi: A.Formula, ranges: Mapping[str, Bounds]) -> Bounds:

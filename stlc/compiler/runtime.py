@@ -46,7 +46,10 @@ def by_delay(
     starts = [tau - hrz_inner - d for d in range(delta + 1)]
     out: NDArray[np.float64] = values[:, starts]
     if np.isnan(out).any():
-        raise ValueError("a predicate is undefined (NaN) on this window")
+        raise ValueError(
+            "a predicate is undefined on this window: its value is NaN, or its arithmetic "
+            "overflows float64 or divides by zero"
+        )
     return out
 
 

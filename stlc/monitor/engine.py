@@ -125,7 +125,10 @@ def _leaf(
     if op == COMPARE and length == 3 and ints[code] == PUSH_VAR and ints[code + 2] == PUSH_NUM:
         column, c, kind = ints[code + 1], floats[ints[code + 3]], ints[code + 5]
         for s in range(size):  # x op c, the common case, without the interpreter
-            floats[_slot(ring, e0 + s)] = _margin(rows[r0 + s, column], c, kind)
+            value = _margin(rows[r0 + s, column], c, kind)
+            if not np.isfinite(value):  # |x - c| beyond float64's range
+                return s
+            floats[_slot(ring, e0 + s)] = value
         return size
     for s in range(size):
         if op == COMPARE:

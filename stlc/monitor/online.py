@@ -54,6 +54,7 @@ from stlc.monitor.samples import bad_sample, chunk_rows, given_ranges, one_entry
 from stlc.monitor.verdicts import COLUMNS, Verdict, Verdicts, columns_of, flat_view
 from stlc.semantics.api import FormulaLike, as_formula
 from stlc.semantics.trace import TraceLike
+from stlc.semantics.undefined import leaf_error
 from stlc.spec import check_delta
 from stlc.syntax.printer import to_text
 
@@ -358,8 +359,8 @@ class Monitor:
                 f"signal '{self.signals[arg]}' has a non-finite value {value} "
                 f"at sample {self.samples}"
             )
-        text = self._program.leaf_texts[arg]
-        return TraceError(f"'{text}' is undefined (NaN) at sample {self.samples}")
+        sample = dict(zip(self.signals, np.ravel(row).tolist(), strict=True))
+        return leaf_error(self._program.leaf_texts[arg], sample, self.samples)
 
     def _after_finish(self) -> StlcError:
         return StlcError(f"the stream has ended: finish() was called after {self.samples} samples")

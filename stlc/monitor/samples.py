@@ -9,16 +9,26 @@ from typing import Any
 import numpy as np
 
 from stlc._arrays import Array
+from stlc.compiler.bounds import rho_bounds
 from stlc.errors import TraceError, did_you_mean
 from stlc.semantics.api import FormulaLike
 from stlc.semantics.forms import shown
 from stlc.semantics.trace import TraceLike, as_trace, trace_length
 from stlc.spec import SpecFormula
+from stlc.syntax import ast as A
+from stlc.syntax.structure import postorder
 
 
 def given_ranges(formula: FormulaLike) -> dict[str, tuple[float, float]]:
-    """The declared signal ranges of a SpecFormula (none for text or an AST)."""
-    return formula.signal_ranges() if isinstance(formula, SpecFormula) else {}
+    """The declared signal ranges of a SpecFormula (none for text or an AST); a formula whose
+    bounds overflow over them is refused here, before any sample (stlc.compiler.bounds)."""
+    if not isinstance(formula, SpecFormula):
+        return {}
+    ranges = formula.signal_ranges()
+    for leaf in postorder(formula.expanded):
+        if isinstance(leaf, A.Compare):
+            rho_bounds(leaf, ranges)
+    return ranges
 
 
 _ENTRY: list[Any] = []

@@ -120,7 +120,7 @@ def _compare(
             stack[sp - 1] = abs(stack[sp - 1])
         elif op == CMP:
             margin = _margin(stack[sp - 2], stack[sp - 1], arg)
-            if np.isnan(margin):
+            if not np.isfinite(margin):  # NaN, or arithmetic beyond float64 (undefined.py)
                 return np.nan
             value = _tmin(value, margin)
             stack[sp - 2] = stack[sp - 1]

@@ -176,15 +176,19 @@ def compare(
     values: list[Array], ops: tuple[str, ...], boolean: bool, shape: tuple[int, ...]
 ) -> Array:
     """The chain v0 op0 v1 op1 v2 ...: min of its margins (lhs - rhs for >, rhs - lhs for <),
-    or in the Boolean semantics +1 where every comparison holds; NaN where undefined.
-    The result has `shape` even when every value is a constant."""
+    or in the Boolean semantics +1 where every comparison holds; NaN where undefined: where a
+    margin is NaN (0 / 0) or infinite (the values are finite but their arithmetic overflowed
+    float64 or divided by zero; one check per array). The result has `shape` even when every
+    value is a constant."""
     margins = []
     for op, lhs, rhs in zip(ops, values, values[1:], strict=False):
-        with np.errstate(invalid="ignore"):
+        with np.errstate(all="ignore"):
             margin = lhs - rhs if op in (">", ">=") else rhs - lhs
             if boolean:
                 holds = np.where(_HOLDS[op](lhs, rhs), 1.0, -1.0)
-                margin = np.where(np.isnan(margin), np.nan, holds)
+                margin = np.where(np.isfinite(margin), holds, np.nan)
+            elif not np.all(np.isfinite(margin)):
+                margin = np.where(np.isinf(margin), np.nan, margin)
         margins.append(margin)
     out: Array = margins[0]
     for margin in margins[1:]:

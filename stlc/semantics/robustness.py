@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stlc._arrays import Array
-from stlc.errors import TraceError
 from stlc.limits import check_memory
 from stlc.semantics import kernels as K
+from stlc.semantics.undefined import undefined_error
 from stlc.syntax import ast as A
 from stlc.syntax.horizon import has_past, hrz, past_depth, settle
 from stlc.syntax.printer import short_text
@@ -232,8 +232,8 @@ def _compare(
     bad = np.isnan(out)
     if bad.any():
         index = np.unravel_index(int(np.argmax(bad)), out.shape)
-        where = offset + index[-1]
-        raise TraceError(f"'{short_text(node)}' is undefined (NaN) at sample {where}")
+        sample = {k: float(np.broadcast_to(v, shape)[index]) for k, v in columns.items()}
+        raise undefined_error(node, sample, offset + int(index[-1]))
     return out
 
 
