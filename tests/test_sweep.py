@@ -273,7 +273,8 @@ def test_a_store_made_with_another_config_is_refused(tmp_path):
 
     config = tmp_path / "reach-1A.toml"
     text = (SPECS / "reach-1A.toml").read_text()
-    config.write_text(text.replace('"reach.stl"', json.dumps(str(SPECS / "reach.stl"))))
+    config.write_text(text)
+    (tmp_path / "reach.stl").write_text((SPECS / "reach.stl").read_text())
     path = tmp_path / "s.toml"
     path.write_text(
         '[sweep]\nconfigs = ["reach-1A.toml"]\nseeds = 1\n[sweep.axes]\n'

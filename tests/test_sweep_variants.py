@@ -52,3 +52,50 @@ def test_config_globs_expand_in_sorted_order(tmp_path: Path) -> None:
     twice = r"sweep\.configs: the config .*reach-1A.toml is given twice"
     with pytest.raises(ConfigError, match=twice):
         load_sweep(write_sweep(tmp_path, configs=("*-1A.toml", "reach-1A.toml")))
+
+
+def _local_configs(folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("reach-1A.toml", "reach.stl"):
+        (folder / name).write_text((SPECS / name).read_text())
+
+
+def test_a_glob_is_relative_to_the_sweep_folder_whose_name_is_no_pattern(tmp_path: Path) -> None:
+    folder = tmp_path / "runs[1]"  # brackets in the folder, not in the entry
+    _local_configs(folder)
+    (folder / "dir.toml").mkdir()  # a directory that the glob matches is no config
+    (folder / "s.toml").write_text('[sweep]\nconfigs = ["*.toml"]\nseeds = 1\n')
+    sweep = load_sweep(folder / "s.toml")  # the sweep file itself is not one of its configs
+    assert [Path(c).name for c in sweep.configs] == ["reach-1A.toml"]
+
+
+def test_a_glob_that_matches_another_sweep_file_is_refused_by_name(tmp_path: Path) -> None:
+    _local_configs(tmp_path)
+    (tmp_path / "other.toml").write_text('[sweep]\nconfigs = ["reach-1A.toml"]\nseeds = 1\n')
+    (tmp_path / "s.toml").write_text('[sweep]\nconfigs = ["*.toml"]\nseeds = 1\n')
+    with pytest.raises(ConfigError, match=r"other.toml is a sweep file, not an experiment config"):
+        load_sweep(tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text('[sweep]\nconfigs = ["reach-1A.toml", " "]\nseeds = 1\n')
+    with pytest.raises(ConfigError, match="non-empty list of paths"):
+        load_sweep(tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("../secret.stl", "must be a path inside the config's directory"),
+        ("/etc/passwd", r"must name a .stl spec file, got '/etc/passwd'"),
+    ],
+)
+def test_a_variant_cannot_point_the_spec_outside_the_config(
+    tmp_path: Path, spec: str, message: str
+) -> None:
+    _local_configs(tmp_path / "cfg")
+    (tmp_path / "secret.stl").write_text("secret line that must never be quoted\n")
+    (tmp_path / "cfg" / "s.toml").write_text(
+        '[sweep]\nconfigs = ["reach-1A.toml"]\nseeds = 1\n'
+        f'variants = [{{ "task.spec" = "{spec}" }}]\n'
+    )
+    with pytest.raises(ConfigError, match=message) as caught:
+        load_sweep(tmp_path / "cfg" / "s.toml")
+    assert "secret line" not in str(caught.value)

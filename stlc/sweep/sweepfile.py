@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from stlc.errors import ConfigError, StlcError
-from stlc.experiments.config import SECTIONS
+from stlc.experiments.config import SECTIONS, _spec_path
 from stlc.experiments.reproduce import labels
 from stlc.fileio import read_limited
 from stlc.limits import MAX_CONFIG_BYTES, MAX_SEEDS
@@ -99,7 +99,7 @@ def load_sweep(path: str | Path) -> Sweep:
     if bad:
         raise ConfigError(f"{where}: unknown keys {bad} (known: {list(SWEEP_KEYS)})")
     configs = table.get("configs")
-    if not isinstance(configs, list) or not configs or not all(isinstance(c, str) for c in configs):
+    if not isinstance(configs, list) or not configs or not all(_str(c) for c in configs):
         raise ConfigError(f"{where}.configs: expected a non-empty list of paths, got {configs!r}")
     seeds = table.get("seeds")
     if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
@@ -109,12 +109,15 @@ def load_sweep(path: str | Path) -> Sweep:
     variants: list[tuple[tuple[str, Any], ...]] = [()]  # none: each cell is the axes' alone
     if given is not None:
         variants = _variants(given, [a for a, _ in axes], f"{where}.variants")
-    paths = tuple(q for c in configs for q in _config_paths(p.parent, c, f"{where}.configs"))
+    paths = tuple(q for c in configs for q in _config_paths(p.parent, c, f"{where}.configs", p))
     try:
         names = labels(list(paths))
     except ConfigError as exc:  # a config given twice (by a glob and by name, say)
         raise ConfigError(f"{where}.configs: {exc.message}") from None
     documents = {str(c): _toml(c, "config") for c in paths}
+    for c in paths:
+        if "sweep" in documents[str(c)]:
+            raise ConfigError(f"{where}.configs: {c} is a sweep file, not an experiment config")
     count = len(paths) * len(variants)
     for _, values in axes:
         count *= len(values)
@@ -133,6 +136,15 @@ def load_sweep(path: str | Path) -> Sweep:
     )
     shown = _shown(axes, variants)
     return Sweep(path=p, configs=paths, seeds=seeds, axes=shown, cells=cells)
+
+
+def _is_gym(document: dict[str, Any]) -> bool:
+    world = document.get("world")
+    return isinstance(world, dict) and world.get("kind") == "gym"
+
+
+def _str(value: Any) -> bool:
+    return isinstance(value, str) and bool(value.strip())
 
 
 def _toml(path: Path, what: str) -> dict[str, Any]:
@@ -174,16 +186,30 @@ def _axes(table: Any, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     return tuple(out)
 
 
-def _config_paths(folder: Path, entry: str, where: str) -> list[Path]:
-    """The config paths of one `configs` entry: itself, or the files its glob matches."""
+def _config_paths(folder: Path, entry: str, where: str, sweep: Path) -> list[Path]:
+    """The config paths of one `configs` entry: itself, or the regular files its glob matches
+    (relative to the sweep file's folder, whose own name is no pattern), but the sweep file."""
     if not GLOB & set(entry):
         return [folder / entry]
-    pattern = folder / entry
-    base = Path(pattern.anchor) if pattern.is_absolute() else Path()
-    found = sorted(base.glob(str(pattern.relative_to(base))))
+    pattern = Path(entry)
+    if pattern.is_absolute():
+        base, pattern = Path(pattern.anchor), pattern.relative_to(pattern.anchor)
+    else:
+        base = folder
+    try:
+        found = sorted(q for q in base.glob(str(pattern)) if q.is_file() and not _same(q, sweep))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{where}: cannot match {entry!r}: {exc}") from None
     if not found:
         raise ConfigError(f"{where}: {entry!r} matches no file in {folder}")
     return found
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return a.samefile(b)
+    except OSError:
+        return False
 
 
 def _variants(table: Any, axes: list[str], where: str) -> list[tuple[tuple[str, Any], ...]]:
@@ -244,6 +270,13 @@ def _cell(
     if not isinstance(spec, str):
         raise ConfigError(f"cell {key}: {base}: task.spec: expected a path, got {spec!r}")
     spec_file = base.parent / spec
+    try:  # a tabular config's spec lies in its directory: checked before it is read
+        if not _is_gym(doc):
+            spec_file = _spec_path(base, spec)
+        elif not spec.endswith(".stl"):  # a deep-RL config may share a spec above it
+            raise ConfigError(f"{base}: task.spec must name a .stl spec file, got {spec!r:.80}")
+    except ConfigError as exc:
+        raise ConfigError(f"cell {key}: {exc.message}", hint=exc.hint) from None
     try:
         text = read_limited(spec_file, MAX_CONFIG_BYTES, "spec").decode("utf-8")
     except StlcError as exc:
