@@ -331,7 +331,8 @@ def _assemble(
     # integer layout: header, node table, comparison code, then the int state
     table = E.HEADER + E.NF * len(rows)
     state = table + len(b.code)
-    _check_size(8 * (state + b.n_ints + b.n_floats), h, len(shown), to_text(phi), delta)
+    by_delta = None if delta is None or 4 * dq_cap < state + b.n_ints + b.n_floats else delta
+    _check_size(8 * (state + b.n_ints + b.n_floats), h, len(shown), to_text(phi), by_delta)
     for r in rows:
         r[E.F_CODE] += table
         r[E.F_IST] += state
@@ -354,7 +355,8 @@ def _assemble(
 
 def _check_size(state: int, h: int, shown: int, text: str, delta: int | None) -> None:
     """Refuse a monitor whose state, and the hrz - 1 verdict rows `finish()` returns, would
-    not fit the memory budget (stlc.limits)."""
+    not fit the memory budget (stlc.limits); `delta` is given where its deque (2 numbers per
+    delay) is most of the state, and is then what the message blames."""
     tail = 8 * (E.COLUMNS + shown) * (h - 1)
     short = text if len(text) <= 60 else text[:57] + "..."
     parts = f"hrz {h}: state {size_text(state)}, {h - 1} final verdicts"
