@@ -1,12 +1,16 @@
 """The surfaces added last: messages that name the real cause (monitor budgets with past-time
-windows and delta)."""
+windows and delta; deep-RL configs given to the tabular commands)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 
 import stlc
 from stlc.errors import StlcError
+from tests.cli_helpers import run
+from tests.sweep_helpers import SPECS
 
 
 @pytest.mark.parametrize(
@@ -25,3 +29,19 @@ def test_a_monitor_too_large_blames_its_windows_or_its_delta_whichever_it_is(
         stlc.Monitor(formula, delta)
     assert info.value.message.startswith(blamed)
     assert ("smaller delta" in info.value.hint) == blamed.startswith("a monitor with delta")
+
+
+def _gym_config(folder: Path) -> Path:
+    text = (SPECS / "sweeps" / "deep-rl" / "reach.toml").read_text()
+    (folder / "reach.stl").write_text((SPECS / "reach.stl").read_text())
+    config = folder / "rl.toml"
+    config.write_text(text.replace('"../../reach.stl"', '"reach.stl"'))
+    return config
+
+
+def test_a_deep_rl_config_given_to_train_says_how_it_runs(capsys, tmp_path):
+    config = _gym_config(tmp_path)
+    for argv in (["train", config, "--dry-run"], ["optimum", config]):
+        code, out, err = run(capsys, *argv)
+        assert code == 1 and out == ""
+        assert 'a deep-RL config ([world] kind = "gym") is run by `stlc sweep`' in err

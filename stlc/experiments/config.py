@@ -131,6 +131,12 @@ def load_config(path: str | Path) -> ExperimentConfig:
     for name in ("world", "task"):
         if not isinstance(data.get(name), dict):
             raise ConfigError(f"{p}: missing section [{name}]")
+    if data["world"].get("kind") == "gym":
+        raise ConfigError(
+            f'{p}: a deep-RL config ([world] kind = "gym") is run by `stlc sweep` (PPO), not as '
+            "a tabular experiment",
+            hint="name it in a sweep file's configs, as specs/sweeps/deep-rl.toml does",
+        )
     task = _Section(data["task"], f"{p}: task")
     problem = task.get("problem", _one_of(("1A", "2A")), "'1A' or '2A'")
     delta = task.get("delta", lambda v: _nonneg_int(v) and v <= MAX_STEPS, DELTAS)
