@@ -45,3 +45,16 @@ def test_a_deep_rl_config_given_to_train_says_how_it_runs(capsys, tmp_path):
         code, out, err = run(capsys, *argv)
         assert code == 1 and out == ""
         assert 'a deep-RL config ([world] kind = "gym") is run by `stlc sweep`' in err
+
+
+def test_a_flag_config_whose_predicate_overflows_gets_the_overflow_hint(capsys, tmp_path):
+    text = (SPECS / "cfer" / "flag-charging.toml").read_text()
+    (tmp_path / "c.toml").write_text(text.replace('name = "tau5"', 'name = "s"'))
+    (tmp_path / "charging.stl").write_text(
+        "signal x in [0, 1], y in [0, 1]\nspec s := F[0,10) G[0,3) x * 1e308 * 10 > 0\n"
+    )
+    code, _, err = run(capsys, "train", tmp_path / "c.toml", "--dry-run")
+    assert code == 1
+    assert "'x * 1e+308 * 10 > 0' overflows float64" in err
+    assert "hint: keep the predicate's arithmetic within float64" in err
+    assert "the flag state runs the follow-up's tasks" not in err

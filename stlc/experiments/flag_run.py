@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from stlc._arrays import IntArray
-from stlc.errors import ConfigError, StlcError
+from stlc.errors import ConfigError, StlcError, TraceError
 from stlc.experiments.config import (
     FLAG_SUPPORTS,
     ExperimentConfig,
@@ -81,9 +81,9 @@ def prepare_flag(
         machine = flag_machine(world, f, config.delta)
         check_exact(machine, world)
     except StlcError as exc:
-        raise ConfigError(
-            f"{config.spec_path}: spec '{f.name}': {exc.message}", hint=FLAG_SUPPORTS
-        ) from None
+        hint = exc.hint if isinstance(exc, TraceError) else FLAG_SUPPORTS  # not the fragment's
+        where = f"{config.spec_path}: spec '{f.name}'"
+        raise ConfigError(f"{where}: {exc.message}", hint=hint) from None
     task = flag_task(machine)
     learning = named_protocol(name, task, int(config.world["size"]))
     learning = replace(learning, **(config.flag_learning if config.state == "flag" else {}))
