@@ -177,7 +177,7 @@ def train_plan(experiment: Experiment) -> TrainPlan:
         ),
         max_table_states=learning.episodes * steps + 1,
         capped_from=_capped_from(experiment),
-        bytes_per_state=row_bytes(mdp.world.n_actions),
+        bytes_per_state=row_bytes(mdp.world.n_actions, learning.counterfactual),
         curve_bytes=9 * learning.episodes,
     )
 

@@ -143,6 +143,7 @@ class RowLists:
     def fit(self, capacity: int) -> None:
         """Room for `capacity` rows (after the table grew)."""
         if self.sizes.size and self.link.shape[0] < capacity:
+            check_memory(f"the counterfactual links of {capacity} states", 8 * capacity)
             self.link = np.concatenate(
                 [self.link, np.full(capacity - self.link.shape[0], -1, dtype=np.int64)]
             )
@@ -169,10 +170,11 @@ def check_curve(episodes: int) -> None:
     )
 
 
-def row_bytes(n_actions: int) -> int:
+def row_bytes(n_actions: int, counterfactual: bool = False) -> int:
     """The bytes of one state of a Q table: q (float64) and visits (float32) per action, its
-    key, its two slots and its `acted` flag."""
-    return 12 * n_actions + 16 + 8 + 1
+    key, its two slots and its `acted` flag; and, under counterfactual updates, its link in the
+    list of the rows at its (k, node)."""
+    return 12 * n_actions + 16 + 8 + 1 + (8 if counterfactual else 0)
 
 
 def _grown(arr: Any, n: int, capacity: int) -> Any:
