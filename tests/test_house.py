@@ -203,6 +203,23 @@ def test_a_kernel_cache_follows_the_files_compiled_into_it(tmp_path: Path) -> No
     assert out.stdout.splitlines() == ["21 0", "21 1", "35 0", "35 1"]
 
 
+def test_every_cached_kernel_that_compiles_in_another_file_drops_its_stale_cache() -> None:
+    """numba checks a cached function against its own file only: a kernel module that imports
+    njit code of another stlc module must call `drop_stale_caches(__name__)` (stlc.kernel_cache),
+    or an edit of that other file leaves the old machine code in use."""
+    sources = {name: path.read_text(encoding="utf-8") for name, path in modules().items()}
+    jitted = {name for name, text in sources.items() if "@njit" in text}
+    graph = import_graph()
+    missing = [
+        name
+        for name in sorted(jitted)
+        if "cache=True" in sources[name]
+        and (graph[name] & jitted) - {name}
+        and "drop_stale_caches(__name__)" not in sources[name]
+    ]
+    assert missing == []
+
+
 if __name__ == "__main__":
     for component in cycles(import_graph()):
         print("import cycle:", " <-> ".join(component))

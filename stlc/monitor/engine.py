@@ -37,6 +37,7 @@ from numba import carray, njit, types
 from numba.extending import intrinsic
 from numpy.typing import NDArray
 
+from stlc.kernel_cache import drop_stale_caches
 from stlc.monitor.past import past_all, past_window, since
 from stlc.monitor.scalar import (
     ABS,
@@ -388,3 +389,6 @@ def one_entry() -> object:
         return one.overloads[one.signatures[0]].entry_point
     except (AttributeError, IndexError, KeyError):  # another numba: its dispatcher
         return one
+
+
+drop_stale_caches(__name__)

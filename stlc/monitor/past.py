@@ -21,6 +21,7 @@ so a window that reaches before step 0 is cut at step 0:
 import numpy as np
 from numba import njit
 
+from stlc.kernel_cache import drop_stale_caches
 from stlc.monitor.scalar import Floats, Ints, _deque, _tmax, _tmin
 
 Ring = tuple[int, int]  # a node's values: (float offset of its ring buffer, capacity - 1)
@@ -110,3 +111,6 @@ def since(
                 floats[cq + s] = q
         floats[_slot(own, t)] = value
     floats[cq + w], floats[cq + w + 1] = prefix, low
+
+
+drop_stale_caches(__name__)
