@@ -386,3 +386,26 @@ def test_parser_fuzz_arbitrary_unicode(text):
 def test_generated_spec_texts_parse(text):
     module = parse_module(text)
     assert module.definitions
+
+
+@pytest.mark.parametrize(
+    ("line", "word", "keyword"),
+    [
+        ("spce s := x > 0", "spce", "spec"),
+        ("sigal y", "sigal", "signal"),
+        ("  prd A := x > 0", "prd", "pred"),
+    ],
+)
+def test_a_misspelt_declaration_keyword_is_named_with_a_did_you_mean(line, word, keyword):
+    with pytest.raises(SpecSyntaxError) as info:
+        parser.parse_module(f"signal x\n{line}\nspec ok := x > 1\n", "f.stl")
+    err = info.value
+    assert err.message == f"unknown declaration '{word}'"
+    assert err.hint == f"did you mean '{keyword}'?"
+    assert (err.location.line, err.location.column) == (2, line.index(word) + 1)
+
+
+def test_a_stray_token_after_a_declaration_is_not_taken_for_a_typo():
+    with pytest.raises(SpecSyntaxError) as info:
+        parser.parse_module("signal x\nspec s := x > 0 y\n", "f.stl")
+    assert "declaration" not in info.value.message

@@ -42,6 +42,7 @@ from stlc.syntax import ast as A
 from stlc.syntax.depth import MAX_DEPTH as MAX_DEPTH
 from stlc.syntax.depth import check_depth, location, source_line
 from stlc.syntax.grammar import grammar_text
+from stlc.syntax.typos import misspelt_declaration
 
 #: The largest interval bound accepted, in samples. Larger bounds get a located error.
 MAX_BOUND = 10**9
@@ -383,6 +384,8 @@ def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> SpecSyntaxE
         message = "unexpected end of input"
     elif str(token) in KEYWORDS and "NAME" in expected:
         message = f"'{token}' is a keyword and cannot be used as a name"
+    elif typo := misspelt_declaration(text, filename, line, int(column or 1), KEYWORDS):
+        return typo
     else:
         quoted = f"'{token}'"
         shown = {"NAME": f"name {quoted}", "NUMBER": f"number {token}"}.get(token.type, quoted)
