@@ -34,7 +34,7 @@ import numpy as np
 from stlc._arrays import Array, IntArray
 from stlc.errors import StlcError
 from stlc.limits import memory_limit
-from stlc.mdp import steps as S
+from stlc.mdp.machine_program import Store, compile_program, free_summary, saturated, state_limit
 from stlc.mdp.quotient import WindowQuotient, quotient_of, successor_table
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
@@ -163,95 +163,6 @@ def leaf_values(world: World, leaves: list[A.Formula], boolean: bool) -> Array:
     return out
 
 
-class _Stepper:
-    """One step of the machine: (state, letter's leaf values) -> (next state, phi's value)."""
-
-    def __init__(self, ops: list[_Op]) -> None:
-        self.ops = ops
-
-    def saturated(self, letter: tuple[float, ...]) -> State:
-        """The state after the stream has held one letter forever (the padding by s0)."""
-        vals = self._constant_values(letter)
-        parts: list[tuple[float, ...]] = []
-        for op in self.ops:
-            if op.kind == "leaf":
-                continue
-            for k, d in zip(op.kids, op.delays, strict=True):
-                if d > 0:
-                    parts.append((vals[k],) * d)
-            if op.kind in ("F", "G") or (op.kind in ("O", "H") and op.b and not op.a):
-                parts.append((0.0, vals[op.kids[0]]))
-            elif op.kind in ("O", "H"):
-                parts.append((vals[op.kids[0]],) * max(op.b, 1))
-            elif op.kind == "U" or (op.kind == "S" and op.b):
-                parts.append((vals[op.kids[0]], vals[op.kids[1]]) * op.b)
-            elif op.kind == "S":  # the unbounded since over a constant past: the right operand
-                parts.append((vals[op.kids[1]],))
-        return tuple(parts)
-
-    def _constant_values(self, letter: tuple[float, ...]) -> list[float]:
-        vals: list[float] = []
-        for op in self.ops:
-            if op.kind == "leaf":
-                vals.append(letter[op.leaf])
-            elif op.kind in ("F", "G", "O", "H"):
-                vals.append(vals[op.kids[0]])
-            elif op.kind == "U":
-                left, right = vals[op.kids[0]], vals[op.kids[1]]
-                vals.append(S.until_value((left, right) * op.b, op.a, op.b))
-            elif op.kind == "S":
-                left, right = vals[op.kids[0]], vals[op.kids[1]]
-                pairs = (left, right) * op.b
-                vals.append(S.since_value(pairs, op.a, op.b) if op.b else right)
-            else:
-                vals.append(S.combine(op.kind, [vals[k] for k in op.kids]))
-        return vals
-
-    def step(self, state: State, letter: tuple[float, ...]) -> tuple[State, float]:
-        vals: list[float] = []
-        new: list[tuple[float, ...]] = []
-        for op in self.ops:
-            if op.kind == "leaf":
-                vals.append(letter[op.leaf])
-                continue
-            slot = op.slot
-            inputs = []
-            for k, d in zip(op.kids, op.delays, strict=True):
-                if d > 0:  # the operand is d steps ahead: take its value from d steps ago
-                    queue = state[slot]
-                    inputs.append(queue[0])
-                    new.append((*queue[1:], vals[k]))
-                    slot += 1
-                else:
-                    inputs.append(vals[k])
-            if op.kind in ("F", "G"):
-                stair, value = S.staircase(state[slot], inputs[0], op.b - op.a, op.kind == "F")
-                new.append(stair)
-                vals.append(value)
-            elif op.kind == "U":
-                pairs = (*state[slot][2:], inputs[0], inputs[1])
-                new.append(pairs)
-                vals.append(S.until_value(pairs, op.a, op.b))
-            elif op.kind in ("O", "H"):
-                part, value = S.past(state[slot], inputs[0], op.kind, op.a, op.b)
-                new.append(part)
-                vals.append(value)
-            elif op.kind == "S":
-                left, right = inputs
-                if op.b:
-                    pairs = (*state[slot][2:], left, right)
-                    new.append(pairs)
-                    vals.append(S.since_value(pairs, op.a, op.b))
-                else:  # S(t) = max(r(t), min(l(t), S(t - 1)))
-                    low = left if left <= state[slot][0] else state[slot][0]
-                    value = right if right >= low else low
-                    new.append((value,))
-                    vals.append(value)
-            else:
-                vals.append(S.combine(op.kind, inputs))
-        return tuple(new), vals[-1]
-
-
 @dataclass(frozen=True, eq=False)
 class FormulaMachine:
     """phi's minimal window machine over a world, and phi's distinct values."""
@@ -269,48 +180,46 @@ def formula_machine(
     or +-1 under `boolean`) on the window of hrz(phi) nodes that node completes.
 
     The (machine state, node) pairs reachable from the start are found breadth-first in numpy;
-    Python steps the machine only for the distinct (state, letter) pairs met, memoised."""
+    the compiled step (stlc.mdp.machine_kernel) runs once per distinct (state, letter) pair met."""
     ops, leaves = _compile(phi)
-    stepper = _Stepper(ops)
+    program = compile_program(ops)
     rows, letter_of = np.unique(leaf_values(world, leaves, boolean), axis=0, return_inverse=True)
     letter_of = letter_of.reshape(-1).astype(np.int64)
-    letters = [tuple(float(v) for v in row) for row in rows]
+    letters = np.ascontiguousarray(rows, dtype=np.float64)
     n_letters = len(letters)
     table, _ = successor_table(world)  # (N, D), -1 padded
     valid = table >= 0
     succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
-    ids: dict[State, int] = {}
-    states: list[State] = []
     limit = max_pairs if max_pairs is not None else min(memory_limit() // PAIR_BYTES, MAX_PAIRS)
+    width = max(program.cells, 1)
+    store = Store(width, state_limit(width, limit))  # each new state: stop at the limit
+    summary, no_cuts = free_summary(width), np.zeros((0, 5), dtype=np.int64)
+
+    def advance(src: Array | None, zs: IntArray, ls: IntArray) -> tuple[IntArray, Array]:
+        done = store.advance(program, src, zs, ls, letters, 0, no_cuts, summary)
+        if done is None:
+            raise _too_large(limit, store.size, boolean, n_letters)
+        return done
+
     # the memo of steps, as growing arrays indexed by state * n_letters + letter
     step_next = np.full(0, -1, dtype=np.int64)
     step_out = np.full(0, np.nan)
 
-    def intern(state: State) -> int:
-        found = ids.get(state)
-        if found is None:
-            if len(states) >= limit:  # each new state costs Python work: stop at once
-                raise _too_large(limit, len(states), boolean, n_letters)
-            found = ids[state] = len(states)
-            states.append(state)
-        return found
-
     def steps(keys: IntArray) -> None:
         """Fill the memo for (state, letter) keys not yet stepped."""
         nonlocal step_next, step_out
-        need = len(states) * n_letters
+        need = store.size * n_letters
         if step_next.size < need:
             grow = max(need, 2 * step_next.size)
             step_next = np.concatenate([step_next, np.full(grow - step_next.size, -1)])
             step_out = np.concatenate([step_out, np.full(grow - step_out.size, np.nan)])
-        for key in keys[step_next[keys] < 0].tolist():
-            z, letter = divmod(key, n_letters)
-            state, value = stepper.step(states[z], letters[letter])
-            step_next[key], step_out[key] = intern(state), value
+        todo = keys[step_next[keys] < 0]
+        step_next[todo], step_out[todo] = advance(None, todo // n_letters, todo % n_letters)
 
-    start_letter = letters[int(letter_of[world.start])]
-    z0_state, start_value = stepper.step(stepper.saturated(start_letter), start_letter)
-    z0 = intern(z0_state)
+    start_letter = int(letter_of[world.start])
+    first = saturated(program, letters[start_letter], width)[None, :]
+    ids, outs = advance(first, np.zeros(1, dtype=np.int64), np.array([start_letter]))
+    z0, start_value = int(ids[0]), float(outs[0])
     n = world.n_nodes
     pair_codes = np.array([z0 * n + world.start], dtype=np.int64)  # pair = z * N + node
     frontier = pair_codes
@@ -324,7 +233,7 @@ def formula_machine(
         frontier = found[~np.isin(found, pair_codes, assume_unique=True)]
         pair_codes = np.union1d(pair_codes, frontier)
         if pair_codes.size > limit:
-            raise _too_large(limit, len(states), boolean, n_letters)
+            raise _too_large(limit, store.size, boolean, n_letters)
     # the pairs in order, the start first; their successors and outputs
     start_code = z0 * n + world.start
     order = np.concatenate([[start_code], pair_codes[pair_codes != start_code]])
@@ -345,7 +254,7 @@ def formula_machine(
         start=0,
         start_mid=int(np.searchsorted(values, start_value)) + 1,
     )
-    return FormulaMachine(quotient, values, int(order.size), len(states))
+    return FormulaMachine(quotient, values, int(order.size), store.size)
 
 
 def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:

@@ -42,11 +42,11 @@ only where the time-free one passes FREE_PAIRS.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
+from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective
 from stlc.limits import memory_limit
 from stlc.mdp import machine as M
@@ -54,13 +54,12 @@ from stlc.mdp.machine import (
     PAIR_BYTES,
     FormulaMachine,
     MachineTooLarge,
-    State,
     _compile,
     _Op,
-    _Stepper,
     formula_machine,
     leaf_values,
 )
+from stlc.mdp.machine_program import Store, compile_program, saturated, state_limit
 from stlc.mdp.quotient import quotient_of, relabel, successor_table
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
@@ -148,40 +147,10 @@ def _cuts(ops: list[_Op], first: int, last: int) -> list[tuple[int, int, int, bo
     return cuts
 
 
-def normalise(
-    state: State, t: int, cuts: list[tuple[int, int, int, bool, bool]], clamp: Clamp | None = None
-) -> State:
-    """The state after sample t with what no needed window can tell apart forgotten, and the
-    clamped staircases' values clamped."""
-    parts = list(state)
-    for slot, oldest, merge, is_clamped, queue in cuts:
-        if queue:  # a faster operand's last values
-            if clamp is not None:
-                parts[slot] = tuple(clamp(v) for v in parts[slot])
-            continue
-        stair = parts[slot]
-        kept: list[float] = []
-        for i in range(0, len(stair), 2):
-            position = t - int(stair[i])
-            if position < oldest:
-                continue
-            value = clamp(stair[i + 1]) if clamp is not None and is_clamped else stair[i + 1]
-            if kept and kept[-1] == value:  # the newer entry is in every window the older is
-                del kept[-2:]
-            if position >= merge:
-                kept += [float(t - merge), value]
-                break
-            kept += [stair[i], value]
-        parts[slot] = tuple(kept)
-    return tuple(parts)
-
-
-Clamp = Callable[[float], float]
-
-
 class Summary:
     """The objective's running summary of the counted windows, as the dynamic program folds
-    it: (m,) under G (the min so far), M_0..M_delta under F; and the level it clamps to."""
+    it: (m,) under G (the min so far), M_0..M_delta under F; per sample whether some delay
+    counts its window, per delay the last sample it counts."""
 
     def __init__(self, objective: ExactObjective) -> None:
         h, delta = objective.hrz_inner, objective.delta
@@ -191,46 +160,18 @@ class Summary:
         for e in range(1, objective.last + 1):
             act[e] = objective.active(e)
         self.active = act
-        self.counted = [bool(row.any()) for row in act]
+        self.counted = act.any(axis=1)
         #: per delay, the last sample whose window it counts
-        self.ends = [int(np.flatnonzero(act[:, d])[-1]) for d in range(delta + 1)]
-        self._clamps: dict[tuple[tuple[float, ...], int], Clamp | None] = {}
+        self.ends = np.array([np.flatnonzero(act[:, d])[-1] for d in range(delta + 1)])
+        self.size = 1 if self.minimum else delta + 1
 
-    def initial(self, value: float) -> tuple[float, ...]:
-        if self.minimum:
-            return (value if self.counted[0] else np.inf,)
-        return tuple(value if a else -np.inf for a in self.active[0])
+    def kernel(self, at: int) -> tuple:
+        """The kernel's summary argument, the summary at cells at.. of a state's row."""
+        return (at, self.size, self.minimum, self.counted, self.active, self.ends.astype(np.int64))
 
-    def update(self, summary: tuple[float, ...], value: float, t: int) -> tuple[float, ...]:
-        if not self.counted[t]:
-            return summary
-        if self.minimum:
-            return (value if value <= summary[0] else summary[0],)
-        return tuple(
-            value if a and value > m else m for a, m in zip(self.active[t], summary, strict=True)
-        )
-
-    def level(self, summary: tuple[float, ...], t: int) -> float:
-        """After sample t: later windows matter through min(value, m) (G) or max(value, l),
-        l the least M_d of the delays with windows after t (F)."""
-        if self.minimum:
-            return summary[0]
-        later = [m for m, end in zip(summary, self.ends, strict=True) if end > t]
-        return min(later) if later else -np.inf
-
-    def clamp(self, summary: tuple[float, ...], t: int) -> Clamp | None:
-        """The clamp to the level after sample t (None: nothing to clamp), memoised."""
-        key = (summary, t)
-        if key not in self._clamps:
-            level = self.level(summary, t)
-            self._clamps[key] = None if not np.isfinite(level) else _clamp(level, self.minimum)
-        return self._clamps[key]
-
-
-def _clamp(level: float, minimum: bool) -> Clamp:
-    if minimum:
-        return lambda v: v if v <= level else level
-    return lambda v: v if v >= level else level
+    def identity(self) -> Array:
+        """The summary before the first sample: every M_d unstarted."""
+        return np.full(self.size, np.inf if self.minimum else -np.inf)
 
 
 def staged_machine(
@@ -239,39 +180,32 @@ def staged_machine(
     """phi's machine for `objective`'s counted windows, layered by sample, minimised."""
     ops, leaves = staged_ops(objective)
     last = objective.last
-    cuts = _cuts(ops, counted_from(objective), last)
-    stepper = _Stepper(ops)
+    cuts = np.array(_cuts(ops, counted_from(objective), last), dtype=np.int64).reshape(-1, 5)
+    program = compile_program(ops)
     rows, letter_of = np.unique(leaf_values(world, leaves, boolean), axis=0, return_inverse=True)
     letter_of = letter_of.reshape(-1).astype(np.int64)
-    letters = [tuple(float(v) for v in row) for row in rows]
+    letters = np.ascontiguousarray(rows, dtype=np.float64)
     n_letters, n = len(letters), world.n_nodes
     table, _ = successor_table(world)
     valid = table >= 0
     succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
     limit = max_triples or min(memory_limit() // PAIR_BYTES, MAX_TRIPLES)
-    ids: dict[State, int] = {}
-    states: list[State] = []
-
-    def intern(state: State) -> int:
-        found = ids.get(state)
-        if found is None:
-            if len(states) >= MAX_STATES:
-                raise _too_large(limit, len(states), boolean, n_letters)
-            found = ids[state] = len(states)
-            states.append(state)
-        return found
-
     summary = Summary(objective)
-    steps: dict[int, tuple[State, float]] = {}
+    width = program.cells + summary.size
+    store = Store(width, state_limit(width, MAX_STATES))
+    kernel_summary = summary.kernel(program.cells)
 
-    def settle(state: State, value: float, t: int, before: tuple[float, ...]) -> int:
-        """The state after sample t (its summary appended), normalised and interned."""
-        after = summary.update(before, value, t)
-        return intern((*normalise(state, t, cuts, summary.clamp(after, t)), after))
+    def advance(src: Array | None, zs: IntArray, ls: IntArray, t: int) -> tuple[IntArray, Array]:
+        done = store.advance(program, src, zs, ls, letters, t, cuts, kernel_summary)
+        if done is None:
+            raise _too_large(limit, store.size, boolean, n_letters)
+        return done
 
-    start_letter = letters[int(letter_of[world.start])]
-    z0, start_value = stepper.step(stepper.saturated(start_letter), start_letter)
-    start = settle(z0, start_value, 0, summary.initial(start_value))
+    start_letter = int(letter_of[world.start])
+    first = saturated(program, letters[start_letter], width)
+    first[program.cells :] = summary.identity()
+    ids, outs = advance(first[None, :], np.zeros(1, dtype=np.int64), np.array([start_letter]), 0)
+    start, start_value = int(ids[0]), float(outs[0])
     layers = [np.array([start * n + world.start], dtype=np.int64)]
     moves: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: (next code, output) per (pair, j)
     total = 1
@@ -281,29 +215,16 @@ def staged_machine(
         ok = valid[node]
         keys = np.where(ok, z[:, None] * n_letters + succ_letter[node], -1)
         unique = np.unique(keys[ok])
-        nxt_z = np.empty(unique.size, dtype=np.int64)
-        out = np.empty(unique.size)
-        for i, key in enumerate(unique.tolist()):
-            zi, letter = divmod(key, n_letters)
-            before = states[zi][-1]
-            stepped = steps.get(key)
-            if stepped is None:  # a state met again at a later sample steps alike
-                stepped = steps[key] = stepper.step(states[zi][:-1], letters[letter])
-            state, value = stepped
-            clamp = summary.clamp(before, t - 1)
-            value = clamp(value) if clamp is not None else value
-            nxt_z[i] = settle(state, value, t, before)
-            out[i] = value if summary.counted[t] else np.nan  # read by no one
+        nxt_z, out = advance(None, unique // n_letters, unique % n_letters, t)
         where = np.searchsorted(unique, np.where(ok, keys, unique[0]))
         nxt_codes = np.where(ok, nxt_z[where] * n + table[node], -1)
         layer = np.unique(nxt_codes[ok])
         total += layer.size
         if total > limit:
-            raise _too_large(limit, len(states), boolean, n_letters)
+            raise _too_large(limit, store.size, boolean, n_letters)
         moves.append((nxt_codes, np.where(ok, out[where], np.nan)))
         layers.append(layer)
-    start_value = start_value if summary.counted[0] else np.nan
-    return _assemble(world, layers, moves, start_value, len(states))
+    return _assemble(world, layers, moves, start_value, store.size)
 
 
 def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:
@@ -378,7 +299,6 @@ __all__ = [
     "MAX_STATES",
     "MAX_TRIPLES",
     "counted_from",
-    "normalise",
     "optimum_machine",
     "staged_machine",
     "staged_ops",
