@@ -124,7 +124,9 @@ def _mdp(
     # Problem 2's rho values are remembered over long windows: where phi's time-free machine is
     # large, its machine is layered by sample (stlc.mdp.staged)
     row = "1A" if problem == "1" else "2A"
-    return build_mdp(world, f, row, delta, "product", staged=problem == "2", prebuilt=prebuilt)
+    return build_mdp(
+        world, f, row, delta, "product", staged=problem == "2", prebuilt=prebuilt, prior=False
+    )
 
 
 def _forward(mdp: LearningMDP, label: str, progress: Progress | None) -> list[IntArray]:

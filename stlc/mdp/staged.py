@@ -64,10 +64,11 @@ from stlc.mdp.quotient import quotient_of, relabel, successor_table
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
 
-#: The most (sample, state, node) triples built, and distinct machine states among them (each
-#: costs Python work): beyond them the machine would take minutes.
+#: The most (sample, state, node) triples built, and distinct machine states among them (a row
+#: each, within a quarter of the memory budget): beyond them the minimisation and the dynamic
+#: program would take minutes.
 MAX_TRIPLES = 400_000
-MAX_STATES = 80_000
+MAX_STATES = 400_000
 #: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: building it in Python would cost more than the layered one saves.

@@ -187,11 +187,13 @@ def build_mdp(
     rewards: str = "normalized",
     staged: bool = False,
     prebuilt: FormulaMachine | None = None,
+    prior: bool = True,
 ) -> LearningMDP:
     """The learner's MDP for one row (world, formula, problem, delta) and state option;
     `staged`: the product state over phi's machine layered by sample where its time-free one is
     large (stlc.mdp.staged), which only the optimum's dynamic program reads; `prebuilt`: phi's
-    machine for this world and problem, already built (it does not depend on delta)."""
+    machine for this world and problem, already built (it does not depend on delta); `prior`:
+    whether to build the learners' best-case prior (the dynamic program does not read it)."""
     if state not in MDP_STATES:  # "flag" is prepared by stlc.experiments.flag_run
         raise ConfigError(f"state must be one of {', '.join(MDP_STATES)}, got {state!r}")
     if problem not in EXACT_OF:
@@ -279,7 +281,7 @@ def build_mdp(
         active=objective.counts(),
         lookup=_lookup(windows),
         quotient=quotient,
-        best=_best(quotient, objective),
+        best=_best(quotient, objective) if prior else np.zeros((0, 0), dtype=np.int64),
     )
 
 
