@@ -1,6 +1,7 @@
 """Scaling beyond the paper's examples: states, time and peak memory, by grid size and tau.
 
-    .venv/bin/python -m benchmarks.scale [--sizes 4-10] [--taus 3-8] [--full] [--states ...]
+    .venv/bin/python -m benchmarks.scale [--sizes 4-10] [--taus 3-8,10,15,20] [--full]
+        [--states ...] [--timeout SECONDS]
 
 The family (n = 5, tau = 7 is the bundled specs/deliver.toml): an n x n grid with the paper's
 slip, the start at cell (n // 2, 0), obstacles at (1, n // 2) and (n - 2, n // 2); Problem 2A
@@ -12,14 +13,17 @@ with pickup the top-left cell and dropoff k - 1 diagonal steps from it (clipped 
 delta = 2 (1 at tau = 3) and k = tau - delta, so that hrz(phi) + delta = tau.
 
 By default two sweeps: grid sizes 4..10 at tau = 7, and tau 3..8 at n = 5 (`--full`: every
-pair). Per row, each stage runs in a fresh process, so its peak is its own (the resident set's
-high-water mark, `ru_maxrss`, which includes the ~110 MiB of an idle process that has imported
-stlc and loaded its compiled kernels; the first line prints that idle figure):
+pair; `--taus` and `--sizes` take ranges and lists, e.g. 3-8,10,15,20). A stage that passes
+`--timeout` seconds is stopped and shown as ">T". Per row, each stage runs in a fresh
+process, so its peak is its own (the resident set's high-water mark, `ru_maxrss`, which
+includes the ~110 MiB of an idle process that has imported stlc and loaded its compiled
+kernels; the first line prints that idle figure):
 
 - tables: the learner's MDP for the tau state (`windows`: every reachable window of hrz(phi)
   nodes, with phi's value on it) and for the product state (`histories`: the reachable
   windows of hrz(phi) - 1 nodes the product state would carry, and `classes`: what they merge
-  into in the minimal window machine);
+  into in the minimal window machine; `windows` is "refused" where the tau state's window
+  codes do not fit an int64, from tau = 13 on the 5 x 5 grid);
 - optimum: the layered dynamic program of Problem 2 (the forward pass's product states);
 - train STATE: `stlc train` with that state option and its default protocol (authors for tau,
   long for product and tau+time), then the 1000-rollout evaluation and the exact value of the
@@ -104,18 +108,22 @@ def job(stage: str, n: int, tau: int) -> dict[str, Any]:
             prepare(load_config(write_case(Path(tmp), 4, 3, "tau")), state="tau")
             start = time.perf_counter()
         elif stage == "tables":
-            tau_mdp = prepare(config, state="tau").mdp
+            from stlc.errors import StlcError
+
+            try:
+                out["windows"] = prepare(config, state="tau").mdp.windows.count
+            except StlcError:
+                out["windows"] = "refused"
             product = prepare(config, state="product").mdp
             assert product.quotient is not None
-            out["windows"] = tau_mdp.windows.count
             out["histories"] = int(product.quotient.n_windows)
             out["classes"] = int(product.quotient.n_classes)
         elif stage == "optimum":
-            experiment = prepare(config, state="product")
+            from stlc.experiments.config import build_world, load_formula
+
             plans: list[Any] = []
-            value = optimum_value(
-                experiment.world, experiment.formula, "2", config.delta, report=plans.append
-            )
+            world, f = build_world(config), load_formula(config)
+            value = optimum_value(world, f, "2", config.delta, report=plans.append)
             out["optimum"] = value
             out["dp_states"] = plans[0].states
         else:
@@ -128,19 +136,27 @@ def job(stage: str, n: int, tau: int) -> dict[str, Any]:
     return out
 
 
-def run_job(stage: str, n: int, tau: int) -> dict[str, Any]:
+def run_job(stage: str, n: int, tau: int, timeout: float | None = None) -> dict[str, Any]:
     """`job` in a fresh interpreter, so that its peak memory is its own."""
     args = [sys.executable, "-m", "benchmarks.scale", "--job", stage, str(n), str(tau)]
     root = Path(__file__).resolve().parents[1]
-    done = subprocess.run(args, capture_output=True, text=True, cwd=root)
+    try:
+        done = subprocess.run(args, capture_output=True, text=True, cwd=root, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout after {timeout:.0f} s", "timeout": timeout}
     if done.returncode != 0:
-        return {"error": done.stderr.strip().splitlines()[-1] if done.stderr else "failed"}
+        said = [x for x in done.stderr.splitlines() if "error: " in x] or ["failed"]
+        return {"error": said[-1]}
     return dict(json.loads(done.stdout.strip().splitlines()[-1]))
 
 
 def span(text: str) -> list[int]:
-    low, _, high = text.partition("-")
-    return list(range(int(low), int(high or low) + 1))
+    """The integers of ranges and lists such as 4-10 or 3-8,10,15,20."""
+    out: list[int] = []
+    for part in text.split(","):
+        low, _, high = part.partition("-")
+        out += range(int(low), int(high or low) + 1)
+    return list(dict.fromkeys(out))
 
 
 def rows(sizes: list[int], taus: list[int], full: bool) -> list[tuple[int, int]]:
@@ -151,9 +167,14 @@ def rows(sizes: list[int], taus: list[int], full: bool) -> list[tuple[int, int]]
 
 
 def cell(figures: dict[str, Any], key: str, fmt: str) -> str:
+    if "timeout" in figures:
+        return f">{figures['timeout']:.0f}"
     if "error" in figures:
-        return "refused" if "limit" in figures["error"] else "error"
+        refused = any(word in figures["error"] for word in ("limit", "more than", "fit"))
+        return "refused" if refused else "error"
     value = figures.get(key)
+    if isinstance(value, str):
+        return value
     return "-" if value is None else format(value, fmt)
 
 
@@ -165,6 +186,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--states", default="product,tau", help="state options to train (comma-separated)"
     )
+    parser.add_argument("--timeout", type=float, help="stop a stage after this many seconds")
     parser.add_argument("--job", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.job:
@@ -182,7 +204,10 @@ def main(argv: list[str] | None = None) -> None:
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for n, tau in rows(span(args.sizes), span(args.taus), args.full):
-        tables, dp = run_job("tables", n, tau), run_job("optimum", n, tau)
+        tables, dp = (
+            run_job("tables", n, tau, args.timeout),
+            run_job("optimum", n, tau, args.timeout),
+        )
         line = (
             f"| {n} | {tau} | {cell(tables, 'windows', 'd')} | {cell(tables, 'histories', 'd')} "
             f"| {cell(tables, 'classes', 'd')} "
@@ -191,7 +216,7 @@ def main(argv: list[str] | None = None) -> None:
             f"| {cell(dp, 'seconds', '.1f')} | {cell(dp, 'peak_mib', '.0f')} |"
         )
         for stage in trains:
-            trained = run_job(stage, n, tau)
+            trained = run_job(stage, n, tau, args.timeout)
             share = "-"
             if trained.get("exact") is not None and dp.get("optimum"):
                 share = f"{trained['exact'] / dp['optimum']:.3f}"
