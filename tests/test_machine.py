@@ -206,6 +206,19 @@ def test_an_optimum_whose_problem_2_machine_is_too_large_reports_why(monkeypatch
     )
 
 
+def test_problem_2_falls_back_to_the_time_free_machine_past_the_layered_budget(monkeypatch):
+    """Where the layered machine passes its budget but the time-free one fits, the optimum is
+    still computed (deliver: 164915 triples layered, 7542 pairs time-free)."""
+    from stlc.mdp import staged
+
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    expected = optimum_value(world, f, "2", config.delta)
+    monkeypatch.setattr(staged, "FREE_PAIRS", 1000)
+    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)
+    assert optimum_value(world, f, "2", config.delta) == expected
+
+
 @pytest.mark.parametrize(("text", "word"), [("F[0,3) x > 9", "fails"), ("G[0,3) x > -1", "holds")])
 def test_a_task_phi_cannot_change_on_the_world_is_warned(text, word):
     """phi with one value on every window the world can produce: nothing to learn, said aloud."""

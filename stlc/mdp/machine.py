@@ -34,7 +34,14 @@ import numpy as np
 from stlc._arrays import Array, IntArray
 from stlc.errors import StlcError
 from stlc.limits import memory_limit
-from stlc.mdp.machine_program import Store, compile_program, free_summary, saturated, state_limit
+from stlc.mdp.machine_program import (
+    CodeSet,
+    Store,
+    compile_program,
+    free_summary,
+    saturated,
+    state_limit,
+)
 from stlc.mdp.quotient import WindowQuotient, quotient_of, successor_table
 from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
@@ -221,19 +228,18 @@ def formula_machine(
     ids, outs = advance(first, np.zeros(1, dtype=np.int64), np.array([start_letter]))
     z0, start_value = int(ids[0]), float(outs[0])
     n = world.n_nodes
-    pair_codes = np.array([z0 * n + world.start], dtype=np.int64)  # pair = z * N + node
-    frontier = pair_codes
+    met = CodeSet()
+    frontier = met.add(np.array([z0 * n + world.start], dtype=np.int64))  # pair = z * N + node
     while frontier.size:
         z, node = frontier // n, frontier % n
         keys = z[:, None] * n_letters + succ_letter[node]
         steps(np.unique(keys[valid[node]]))
         z2 = step_next[np.where(valid[node], keys, 0)]
         codes = np.where(valid[node], z2 * n + table[node], -1)
-        found = np.unique(codes[codes >= 0])
-        frontier = found[~np.isin(found, pair_codes, assume_unique=True)]
-        pair_codes = np.union1d(pair_codes, frontier)
-        if pair_codes.size > limit:
+        frontier = met.add(codes[codes >= 0])
+        if met.size > limit:
             raise _too_large(limit, store.size, boolean, n_letters)
+    pair_codes = met.codes()
     # the pairs in order, the start first; their successors and outputs
     start_code = z0 * n + world.start
     order = np.concatenate([[start_code], pair_codes[pair_codes != start_code]])

@@ -339,4 +339,27 @@ def advance(
     return zs.shape[0]
 
 
+@njit(cache=True)
+def fresh(table, codes, out):
+    """Adds codes (>= 0) to the open addressing set `table` (-1: empty); writes those it did
+    not hold into out, in the order met, and returns how many."""
+    mask = table.shape[0] - 1
+    m = 0
+    for i in range(codes.shape[0]):
+        v = codes[i]
+        h = v * -7046029254386353131  # 0x9e3779b97f4a7c15
+        j = (h ^ (h >> 29)) & mask
+        while True:
+            k = table[j]
+            if k < 0:
+                table[j] = v
+                out[m] = v
+                m += 1
+                break
+            if k == v:
+                break
+            j = (j + 1) & mask
+    return m
+
+
 drop_stale_caches(__name__)

@@ -151,6 +151,31 @@ class Store:
         return (nxt, outs) if done == zs.size else None
 
 
+class CodeSet:
+    """A growing set of int64 codes >= 0 (hashed): what a breadth-first search has met."""
+
+    def __init__(self) -> None:
+        self.table = np.full(1024, -1, dtype=np.int64)
+        self.parts: list[IntArray] = []
+        self.size = 0
+
+    def add(self, codes: IntArray) -> IntArray:
+        """The codes not met before, in the order given (each once); they are met now."""
+        if 2 * (self.size + codes.size) > self.table.size:
+            self.table = np.full(1 << (4 * (self.size + codes.size)).bit_length(), -1, np.int64)
+            for part in self.parts:
+                K.fresh(self.table, part, np.empty_like(part))
+        out = np.empty_like(codes)
+        new = out[: K.fresh(self.table, codes, out)]
+        self.parts.append(new)
+        self.size += new.size
+        return new
+
+    def codes(self) -> IntArray:
+        """Every code met, ascending."""
+        return np.sort(np.concatenate(self.parts)) if self.parts else np.zeros(0, np.int64)
+
+
 def free_summary(width: int) -> tuple:
     """The kernel's summary argument of a machine without one (the time-free machine)."""
     never = np.zeros(1, dtype=bool)
@@ -163,4 +188,12 @@ def state_limit(width: int, most: int, share: int = 4) -> int:
     return max(1, min(most, memory_limit() // share // (8 * width + STATE_OVERHEAD)))
 
 
-__all__ = ["Program", "Store", "compile_program", "free_summary", "saturated", "state_limit"]
+__all__ = [
+    "CodeSet",
+    "Program",
+    "Store",
+    "compile_program",
+    "free_summary",
+    "saturated",
+    "state_limit",
+]

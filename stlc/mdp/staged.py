@@ -239,11 +239,19 @@ def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineT
 
 def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
     """The machine the optimum's dynamic program reads: phi's time-free machine where it has at
-    most FREE_PAIRS (state, node) pairs, else the one layered by sample."""
+    most FREE_PAIRS (state, node) pairs, else the one layered by sample, else (where that one
+    passes its budget) the time-free one within its own budget."""
     try:
         return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
+        pass
+    try:
         return staged_machine(world, objective, boolean)
+    except MachineTooLarge as layered:
+        try:
+            return formula_machine(world, objective.inner, boolean)
+        except MachineTooLarge:
+            raise layered from None
 
 
 def _assemble(
