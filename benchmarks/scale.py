@@ -21,10 +21,11 @@ kernels; the first line prints that idle figure):
 
 - tables: the learner's MDP for the tau state (`windows`: every reachable window of hrz(phi)
   nodes, with phi's value on it) and for the product state (`histories`: the reachable
-  windows of hrz(phi) - 1 nodes the product state would carry, and `classes`: what they merge
-  into in the minimal window machine; `windows` is "refused" where the tau state's window
-  codes do not fit an int64, from tau = 13 on the 5 x 5 grid);
-- optimum: the layered dynamic program of Problem 2 (the forward pass's product states);
+  (state, node) pairs of phi's window machine built from phi, and `classes`: what they
+  minimise to); `windows` is "refused" where the tau state's window codes do not fit an
+  int64 (5 bits a node on the 5 x 5 grid: from tau = 13 on);
+- optimum: the layered dynamic program of Problem 2 (the forward pass's product states) as
+  `stlc optimum` runs it;
 - train STATE: `stlc train` with that state option and its default protocol (authors for tau,
   long for product and tau+time), then the 1000-rollout evaluation and the exact value of the
   learned policy, printed as a share of the optimum ("-" where the policy's state distribution

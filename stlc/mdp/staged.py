@@ -73,6 +73,11 @@ MAX_STATES = 400_000
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: building it in Python would cost more than the layered one saves.
 FREE_PAIRS = 20_000
+#: The most pairs of the time-free machine tried where the layered one passes its budget: the
+#: delivery family's reach about 70 000 on the 10 x 10 grid; a machine that passes it (rho over
+#: long windows: patrolling on the follow-up's 10 x 10 grid at tau = 20 passes 250 000) would
+#: cost the dynamic program more than it computes in its time.
+FALLBACK_PAIRS = 100_000
 _NEVER = -(1 << 40)
 _WIDTH_KINDS = ("F", "G")
 _MONOTONE = ("and", "or", "F", "G", "U", "O", "H", "S")
@@ -240,7 +245,7 @@ def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineT
 def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
     """The machine the optimum's dynamic program reads: phi's time-free machine where it has at
     most FREE_PAIRS (state, node) pairs, else the one layered by sample, else (where that one
-    passes its budget) the time-free one within its own budget."""
+    passes its budget) the time-free one within FALLBACK_PAIRS."""
     try:
         return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
@@ -249,7 +254,9 @@ def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> F
         return staged_machine(world, objective, boolean)
     except MachineTooLarge as layered:
         try:
-            return formula_machine(world, objective.inner, boolean)
+            return formula_machine(
+                world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS)
+            )
         except MachineTooLarge:
             raise layered from None
 
@@ -304,6 +311,7 @@ def _assemble(
 
 
 __all__ = [
+    "FALLBACK_PAIRS",
     "FREE_PAIRS",
     "MAX_STATES",
     "MAX_TRIPLES",
