@@ -47,14 +47,12 @@ from stlc.semantics.robustness import rho_signal, sat_signal
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
 
-State = tuple[tuple[float, ...], ...]
 #: Bytes a reachable (machine state, node) pair costs while the machine is built and minimised
-#: (its successors, outputs and the refinement's arrays), for the memory budget; the Python
-#: state tuples are per machine state, fewer.
+#: (its successors, outputs and the refinement's arrays), for the memory budget; the state
+#: rows (stlc.mdp.machine_program.Store) are per machine state, fewer.
 PAIR_BYTES = 400
-#: The most (state, node) pairs built: beyond it the machine, stepped in Python state by state,
-#: would take minutes (rho of many distinct values remembered over long windows), and its
-#: product state would not fit a dynamic program anyway.
+#: The most (state, node) pairs built: beyond it (rho of many distinct values remembered over
+#: long windows) its product state would not fit a dynamic program anyway.
 MAX_PAIRS = 250_000
 
 

@@ -71,7 +71,7 @@ MAX_TRIPLES = 400_000
 MAX_STATES = 400_000
 #: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
-#: building it in Python would cost more than the layered one saves.
+#: the layered one, which serves only the counted windows, is usually the smaller.
 FREE_PAIRS = 20_000
 #: The most pairs of the time-free machine tried where the layered one passes its budget: the
 #: delivery family's reach about 70 000 on the 10 x 10 grid; a machine that passes it (rho over
