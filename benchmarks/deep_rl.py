@@ -1,6 +1,6 @@
 """Deep RL with STL rewards: do temporally-robust rewards buy policies that survive delays?
 
-    python benchmarks/deep_rl.py [--quick | --sweep SWEEP.toml] [--out DIR]
+    python benchmarks/deep_rl.py [--quick | --sweep SWEEP.toml ...] [--out DIR]
                                  [--backend local|ray] [--address A] [--jobs 1]
                                  [--table-only] [--json]
 
@@ -8,7 +8,9 @@ The table is a sweep (`stlc sweep`, docs/sweeps.md): each config of specs/sweeps
 a Gymnasium env with an STL task, the axis "task.reward" gives the rows, and every run is one
 PPO training of one seed (`stlc.gym.ppo`), so the same file runs here or on a Ray cluster
 (`--backend ray`). This script runs the sweep's missing runs into `--out` (resuming what is
-stored) and renders the table from the stored runs alone; `--table-only` runs nothing.
+stored) and renders the table from the stored runs alone; `--table-only` runs nothing. The
+default is two sweeps, deep-rl.toml and deep-rl-flag.toml (the flag-state rows, on the tasks
+whose phi has a flag form), each in its own store runs/sweep-NAME.
 
 Each run trains Stable-Baselines3 PPO on the env wrapped in `stlc.gym.TemporalRobustReward`
 and evaluates the deterministic policy on fresh episodes, first as trained and then with
@@ -45,6 +47,7 @@ from stlc.sweep import load_sweep, read_rows, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 FULL = ROOT / "specs" / "sweeps" / "deep-rl.toml"
+FLAG = ROOT / "specs" / "sweeps" / "deep-rl-flag.toml"
 QUICK = ROOT / "specs" / "sweeps" / "deep-rl-quick.toml"
 SHORT = {
     "stlc/PointReach-v0": "reach",
@@ -135,41 +138,44 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     which = p.add_mutually_exclusive_group()
     which.add_argument("--quick", action="store_true", help=f"the sweep {QUICK.name}")
-    which.add_argument("--sweep", type=Path, default=FULL, help="a sweep file of deep-RL runs")
-    p.add_argument("--out", type=Path, help="the store (default: runs/sweep-NAME)")
+    which.add_argument(
+        "--sweep",
+        type=Path,
+        action="append",
+        help=f"a sweep file of deep-RL runs, repeatable (default: {FULL.name} and {FLAG.name})",
+    )
+    p.add_argument("--out", type=Path, help="the store of one sweep (default: runs/sweep-NAME)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--address", help="a Ray cluster's address (--backend ray)")
     p.add_argument("--jobs", type=int, default=1, help="workers (default 1: one PPO at a time)")
     p.add_argument("--table-only", action="store_true", help="render the stored runs only")
     p.add_argument("--json", action="store_true", help="also print the rows as one JSON object")
     args = p.parse_args(argv)
-    if args.quick:
-        args.sweep = QUICK
-    if args.out is None:
-        args.out = Path("runs") / f"sweep-{args.sweep.stem}"
+    args.sweeps = [QUICK] if args.quick else (args.sweep or [FULL, FLAG])
+    if args.out is not None and len(args.sweeps) > 1:
+        p.error("--out is the store of one sweep: give one --sweep with it")
+    args.outs = [args.out or Path("runs") / f"sweep-{s.stem}" for s in args.sweeps]
     return args
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    sweep = load_sweep(args.sweep)
-    if args.table_only:
-        rows = read_rows(args.out)
-        wall = None
-    else:
-        outcome = run_sweep(sweep, args.out, args.backend, args.jobs, args.address)
-        rows, wall = (
-            outcome.rows,
-            sum(r["timing"]["wall_seconds"] for r in outcome.rows if "timing" in r),
-        )
-    entries = table_rows([c.key for c in sweep.cells], rows)
+    entries, wall, where = [], 0.0, []
+    for path, out in zip(args.sweeps, args.outs, strict=True):
+        sweep = load_sweep(path)
+        if args.table_only:
+            rows = read_rows(out)
+        else:
+            rows = run_sweep(sweep, out, args.backend, args.jobs, args.address).rows
+            wall += sum(r["timing"]["wall_seconds"] for r in rows if "timing" in r)
+        entries += table_rows([c.key for c in sweep.cells], rows)
+        where.append(f"{sweep.seeds} seeds per row in {path.name}, store {out}")
     print(table(entries))
     print(
-        f"\nPPO, {sweep.seeds} seeds per row ({args.sweep.name}, store {args.out}); cells: IQM "
-        "over seeds [95 % bootstrap interval, from 3 seeds]; ρ_δ: IQM of the mean; s/run: "
-        "wall seconds per run (training and evaluation)."
+        f"\nPPO ({'; '.join(where)}); cells: IQM over seeds [95 % bootstrap interval, from 3 "
+        "seeds]; ρ_δ: IQM of the mean; s/run: wall seconds per run (training and evaluation)."
     )
-    if wall is not None:
+    if not args.table_only:
         print(f"run time of the stored runs: {wall:.0f} s")
     if args.json:
         print(json.dumps({"rows": entries}))

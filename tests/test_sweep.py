@@ -244,7 +244,8 @@ def test_a_spec_axis_fills_the_templated_spec(tmp_path):
 def test_the_example_sweeps_are_valid():
     counts = {p.name: len(load_sweep(p).cells) for p in sorted(EXAMPLES.glob("*.toml"))}
     tabular = {"grid.toml": 36, "hold.toml": 3, "small.toml": 4, "table-cfer.toml": 276}
-    assert counts == {**tabular, "deep-rl.toml": 30, "deep-rl-quick.toml": 3}
+    deep_rl = {"deep-rl.toml": 30, "deep-rl-flag.toml": 10, "deep-rl-quick.toml": 3}
+    assert counts == {**tabular, **deep_rl}
     check_cells(load_sweep(EXAMPLES / "small.toml"))
 
 
