@@ -176,3 +176,16 @@ def test_a_wrapper_error_of_a_sweep_cell_names_the_cell(tmp_path):
     (cell,) = load_sweep(sweep).cells
     with pytest.raises(ConfigError, match=r'cell cartpole task.reward="1A\+flag": .*flag state'):
         check_cell(cell)
+
+
+def test_the_flag_rows_are_every_deep_rl_task_whose_phi_has_a_flag_form():
+    from stlc.sweep.plan import check_cells
+    from stlc.sweep.sweepfile import load_sweep
+
+    sweeps = ROOT / "specs" / "sweeps"
+    flag = load_sweep(sweeps / "deep-rl-flag.toml")
+    infos = check_cells(flag)  # every flag cell builds its wrapper
+    assert {i.cell.label for i in infos} | {"cartpole"} == {
+        c.label for c in load_sweep(sweeps / "deep-rl.toml").cells
+    }
+    assert {i.cell.document["task"]["reward"] for i in infos} == {"1A+flag", "2A+flag"}
