@@ -27,7 +27,8 @@ All rewards of a task are trained with the same PPO settings, seeds and evaluati
 side by side in one sweep: rho-dense (robustness of phi's newest window every step) is the
 baseline that learns, the reward a user would try first. Rewards (`stlc.gym.ppo.REWARDS`):
 `rho` (STLGym's sparse robustness), `rho-dense`, `1A`, `2A` (the paper's, beta="auto";
-`2A@50` picks beta), `1A+shape`/`2A+shape` (shaping="rho"), `1A+flag`/`2A+flag` (the
+`2A@50` picks beta), `1A+shape`/`2A+shape` (shaping="rho"), `1A+tau`/`2A+tau`/`rho-dense+tau`
+(observe="tau", without the time left), `1A+flag`/`2A+flag` (the
 authors' flag state as the observation), `product` (the exact product state, Problem 2) and
 `product1` (Problem 1). `--quick` is specs/sweeps/deep-rl-quick.toml (reach; rho-dense, 1A,
 2A; 2 seeds of 10240 steps; 50 episodes per delay), under 10 minutes on a loaded 2-core

@@ -224,7 +224,8 @@ def test_labels_as_index_mapping_and_callable():
     r_index = rollout(by_index, 0, np.random.default_rng(5))[1]
     assert r_list == r_index  # both read the float32 observation
     lo, hi = by_index.observation_space.low, by_index.observation_space.high
-    assert lo[2:].tolist() == [0.0] * 8 and hi[2:].tolist() == [6.0] * 8
+    # the tau-window's 4 samples of (x, y), then the time left (the default "tau+time")
+    assert lo[2:].tolist() == [0.0] * 9 and hi[2:].tolist() == [6.0] * 8 + [1.0]
     assert case.size == 6
 
 

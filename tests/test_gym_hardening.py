@@ -198,8 +198,12 @@ def test_signal_bounds_are_the_box_and_the_declared_range_intersected(declared, 
         else f"signal x in [{RANGES[declared][0]}, {RANGES[declared][1]}]\n"
     )
     spec = decl + "spec s := F[0,3) x > 1"
-    env = TemporalRobustReward(
-        Line(low=BOXES[box][0], high=BOXES[box][1]), spec, labels={"x": 0}, problem="1A"
+    env = TemporalRobustReward(  # "tau": the observation ends with the window's newest sample
+        Line(low=BOXES[box][0], high=BOXES[box][1]),
+        spec,
+        labels={"x": 0},
+        problem="1A",
+        observe="tau",
     )
     finite = math.isfinite(want_lo) and math.isfinite(want_hi)
     assert env.signal_ranges == ({"x": (want_lo, want_hi)} if finite else {})

@@ -49,6 +49,10 @@ def test_a_run_reads_its_reward_beta_and_ppo_settings():
     }
     doc["task"]["reward"] = "1A+flag"
     assert ppo.parse(doc).wrapper_args()["observe"] == "flag"
+    doc["task"]["reward"] = "2A+tau"  # the observation without the time left
+    assert ppo.parse(doc).wrapper_args()["observe"] == "tau"
+    shape = ppo.check(ppo.parse(doc), "G[0,3) x > 1").observation_space.shape
+    assert shape == (2 + 2,)  # the position, the tau = 2 samples of x, no time left
 
 
 @pytest.mark.parametrize(

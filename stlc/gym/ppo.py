@@ -43,7 +43,8 @@ from stlc.gym.delay import ActionDelay
 from stlc.gym.wrapper import TemporalRobustReward
 
 KIND = "gym"
-#: Reward tokens: the wrapper's arguments for each row of the table.
+#: Reward tokens: the wrapper's arguments for each row of the table (the default observation
+#: is "tau+time"; "+tau" drops the time left from it).
 REWARDS: dict[str, dict[str, str]] = {
     "rho": {"problem": "rho"},
     "rho-dense": {"problem": "rho-dense"},
@@ -51,6 +52,9 @@ REWARDS: dict[str, dict[str, str]] = {
     "2A": {"problem": "2A"},
     "1A+shape": {"problem": "1A", "shaping": "rho"},
     "2A+shape": {"problem": "2A", "shaping": "rho"},
+    "rho-dense+tau": {"problem": "rho-dense", "observe": "tau"},
+    "1A+tau": {"problem": "1A", "observe": "tau"},
+    "2A+tau": {"problem": "2A", "observe": "tau"},
     "1A+flag": {"problem": "1A", "observe": "flag"},
     "2A+flag": {"problem": "2A", "observe": "flag"},
     "product": {"problem": "2A", "observe": "product"},

@@ -73,7 +73,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
     `spec` is spec text, a path or a (Spec)Formula (`name` picks one formula of a file);
     `labels` maps (obs, info) to the signals: None reads info["labels"], a mapping
     {signal: index} reads a Box observation, a callable returns the values. `observe` is
-    "tau", "tau+time", "product" or "flag" (`stlc.gym.observe`); `objective` "auto" means
+    "tau+time" (the default: the tau-window and the time left, the state of the tau-window
+    MDP), "tau", "product" or "flag" (`stlc.gym.observe`); `objective` "auto" means
     "exact" for the product state with problem 1A/2A and "step" otherwise. `beta` is a number or
     "auto" (the largest beta whose rewards are normal float32 numbers, see
     `stlc.compiler.normalize.auto_beta`). `rho_bounds` bounds rho(phi) where the signal
@@ -93,7 +94,7 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
         problem: str = "1A",
         delta: int = 1,
         beta: float | str = "auto",
-        observe: str = "tau",
+        observe: str = "tau+time",
         *,
         objective: str = "auto",
         horizon: int | None = None,
