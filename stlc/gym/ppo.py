@@ -41,6 +41,7 @@ import numpy as np
 from stlc.errors import ConfigError, StlcError
 from stlc.gym.delay import ActionDelay
 from stlc.gym.wrapper import TemporalRobustReward
+from stlc.limits import MAX_STEPS
 
 KIND = "gym"
 #: Reward tokens: the wrapper's arguments for each row of the table (the default observation
@@ -69,12 +70,23 @@ PPO_DEFAULTS: dict[str, int | float] = {
     "learning_rate": 3e-4,
     "gamma": 0.99,
 }
+#: The largest value of each integer setting: a typo of a few digits is refused at once, not
+#: run for days (or allocated: n_envs x n_steps is PPO's rollout buffer).
+PPO_MAXIMA: dict[str, int] = {
+    "steps": 10**9,
+    "n_envs": 256,
+    "n_steps": 10**6,
+    "batch_size": 10**7,
+    "n_epochs": 10**4,
+}
 KEYS = {
     "world": ("kind", "env", "labels"),
     "task": ("spec", "reward", "delta", "rho_bounds"),
     "learning": ("algorithm", *PPO_DEFAULTS),
     "evaluation": ("episodes",),
 }
+#: The most evaluation episodes of one run.
+MAX_EPISODES = 10**6
 #: Evaluation episodes run side by side (one policy call a step for all of them).
 EVAL_BATCH = 25
 
@@ -138,9 +150,13 @@ def parse(document: dict[str, Any], where: str = "config") -> PpoRun:
             beta = float(beta_text)
         except ValueError:
             raise ConfigError(f"{where}: task.reward: bad beta in {token!r}") from None
+        if not (math.isfinite(beta) and beta > 0):
+            raise ConfigError(f"{where}: task.reward: beta must be a number > 0, in {token!r}")
     delta = task.get("delta", 1)
-    if not _int(delta, 0):
-        raise ConfigError(f"{where}: task.delta: expected an integer >= 0, got {delta!r}")
+    if not _int(delta, 0) or delta > MAX_STEPS:
+        raise ConfigError(
+            f"{where}: task.delta: expected an integer in [0, {MAX_STEPS}], got {delta!r}"
+        )
     bounds = task.get("rho_bounds")
     if bounds is not None and not (
         isinstance(bounds, list) and len(bounds) == 2 and all(_real(b) for b in bounds)
@@ -153,9 +169,16 @@ def parse(document: dict[str, Any], where: str = "config") -> PpoRun:
         ok = _real(value) and value > 0 if isinstance(PPO_DEFAULTS[key], float) else _int(value, 1)
         if not ok:
             raise ConfigError(f"{where}: learning.{key}: expected a number > 0, got {value!r}")
+        if key in PPO_MAXIMA and value > PPO_MAXIMA[key]:
+            raise ConfigError(
+                f"{where}: learning.{key}: expected at most {PPO_MAXIMA[key]}, got {value!r}"
+            )
     episodes = evaluation.get("episodes", 200)
-    if not _int(episodes, 1):
-        raise ConfigError(f"{where}: evaluation.episodes: expected an integer >= 1")
+    if not _int(episodes, 1) or episodes > MAX_EPISODES:
+        raise ConfigError(
+            f"{where}: evaluation.episodes: expected an integer in [1, {MAX_EPISODES}], "
+            f"got {episodes!r}"
+        )
     rho = None if bounds is None else (float(bounds[0]), float(bounds[1]))
     return PpoRun(env_id, labels, token, beta, delta, rho, ppo, episodes)
 
