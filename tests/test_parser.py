@@ -409,3 +409,18 @@ def test_a_stray_token_after_a_declaration_is_not_taken_for_a_typo():
     with pytest.raises(SpecSyntaxError) as info:
         parser.parse_module("signal x\nspec s := x > 0 y\n", "f.stl")
     assert "declaration" not in info.value.message
+
+
+def test_structure_is_remembered_per_formula_object_and_never_across_objects():
+    from stlc.syntax import structure
+    from stlc.syntax.horizon import hrz, past_depth
+    from stlc.syntax.structure import postorder
+
+    f = parse("G[0,5) (F[0,3) x > 0 & O[0,4) y > 1)")
+    assert postorder(f) is postorder(f)  # walked once
+    assert (hrz(f), past_depth(f)) == (5 + 2, 3)
+    # more formulas than the cache holds: each keeps its own values, whatever ids are reused
+    for width in range(2, structure.CACHE_SIZE + 40):
+        g = parse(f"F[0,{width}) x > 0")
+        assert hrz(g) == width and past_depth(g) == 0 and len(postorder(g)) == 2
+    assert hrz(f) == 7 and postorder(f)[-1] is f

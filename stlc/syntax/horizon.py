@@ -24,9 +24,10 @@ recursion.
 from __future__ import annotations
 
 from stlc.syntax import ast as A
-from stlc.syntax.structure import postorder
+from stlc.syntax.structure import by_identity, postorder
 
 
+@by_identity
 def hrz(formula: A.Formula) -> int:
     """The number of consecutive samples `formula` reads from an instant on to decide its value
     there."""
@@ -69,6 +70,7 @@ def _depths(formula: A.Formula, unbounded_adds: int | None) -> dict[int, int | N
     return memo
 
 
+@by_identity
 def past_depth(formula: A.Formula) -> int | None:
     """How many samples before an instant `formula` reads to decide its value there; None when
     it reads the whole past (an unbounded O, H or S)."""

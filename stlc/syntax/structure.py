@@ -4,12 +4,43 @@ recursion."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import wraps
+from typing import Any, TypeVar
+
 from stlc.syntax.ast import FORMULA_TYPES, And, Expr, Formula, Node, Or, children, node_operands
 
+R = TypeVar("R")
 
-def postorder(node: Formula) -> list[Formula]:
+#: How many formulas `by_identity` remembers per function (the oldest is forgotten first).
+CACHE_SIZE = 256
+
+
+def by_identity(fn: Callable[[Formula], R]) -> Callable[[Formula], R]:
+    """`fn` remembered per formula object: the AST is immutable, so a value computed once holds
+    for the object's life. The cache holds the object itself, so that no other object can take
+    its id while the entry lives. Formulas are evaluated over and over on one object (a
+    wrapper's window, step after step), where walking the tree each time was much of the cost."""
+    cache: dict[int, tuple[Formula, Any]] = {}
+
+    @wraps(fn)
+    def remembered(node: Formula) -> R:
+        hit = cache.get(id(node))
+        if hit is not None:  # the entry holds the object: no other can have its id
+            return hit[1]
+        value = fn(node)
+        if len(cache) >= CACHE_SIZE:
+            cache.pop(next(iter(cache)), None)
+        cache[id(node)] = (node, value)
+        return value
+
+    return remembered
+
+
+@by_identity
+def postorder(node: Formula) -> tuple[Formula, ...]:
     """The distinct sub-formulas of `node` (by identity), each after its children; iterative,
-    linear in the distinct nodes however much they are shared."""
+    linear in the distinct nodes however much they are shared (and remembered per object)."""
     order: list[Formula] = []
     seen: set[int] = set()
     stack: list[tuple[Formula, bool]] = [(node, False)]
@@ -23,7 +54,7 @@ def postorder(node: Formula) -> list[Formula]:
         seen.add(id(current))
         stack.append((current, True))
         stack.extend((c, False) for c in children(current) if id(c) not in seen)
-    return order
+    return tuple(order)
 
 
 def size_and_depth(node: Formula | Expr, arithmetic: bool = False) -> tuple[int, int]:
