@@ -79,8 +79,16 @@ def check_memory(what: str, nbytes: float, advice: str = "") -> None:
         raise StlcError(
             f"{what} would need about {size_text(nbytes)}, more than the limit of "
             f"{size_text(limit)}",
-            hint=(advice + "; or " if advice else "") + "raise the limit, e.g. STLC_MAX_MEMORY=16G",
+            hint=(advice + "; or " if advice else "")
+            + f"raise the limit, e.g. STLC_MAX_MEMORY={enough(nbytes)}",
         )
+
+
+def enough(nbytes: float) -> str:
+    """A budget of at least `nbytes`, as STLC_MAX_MEMORY reads it: 16G, or the power of two
+    of gibibytes (tebibytes past 1024G) that holds `nbytes`."""
+    gib = max(16, 1 << max(0, math.ceil(math.log2(max(nbytes, 1) / (1 << 30)))))
+    return f"{gib}G" if gib < 1024 else f"{math.ceil(gib / 1024)}T"
 
 
 def check_steps(what: str, steps: int) -> None:

@@ -234,3 +234,20 @@ def test_a_nan_in_a_csv_column_no_formula_reads_is_ignored(capsys, tmp_path):
     (tmp_path / "u.csv").write_text("x,y\nnan,1\n")
     code, _, err = run(capsys, "monitor", tmp_path / "s.stl", tmp_path / "u.csv")
     assert code == 1 and "column 'x' is nan" in err
+
+
+@pytest.mark.parametrize(
+    ("need", "example"),
+    [
+        (10, "16G"),
+        (16 << 30, "16G"),
+        ((16 << 30) + 1, "32G"),
+        (int(45.8 * (1 << 30)), "64G"),
+        (3 << 40, "4T"),
+    ],
+)
+def test_the_memory_hint_names_a_limit_that_holds_the_need(monkeypatch, need, example):
+    monkeypatch.setenv("STLC_MAX_MEMORY", "1")
+    with pytest.raises(StlcError) as caught:
+        check_memory("a table", need)
+    assert caught.value.hint.endswith(f"e.g. STLC_MAX_MEMORY={example}")
