@@ -354,3 +354,20 @@ def test_a_monitor_pickled_under_another_state_layout_is_refused(monkeypatch):
     monkeypatch.setattr(engine, "LAYOUT", engine.LAYOUT + 1)  # a later stlc reads another layout
     with pytest.raises(StlcError, match=r"state layout \d+ by another version of stlc"):
         pickle.loads(data)
+
+
+@pytest.mark.parametrize("cell", ["1_000", "\uff11", "1\u0660", "\u0661.5"])
+def test_a_cell_float_reads_but_a_csv_number_is_not_is_refused(cell, tmp_path):
+    trace = tmp_path / "t.csv"
+    trace.write_text(f"x\n1\n{cell}\n", encoding="utf-8")
+    message = f"t.csv:3: column 'x' is not a number: {cell!r}"
+    with pytest.raises(TraceError, match=message):
+        load_csv(trace)
+    with pytest.raises(TraceError, match=message):
+        F.follow(
+            {"p": "x > 0"},
+            None,
+            trace.read_text().splitlines(True),
+            lambda *_: None,
+            source=str(trace),
+        )

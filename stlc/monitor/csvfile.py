@@ -100,6 +100,8 @@ class Header:
             cell = cells[j]
             try:
                 value = float(cell)
+                if "_" in cell or not cell.isascii():  # float() reads 1_000 and full-width digits
+                    raise ValueError(cell)
             except ValueError:
                 raise TraceError(
                     f"{source}:{line}: column '{self.names[j]}' is not a number: {_clean(cell)!r}"
