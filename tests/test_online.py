@@ -233,6 +233,22 @@ def test_missing_signal_and_bad_values_leave_the_monitor_usable():
     assert monitor.samples == 1
 
 
+@pytest.mark.parametrize("value", ["a", None, 1 + 2j])
+@pytest.mark.parametrize("how", ["push", "push_values"])
+def test_a_value_that_is_no_number_names_its_sample(value, how):
+    monitor = Monitor("F[0,3) x > 0")
+    for _ in range(5):
+        monitor.push({"x": 1.0})
+    with pytest.raises(TraceError, match=r"signal 'x' is not a number: .* at sample 5$"):
+        if how == "push":
+            monitor.push({"x": value})
+        else:
+            monitor.push_values(value)
+    with pytest.raises(TraceError, match=r"too large for a float64: .* at sample 5"):
+        monitor.push({"x": 10**400})
+    assert monitor.samples == 5
+
+
 def test_bad_chunks():
     monitor = Monitor("x > y")
     for chunk, message in [

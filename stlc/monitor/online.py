@@ -237,7 +237,7 @@ class Monitor:
                 if type(value) not in PLAIN:
                     value = sample_value(name, value)
                 values[j] = value
-        except (LookupError, TypeError, ValueError, OverflowError):
+        except (LookupError, TypeError, ValueError, OverflowError, TraceError):
             return self._refuse(sample)
         # one step, at most one verdict, written into row `_at` of the block `_blk` (a full
         # block is left to the verdicts that point into it)
@@ -262,7 +262,7 @@ class Monitor:
                 if type(value) not in PLAIN:
                     value = sample_value(self.signals[j], value)
                 row[j] = value
-        except (TypeError, ValueError, OverflowError):
+        except (TypeError, ValueError, OverflowError, TraceError):
             return self._refuse(dict(zip(self.signals, values, strict=True)))
         t = self._one(self._address)  # as in `push`
         if t < 0:
@@ -279,7 +279,7 @@ class Monitor:
         """Raise the error of a sample that could not be read (or of a finished stream)."""
         if self._finished:
             raise self._after_finish()
-        raise bad_sample(sample, self.signals)
+        raise bad_sample(sample, self.signals, self.samples)
 
     def _count_error(self, values: tuple[Any, ...]) -> TraceError:
         return TraceError(

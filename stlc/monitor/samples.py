@@ -56,11 +56,16 @@ def sample_value(name: str, value: Any) -> Any:
     rule of `stlc.semantics.forms` (or a 0-d numeric array, as a chunk's column reads it);
     else the TraceError that names the signal and the value. Whatever has `__float__` is not
     a number for that: a duration, a complex number, a Decimal are refused, as in a chunk."""
-    if is_number(value):
-        return value
-    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "biuf":
+    if readable(value):
         return value
     raise TraceError(f"signal '{name}' is not a number: {shown(value)}")
+
+
+def readable(value: Any) -> bool:
+    """Whether a sample value is a number by the rule of `sample_value`."""
+    if is_number(value):
+        return True
+    return isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "biuf"
 
 
 def missing(mapping: Mapping[str, Any], name: str, what: str) -> TraceError:
@@ -71,8 +76,8 @@ def missing(mapping: Mapping[str, Any], name: str, what: str) -> TraceError:
     )
 
 
-def bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
-    """The precise error for a sample that could not be read."""
+def bad_sample(sample: Any, signals: tuple[str, ...], at: int) -> TraceError:
+    """The precise error for a sample that could not be read; `at` is its index."""
     if not isinstance(sample, Mapping):
         return TraceError(
             f"a sample is a mapping from signal name to value, got {type(sample).__name__}"
@@ -80,14 +85,18 @@ def bad_sample(sample: Any, signals: tuple[str, ...]) -> TraceError:
     for name in signals:
         if name not in sample:
             return missing(sample, name, "sample")
+        value = sample[name]
         try:
-            float(sample_value(name, sample[name]))
-        except TraceError as exc:
-            return exc
+            if readable(value):
+                float(value)
+                continue
         except (TypeError, ValueError):
-            return TraceError(f"signal '{name}' is not a number: {shown(sample[name])}")
+            pass
         except OverflowError:
-            return TraceError(f"signal '{name}' is too large for a float64: {shown(sample[name])}")
+            return TraceError(
+                f"signal '{name}' is too large for a float64: {shown(value)} at sample {at}"
+            )
+        return TraceError(f"signal '{name}' is not a number: {shown(value)} at sample {at}")
     return TraceError(f"the sample could not be read: {shown(sample)}")
 
 
