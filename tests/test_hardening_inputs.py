@@ -181,3 +181,19 @@ def test_eager_intervals_over_a_wide_window_are_linear_in_it(text):
         assert np.all(pending.low == -1.0) and np.all(pending.high == 0.5)
     else:  # x > 0 already held at every pending sample: satisfied, rho in [0.5, 1]
         assert np.all(pending.low == 0.5) and np.all(pending.high == 1.0)
+
+
+@pytest.mark.parametrize(
+    ("value", "why"),
+    [
+        ("0.5", "text is never read as a number"),
+        (b"1", "text is never read as a number"),
+        (Decimal("1.5"), "a Decimal is not read as one"),
+        (1 + 2j, "a complex is not read as one"),
+    ],
+)
+def test_a_chunk_column_that_is_not_numeric_says_why_for_its_kind(value, why):
+    m = stlc.Monitor("F[0,3) x > 0")
+    with pytest.raises(TraceError) as info:
+        m.push_many({"x": np.array([0.5, value], dtype=object)})
+    assert info.value.hint == f"convert it to numbers first ({why})"

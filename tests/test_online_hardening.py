@@ -356,6 +356,24 @@ def test_a_monitor_pickled_under_another_state_layout_is_refused(monkeypatch):
         pickle.loads(data)
 
 
+def test_a_monitor_pickled_before_layouts_were_recorded_says_so():
+    state = Monitor(BENCH).__getstate__()
+    del state["_layout"]  # what an stlc that recorded no layout saved
+    with pytest.raises(StlcError, match="saved by a version of stlc before state layouts") as info:
+        Monitor.__new__(Monitor).__setstate__(state)
+    assert "None" not in str(info.value)
+
+
+@pytest.mark.parametrize(("n", "text"), [(0, "0 samples"), (1, "1 sample"), (2, "2 samples")])
+def test_a_push_after_finish_counts_the_samples_in_words(n, text):
+    m = Monitor("F[0,3) x > 0")
+    for _ in range(n):
+        m.push({"x": 1.0})
+    m.finish()
+    with pytest.raises(StlcError, match=rf"finish\(\) was called after {text}$"):
+        m.push({"x": 1.0})
+
+
 @pytest.mark.parametrize("cell", ["1_000", "\uff11", "1\u0660", "\u0661.5"])
 def test_a_cell_float_reads_but_a_csv_number_is_not_is_refused(cell, tmp_path):
     trace = tmp_path / "t.csv"

@@ -182,9 +182,14 @@ class Monitor:
 
         layout = state.pop("_layout", None)
         if layout != LAYOUT:  # the state arrays hold addresses and offsets of one layout
+            saved = (
+                "by a version of stlc before state layouts were recorded"
+                if layout is None
+                else f"with state layout {layout} by another version of stlc"
+            )
             raise StlcError(
-                f"this Monitor was saved with state layout {layout} by another version of stlc, "
-                f"which reads layout {LAYOUT}: build a new Monitor and push the stream again"
+                f"this Monitor was saved {saved}, and this one reads layout {LAYOUT}: "
+                "build a new Monitor and push the stream again"
             )
         self.__dict__.update(state)
         self._attach()
@@ -382,4 +387,7 @@ class Monitor:
         return leaf_error(self._program.leaf_texts[arg], sample, self.samples)
 
     def _after_finish(self) -> StlcError:
-        return StlcError(f"the stream has ended: finish() was called after {self.samples} samples")
+        n = self.samples
+        return StlcError(
+            f"the stream has ended: finish() was called after {n} sample{'' if n == 1 else 's'}"
+        )

@@ -233,9 +233,14 @@ def _objects(name: str, arr: NDArray[Any]) -> Array:
     bad_kinds = {k for k in kinds if not _real_type(k)}
     if bad_kinds:
         bad = next(v for v in items if type(v) in bad_kinds)
+        why = (
+            "text is never read as a number"
+            if isinstance(bad, (str, bytes))
+            else f"a {type(bad).__name__} is not read as one"
+        )
         raise TraceError(
             f"signal '{name}' is not numeric: it holds {shown(bad)}",
-            hint="convert it to numbers first (text is never read as a number)",
+            hint=f"convert it to numbers first ({why})",
         )
     try:
         return arr.astype(np.float64)
