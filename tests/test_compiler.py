@@ -118,7 +118,7 @@ def test_golden_rewards_patrol():
     assert r2.reward(patrolling) == -math.exp(-25.0)
     # delay 1 reads (B, A, B): A and B both inside; delay 0 reads (A, B, A): also fine
     shifted = np.array([A_CELL, B_CELL, A_CELL, A_CELL])  # delay 0 reads B, A, A: fine too
-    assert r2.rho_by_delay(shifted).tolist() == [[0.5, 0.5]]
+    assert r2.rho_by_delay(shifted[None]).tolist() == [[0.5, 0.5]]
 
 
 def test_golden_rewards_reach():
@@ -129,7 +129,7 @@ def test_golden_rewards_reach():
     assert r1.reward(centre) == math.exp(50) and r1.reward(arriving) == 1.0
     assert r2.rho_delayed(centre) == 1.5
     # G[0,2) Goal on the last 2, 3 rd-last..2nd-last, ...: min(0.5, 1.5), min(-0.5, 0.5), ...
-    assert r2.rho_by_delay(arriving).tolist() == [[0.5, -0.5, -1.5]]
+    assert r2.rho_by_delay(arriving[None]).tolist() == [[0.5, -0.5, -1.5]]
     assert (r2.rho_low, r2.rho_high, r2.normalization) == (-3.0, 3.0, "shift")
     assert r2.reward(centre) == math.exp(50 * (1.5 - 3.0))
 

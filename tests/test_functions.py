@@ -197,3 +197,15 @@ def test_reward_and_plugin_agree_and_bounds_follow_the_functions(tmp_path):
     assert np.array_equal(plugin.rho_delayed_batch(windows), reward.rho_delayed_batch(windows))
     assert np.array_equal(plugin.reward_batch(windows), reward.reward_batch(windows))
     assert np.array_equal(plugin.rb_batch(windows), reward.rb_batch(windows))
+
+
+def test_a_batch_function_refuses_one_window_and_the_single_ones_take_it(tmp_path):
+    reward = stlc.compile_reward(stlc.loads_spec(SPEC), "2A", 2)
+    plugin = load_plugin(write_plugin(reward, tmp_path / "s.py"))
+    window = np.random.default_rng(3).uniform([0, -2], [4, 2], (reward.tau, 2))
+    for fn in (reward, plugin):
+        for name in ("reward", "rb", "rho_delayed"):
+            with pytest.raises(stlc.StlcError, match=r"3 axes \(n, TAU, len\(SIGNALS\)\)"):
+                getattr(fn, f"{name}_batch")(window)
+            one = getattr(fn, name)(window)
+            assert one == getattr(fn, f"{name}_batch")(window[None])[0]

@@ -51,7 +51,7 @@ def _single(window):
     w = np.asarray(window, dtype=np.float64)
     if w.ndim != 2:
         raise ValueError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
-    return w
+    return w[None]
 
 
 def reward(window):

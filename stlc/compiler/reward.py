@@ -53,11 +53,11 @@ PROBLEMS = ("1A", "2A")
 
 
 def single_window(window: Any) -> Array:
-    """One window (TAU, len(SIGNALS)) as a float array: a batch of one."""
+    """One window (TAU, len(SIGNALS)) as a float array: a batch of one, (1, TAU, ...)."""
     w = _numbers(window, "window")
     if w.ndim != 2:
         raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
-    return w
+    return w[None]
 
 
 def _numbers(value: Any, what: str) -> Array:

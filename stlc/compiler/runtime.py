@@ -19,12 +19,17 @@ Phi = Callable[[list[Any], tuple[int, ...], bool], NDArray[np.float64]]
 
 
 def check_windows(windows: Any, tau: int, n_signals: int) -> NDArray[np.float64]:
-    """`windows` as float (n, tau, n_signals); a single (tau, n_signals) window becomes n = 1."""
+    """`windows` as float (n, tau, n_signals): a batch, never a single (tau, n_signals)
+    window (the single-window functions take one)."""
     if np.iscomplexobj(windows):
         raise ValueError("windows must hold real numbers, got complex values")
     w = np.asarray(windows, dtype=np.float64)
     if w.ndim == 2:
-        w = w[None]
+        raise ValueError(
+            f"a batch of windows has 3 axes (n, TAU, len(SIGNALS)) = (n, {tau}, {n_signals}), "
+            f"got one window of shape {w.shape}: pass windows[None], or use the single-window "
+            "function (reward, rb, rho_delayed)"
+        )
     if w.ndim != 3 or w.shape[1:] != (tau, n_signals):
         raise ValueError(
             f"a window has shape (TAU, len(SIGNALS)) = {(tau, n_signals)} (newest sample last), "
