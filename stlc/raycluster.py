@@ -19,13 +19,7 @@ RAY_RETRIES = 5
 def connect(jobs: int | None, address: str | None) -> Any:
     """The `ray` module, connected to the cluster at `address` (or RAY_ADDRESS; a local
     instance of `jobs` CPUs when neither is set)."""
-    try:
-        import ray
-    except ImportError:
-        raise StlcError(
-            "--backend ray needs Ray, which is not installed",
-            hint="pip install 'stlc[ray]'",
-        ) from None
+    ray = ray_module()
     address = address or os.environ.get("RAY_ADDRESS") or None
     if not ray.is_initialized():
         if address is not None:
@@ -40,6 +34,18 @@ def connect(jobs: int | None, address: str | None) -> Any:
             ray.init(**options)
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise StlcError(f"cannot reach the Ray cluster at {address}: {exc}") from None
+    return ray
+
+
+def ray_module() -> Any:
+    """The `ray` module, imported; without Ray installed, the error that says what to install."""
+    try:
+        import ray
+    except ImportError:
+        raise StlcError(
+            "--backend ray needs Ray, which is not installed",
+            hint="pip install 'stlc[ray]'",
+        ) from None
     return ray
 
 

@@ -168,6 +168,10 @@ def test_ray_backend_without_ray_says_what_to_install(tmp_path, monkeypatch):
     with pytest.raises(StlcError) as info:
         run_sweep(sweep, tmp_path / "out", backend="ray")
     assert "pip install 'stlc[ray]'" in info.value.format()
+    assert not (tmp_path / "out").exists()  # refused before the store is opened
+    with pytest.raises(StlcError, match=r"unknown backend 'dask' \(known: local, ray\)"):
+        run_sweep(sweep, tmp_path / "out", backend="dask")
+    assert not (tmp_path / "out").exists()
 
 
 def test_iqm_is_the_trimmed_mean():

@@ -14,12 +14,20 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from typing import Any
 
 from stlc.errors import StlcError
-from stlc.raycluster import RAY_RETRIES, connect
+from stlc.raycluster import RAY_RETRIES, connect, ray_module
 from stlc.sweep.worker import Chunk, run_chunk
 
 BACKENDS = ("local", "ray")
 
 Rows = list[dict[str, Any]]
+
+
+def check_backend(backend: str) -> None:
+    """Refuse an unknown backend, or Ray when it is not installed, before anything is opened."""
+    if backend not in BACKENDS:
+        raise StlcError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
+    if backend == "ray":
+        ray_module()
 
 
 def run_chunks(
@@ -33,7 +41,7 @@ def run_chunks(
         return _local(chunks, jobs or os.cpu_count() or 1)
     if backend == "ray":
         return _ray(chunks, jobs, address)
-    raise StlcError(f"unknown backend {backend!r} (known: {list(BACKENDS)})")
+    raise StlcError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
 
 
 def _ignore_interrupt() -> None:

@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from stlc.errors import StlcError
 from stlc.jsontext import json_text
-from stlc.sweep.backends import run_chunks
+from stlc.sweep.backends import check_backend, run_chunks
 from stlc.sweep.plan import check_cells, chunks
 from stlc.sweep.store import RUNS, open_store
 from stlc.sweep.sweepfile import Sweep
@@ -40,6 +40,7 @@ def run_sweep(
     """Run the sweep's runs that `out`/runs.jsonl does not hold yet; every cell is validated
     first, so that a bad cell stops the sweep before anything runs."""
     infos = check_cells(sweep)
+    check_backend(backend)
     with open_store(Path(out)) as store:
         check_same(sweep, store.rows, Path(out))
         todo = chunks(infos, sweep.seeds, store.done, chunk)
