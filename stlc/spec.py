@@ -96,8 +96,9 @@ class Spec:
     def __iter__(self) -> Iterator[SpecFormula]:
         return iter(self.formulas.values())
 
-    def select(self, name: str | None = None) -> SpecFormula:
-        """The formula called `name`, or the only one when `name` is None."""
+    def select(self, name: str | None = None, how: str = "") -> SpecFormula:
+        """The formula called `name`, or the only one when `name` is None; `how` says how the
+        caller names one (e.g. "--spec NAME"), for the error when there are several."""
         if name is not None:
             require(name, str, "a formula name")
         known = ", ".join(self.formulas) or "none"
@@ -105,7 +106,8 @@ class Spec:
             if len(self.formulas) == 1:
                 return next(iter(self.formulas.values()))
             raise SpecError(
-                f"{self.filename} defines {len(self.formulas)} formulas ({known}); name one"
+                f"{self.filename} defines {len(self.formulas)} formulas ({known}); name one",
+                hint=f"name one with {how}" if how else "",
             )
         if name not in self.formulas:
             raise SpecError(

@@ -188,7 +188,8 @@ def test_json_output_encodes_non_finite_values(capsys, tmp_path):
         "nan",
         "1",
     )
-    assert code == 1 and "rho_bounds" in err and not (tmp_path / "q.py").exists()
+    assert code == 1 and "--rho-bounds needs numbers, got nan 1.0" in err
+    assert not (tmp_path / "q.py").exists()
 
 
 # ---------------------------------------------------------------- 7: sizes, estimated first
@@ -736,3 +737,23 @@ def test_what_would_be_exponential_is_refused():
         with pytest.raises(StlcError, match="2199023255551 nodes"):
             call(_shared())
     assert size_and_depth(_shared()) == (2**41 - 1, 41)
+
+
+def test_compile_says_how_to_name_one_of_several_formulas(capsys, tmp_path):
+    spec = tmp_path / "s2.stl"
+    spec.write_text("signal x in [0, 1]\nspec s := F[0,3) x > 0.5\nspec u := G[0,3) x > 0.5\n")
+    argv = ["compile", spec, "--problem", "2A", "--delta", "1", "-o", tmp_path / "r.py"]
+    code, _, err = run(capsys, *argv)
+    assert code == 1 and "defines 2 formulas (s, u); name one" in err, err
+    assert "hint: name one with --spec NAME" in err and not (tmp_path / "r.py").exists()
+    with pytest.raises(StlcError, match="name one") as info:
+        stlc.compile_reward(spec, "2A", 1)
+    assert info.value.hint == "name one with name=NAME"
+
+
+def test_compile_names_the_rho_bounds_option_as_typed(capsys, tmp_path):
+    argv = ["compile", REACH, "--problem", "2A", "--delta", "2", "-o", tmp_path / "r.py"]
+    code, _, err = run(capsys, *argv, "--rho-bounds", "1", "0")
+    assert code == 1 and "error: --rho-bounds needs LOW <= HIGH, got 1.0 0.0" in err, err
+    with pytest.raises(StlcError, match=r"rho_bounds needs low <= high, got \[1.0, 0.0\]"):
+        stlc.compile_reward(Path(REACH), "2A", 2, rho_bounds=(1, 0))

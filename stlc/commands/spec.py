@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from typing import Any
 
@@ -80,7 +81,12 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     if same_file(args.output, args.file):
         raise StlcError(f"cannot write {args.output}: it is the spec file being compiled")
     spec = load_spec(args.file)
+    spec.select(args.spec, "--spec NAME")
     bounds = tuple(args.rho_bounds) if args.rho_bounds else None
+    if bounds is not None and not bounds[0] <= bounds[1]:
+        low, high = bounds
+        need = "numbers" if math.isnan(low) or math.isnan(high) else "LOW <= HIGH"
+        raise StlcError(f"--rho-bounds needs {need}, got {low} {high}")
     with collected() as degenerate:
         reward = compile_reward(
             spec,

@@ -188,7 +188,7 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
         )
     if name is not None:
         require(name, str, "a formula name")
-    return spec.select(name)
+    return spec.select(name, "name=NAME")
 
 
 def compiled_from(
