@@ -141,7 +141,13 @@ def test_state_protocol_mismatch_from_the_cli(
     with pytest.raises(ConfigError, match="protocol 'naive' is a protocol of state 'flag'"):
         prepare(config, "product", "naive")
     code, _, err = run(capsys, "train", flag_config(tmp_path), "--protocol", "long", "--dry-run")
-    assert code == 1 and "not a protocol of state 'flag'" in err
+    assert code == 1 and "error: --protocol long is not a protocol of state 'flag' (known: " in err
+    assert f"(known: {', '.join(FLAG_PROTOCOLS)})" in err and ".toml" not in err, err
+    tau = CFER / "charging-grid5-tau5-delta1.toml"
+    code, _, err = run(
+        capsys, "train", tau, "--state", "product", "--protocol", "naive", "--dry-run"
+    )
+    assert code == 1 and "error: --protocol naive is not a protocol of state 'product'" in err
 
 
 def test_a_flag_state_on_another_world_blames_the_world_before_the_protocol(tmp_path):

@@ -54,6 +54,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     state = args.state or config.state
+    _check_protocol(args.protocol, state)
     seed = config.seed if args.seed is None else args.seed
     out = Path(args.out or f"runs/{config.label}-{state.replace('+', '_')}-seed{seed}")
     if state == "flag":
@@ -82,6 +83,16 @@ def _cmd_train(args: argparse.Namespace) -> int:
         write_atomic(out / "eval.json", json_text(payload) + "\n")
     emit(args, payload, text)
     return 0
+
+
+def _check_protocol(protocol: str | None, state: str) -> None:
+    """Refuse a --protocol the state does not run, naming the option (not the config)."""
+    known = FLAG_PROTOCOLS if state == "flag" else PROTOCOLS
+    if protocol is not None and protocol not in known:
+        raise StlcError(
+            f"--protocol {protocol} is not a protocol of state '{state}' "
+            f"(known: {', '.join(known)})"
+        )
 
 
 def _train_flag(args: argparse.Namespace, config: Any, seed: int, out: Path) -> int:
