@@ -103,10 +103,15 @@ def test_stlc_train_flag_config(tmp_path: Path, capsys: pytest.CaptureFixture[st
         ('kind = "grid"\nsize = 3\nstart = [0, 0]', "", "", 'kind = "cfer"'),
         ("", 'spec = "charging.stl"\nname = "tau5"\nproblem = "2A"\ndelta = 1', "", "Problem 1"),
         ("", "", 'state = "flag"\nprotocol = "authors"', "protocols of state 'flag'"),
-        ("", "", 'state = "flag"\nalpha0 = 0.5', "unknown keys ['alpha0'] for state 'flag'"),
+        (
+            "",
+            "",
+            'state = "flag"\nalpha0 = 0.5',
+            "unknown keys alpha0 for state 'flag' (known: batch, ",
+        ),
         ("", "", 'state = "flag"\nlr = 2', "lr must be a number in [0, 1]"),
         ("", "", 'state = "tau"\nprotocol = "cfer"', "state 'tau' has none"),
-        ("", "", 'state = "tau"\nprotocol = "naiveER"', "one of ['authors'"),
+        ("", "", 'state = "tau"\nprotocol = "naiveER"', "expected one of authors, normalized, "),
     ],
 )
 def test_configs_the_flag_state_cannot_run(

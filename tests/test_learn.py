@@ -3,6 +3,7 @@
 import fcntl
 import functools
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -343,12 +344,12 @@ def test_crafted_checkpoints_are_refused(tmp_path, change, message):
         (
             "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n[task]\nspec='patrol.stl'\nproblem='1A'\n"
             "delta=1\n[learning]\nalpha=0.3\n",
-            "unknown keys ['alpha']",
+            "unknown keys alpha (known: alpha0, ",
         ),
         (
             "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n[task]\nspec='patrol.stl'\nproblem='1A'\n"
             "delta=1\n[learning]\nepsilon=2.0\n",
-            "epsilon must be a number in [0, 1]",
+            "learning.epsilon: expected a number in [0, 1], got 2.0",
         ),
         (
             "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n[task]\nspec='patrol.stl'\nproblem='1A'\n"
@@ -356,14 +357,58 @@ def test_crafted_checkpoints_are_refused(tmp_path, change, message):
             "learning.state",
         ),
         ("this is = = not toml", "not valid TOML"),
-        ("[world]\n[task]\n[extra]\n", "unknown sections ['extra']"),
+        ("[world]\n[task]\n[extra]\n", "unknown sections extra (known: world, task, "),
     ],
 )
 def test_bad_configs(tmp_path, text, message):
     path = tmp_path / "c.toml"
     path.write_text(text)
-    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ConfigError, match=re.escape(message)):
         load_config(path)
+
+
+GRID_TASK = "[task]\nspec='patrol.stl'\nproblem='1A'\ndelta=1\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message", "hint"),
+    [
+        (
+            "[world]\nkind='grid'\nsise=4\nstart=[0,0]\n" + GRID_TASK,
+            "world: unknown key 'sise'",
+            "did you mean 'size'?",
+        ),
+        (
+            "[world]\nkind='grid'\nsize=4\nstrat=[0,0]\n" + GRID_TASK,
+            "world: unknown key 'strat'",
+            "did you mean 'start'?",
+        ),
+        (
+            "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n[task]\nspec='patrol.stl'\nproblem='1A'\n"
+            "beta=2\n",
+            "task: missing key 'delta'",
+            "",
+        ),  # beta is a key, not a typo of delta
+        (
+            "[world]\nkind='cfr'\nsize=5\n" + GRID_TASK + "[learning]\nstate='flag'\n",
+            "world.kind: expected 'grid', 'graph' or 'cfer', got 'cfr'",
+            "",
+        ),
+        (
+            "[world]\nkind='grid'\nsize=4\nstart=[0,0]\n"
+            + GRID_TASK
+            + "[learning]\nepisodes='1000'\n",
+            "learning.episodes: expected an integer in [1, ",
+            "",
+        ),
+    ],
+)
+def test_config_typos_are_named_first(tmp_path, text, message, hint):
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=re.escape(message)) as info:
+        load_config(path)
+    assert info.value.hint == hint
 
 
 def test_config_with_a_world_that_lacks_the_signals(tmp_path):

@@ -74,14 +74,18 @@ def test_cells_are_every_config_and_axis_value(tmp_path):
 @pytest.mark.parametrize(
     ("axes", "extra", "message"),
     [
-        ({"task.deltaa": [1]}, "", r"cell reach-1A .*task.deltaa=1: .*unknown keys \['deltaa'\]"),
+        (
+            {"task.deltaa": [1]},
+            "",
+            r"cell reach-1A .*task.deltaa=1: .*unknown keys deltaa \(known: beta, delta,",
+        ),
         ({"learning.state": ["tau", "bogus"]}, "", r'learning.state="bogus": .*learning.state'),
         ({"world.size": [0]}, "", r"cell reach-1A .*world.size=0: .*world.size"),
         ({"task.delta": []}, "", r"task.delta: expected a non-empty list"),
         ({"delta": [1]}, "", r"axis 'delta': expected a dotted config key"),
         ({"paper.pr_sat": [1]}, "", r"axis 'paper.pr_sat'"),
         ({"task.delta": [1, 1]}, "", r"a value is given twice"),
-        ({}, "jobs = 3", r"unknown keys \['jobs'\]"),
+        ({}, "jobs = 3", r"unknown keys jobs \(known: "),
         ({"task.spec": ["missing.stl"]}, "", r'task.spec="missing.stl": cannot read spec'),
     ],
 )

@@ -30,7 +30,7 @@ from typing import Any
 
 import networkx as nx
 
-from stlc.errors import ConfigError, StlcError, require
+from stlc.errors import ConfigError, StlcError, did_you_mean, require
 from stlc.fileio import read_limited
 from stlc.learn.config import STATE_OPTIONS, QLearningConfig, is_int, is_number
 from stlc.learn.flag_protocol import DEFAULT_FLAG_PROTOCOL, FLAG_PROTOCOLS, check_overrides
@@ -89,6 +89,11 @@ class Section:
         self.read.add(key)
         if key not in self.table:
             if default is ...:
+                typo = [k for k in map(str, self.table) if k not in KEYS and did_you_mean(k, [key])]
+                if typo:  # the unknown key first: it is the cause
+                    raise ConfigError(
+                        f"{self.where}: unknown key '{typo[0]}'", hint=f"did you mean '{key}'?"
+                    )
                 raise ConfigError(f"{self.where}: missing key '{key}'")
             return default
         value = self.table[key]
@@ -99,8 +104,19 @@ class Section:
     def done(self, also: tuple[str, ...] = ()) -> None:
         unknown = sorted(set(self.table) - self.read - set(also))
         if unknown:
-            known = sorted(self.read | set(also))
-            raise ConfigError(f"{self.where}: unknown keys {unknown} (known: {known})")
+            known = ", ".join(sorted(self.read | set(also)))
+            raise ConfigError(f"{self.where}: unknown keys {', '.join(unknown)} (known: {known})")
+
+
+#: Every key of [world] and [task]: a table's key that is none of them, and close to a missing
+#: one, is named as the typo it likely is.
+KEYS = frozenset(
+    {"kind", "size", "slip", "slip_probability", "start", "obstacles", "actions", "nodes"}
+    | {"edges", "problem", "delta", "beta", "spec", "name"}
+)
+#: The tabular worlds of [world] kind.
+KINDS = ("grid", "graph", "cfer")
+KIND_TEXT = "'grid', 'graph' or 'cfer'"
 
 
 def _str(v: Any) -> bool:
@@ -134,7 +150,9 @@ def load_config(path: str | Path) -> ExperimentConfig:
     data = read_toml(p, "config")
     unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
-        raise ConfigError(f"{p}: unknown sections {unknown} (known: {list(SECTIONS)})")
+        raise ConfigError(
+            f"{p}: unknown sections {', '.join(unknown)} (known: {', '.join(SECTIONS)})"
+        )
     for name in ("world", "task"):
         if not isinstance(data.get(name), dict):
             raise ConfigError(f"{p}: missing section [{name}]")
@@ -153,6 +171,7 @@ def load_config(path: str | Path) -> ExperimentConfig:
     task.done()
     raw = data.get("learning", {})
     if isinstance(raw, dict) and raw.get("state") == "flag":  # the world first: it is the cause
+        Section(data["world"], f"{p}: world").get("kind", _one_of(KINDS), KIND_TEXT)
         _check_flag_world(p, data["world"])
     learning, state, protocol, seed, flag = _learning(raw, f"{p}: learning")
     evaluation = Section(data.get("evaluation", {}), f"{p}: evaluation")
@@ -187,10 +206,12 @@ def load_config(path: str | Path) -> ExperimentConfig:
 
 def _learning(table: Any, where: str) -> tuple[QLearningConfig, str, str, int, dict[str, Any]]:
     section = Section(table, where)
-    options = f"one of {list(STATE_OPTIONS)}"
+    options = f"one of {', '.join(STATE_OPTIONS)}"
     state = section.get("state", _one_of(STATE_OPTIONS), options, "tau")
     names = list(FLAG_PROTOCOLS) if state == "flag" else list(PROTOCOLS)
-    expected = f"one of {names}" + (" (the protocols of state 'flag')" if state == "flag" else "")
+    expected = f"one of {', '.join(names)}" + (
+        " (the protocols of state 'flag')" if state == "flag" else ""
+    )
     protocol = section.get("protocol", _one_of(names), expected, default_protocol(state))
     seed = section.get("seed", _nonneg_int, "an integer >= 0", 0)
     overrides = {k: v for k, v in section.table.items() if k not in ("state", "protocol", "seed")}
@@ -253,7 +274,7 @@ def _check_flag_world(path: Path, world: Any) -> None:
 def _check_world(config: ExperimentConfig) -> None:
     """Validate [world] fully (types and unknown keys) without building it."""
     section = Section(config.world, f"{config.path}: world")
-    kind = section.get("kind", _one_of(("grid", "graph", "cfer")), "'grid', 'graph' or 'cfer'")
+    kind = section.get("kind", _one_of(KINDS), KIND_TEXT)
     if kind == "cfer":
         section.get("size", lambda v: is_int(v) and v in CFER_SIZES, "5 or 10")
         section.get(
@@ -261,7 +282,7 @@ def _check_world(config: ExperimentConfig) -> None:
         )
         section.done()
         return
-    section.get("slip", _one_of(SLIP_MODELS), f"one of {list(SLIP_MODELS)}", None)
+    section.get("slip", _one_of(SLIP_MODELS), f"one of {', '.join(SLIP_MODELS)}", None)
     probability = "a number in [0, 1]"
     section.get("slip_probability", lambda v: is_number(v) and 0 <= v <= 1, probability, None)
     if kind == "grid":

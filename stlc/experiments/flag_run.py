@@ -74,7 +74,7 @@ def prepare_flag(
     if name not in FLAG_PROTOCOLS:
         raise ConfigError(
             f"{config.path}: protocol {name!r} is not a protocol of state 'flag' "
-            f"(known: {list(FLAG_PROTOCOLS)})"
+            f"(known: {', '.join(FLAG_PROTOCOLS)})"
         )
     world, f = build_world(config), load_formula(config)
     try:

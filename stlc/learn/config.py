@@ -9,6 +9,7 @@ the floor is reached at that fraction of the run, whatever the number of episode
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -121,7 +122,9 @@ class QLearningConfig:
                 raise ConfigError(f"{name} must be a number in [0, 1], got {value!r}")
         power = self.alpha_visits_power
         if power is not None and (not is_number(power) or not 0.5 < power <= 1):
-            raise ConfigError(f"alpha_visits_power must be in (0.5, 1] or absent, got {power!r}")
+            raise ConfigError(
+                f"alpha_visits_power must be a number in (0.5, 1] or absent, got {power!r}"
+            )
         for name in ("alpha_floor_at", "epsilon_floor_at"):
             value = getattr(self, name)
             if value is not None and (not is_number(value) or not 0 < value <= 1):
@@ -155,15 +158,20 @@ class QLearningConfig:
         known = {f.name: f for f in fields(cls)}
         extra = sorted(set(values) - set(known))
         if extra:
-            raise ConfigError(f"{where}: unknown keys {extra} (known: {sorted(known)})")
+            raise ConfigError(
+                f"{where}: unknown keys {', '.join(extra)} (known: {', '.join(sorted(known))})"
+            )
         merged = {f: getattr(base, f) for f in known}
         if "episodes" in values and "episodes_per_state" not in values:
             merged["episodes_per_state"] = 0.0  # an explicit count is the count
         merged.update(values)
         try:
             return cls(**merged)
-        except ConfigError as exc:
-            raise ConfigError(f"{where}: {exc.message}") from None
+        except ConfigError as exc:  # "name must be ..." as the config's other keys say it
+            key = re.match(r"(\w+) must be (.*)", exc.message, re.S)
+            if key is None:
+                raise ConfigError(f"{where}: {exc.message}") from None
+            raise ConfigError(f"{where}.{key[1]}: expected {key[2]}") from None
 
 
 def _factor(start: float, floor: float, decay: float, at: float | None, episodes: int) -> float:

@@ -112,7 +112,8 @@ def check_overrides(values: dict[str, Any], where: str) -> dict[str, Any]:
     extra = sorted(set(values) - set(known))
     if extra:
         raise ConfigError(
-            f"{where}: unknown keys {extra} for state 'flag' (known: {sorted(known)})",
+            f"{where}: unknown keys {', '.join(extra)} for state 'flag' "
+            f"(known: {', '.join(sorted(known))})",
             hint="the flag state's learners take the follow-up's hyper-parameters "
             "(docs/cfer.md); the tau and product states' keys do not apply",
         )
