@@ -143,7 +143,11 @@ def test_state_protocol_mismatch_from_the_cli(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     config = load_config(CFER / "charging-grid5-tau5-delta1.toml")
-    with pytest.raises(ConfigError, match="protocol 'naive' is a protocol of state 'flag'"):
+    with pytest.raises(
+        ConfigError,
+        match="protocol 'naive' is a protocol of state 'flag'; state 'product' takes one of "
+        "authors, ",
+    ):
         prepare(config, "product", "naive")
     code, _, err = run(capsys, "train", flag_config(tmp_path), "--protocol", "long", "--dry-run")
     assert code == 1 and "error: --protocol long is not a protocol of state 'flag' (known: " in err

@@ -91,7 +91,7 @@ def prepare(
     if protocol is not None and protocol not in PROTOCOLS:
         raise ConfigError(
             f"{config.path}: protocol {protocol!r} is a protocol of state 'flag'; state "
-            f"{state!r} takes one of {list(PROTOCOLS)}"
+            f"{state!r} takes one of {', '.join(PROTOCOLS)}"
         )
     name, chosen = choose_learning(config, state, protocol, episodes)
     if chosen.counterfactual and state != "product":
