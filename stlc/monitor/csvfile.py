@@ -96,11 +96,13 @@ class Header:
             n = len(self.names)
             raise TraceError(f"{source}:{line}: expected {n} values, got {len(cells)}")
         out = []
+        row = "".join(cells)  # float() reads 1_000 and full-width digits: a CSV number is not
+        plain = "_" not in row and row.isascii()
         for j in self.keep:
             cell = cells[j]
             try:
                 value = float(cell)
-                if "_" in cell or not cell.isascii():  # float() reads 1_000 and full-width digits
+                if not plain and ("_" in cell or not cell.isascii()):
                     raise ValueError(cell)
             except ValueError:
                 raise TraceError(
