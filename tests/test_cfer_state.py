@@ -103,10 +103,15 @@ def test_stlc_train_flag_config(tmp_path: Path, capsys: pytest.CaptureFixture[st
         ('kind = "grid"\nsize = 3\nstart = [0, 0]', "", "", 'kind = "cfer"'),
         ("", 'spec = "charging.stl"\nname = "tau5"\nproblem = "2A"\ndelta = 1', "", "Problem 1"),
         ("", "", 'state = "flag"\nprotocol = "authors"', "protocols of state 'flag'"),
-        ("", "", 'state = "flag"\nalpha0 = 0.5', "unknown keys ['alpha0'] for state 'flag'"),
+        (
+            "",
+            "",
+            'state = "flag"\nalpha0 = 0.5',
+            "unknown keys alpha0 for state 'flag' (known: batch, ",
+        ),
         ("", "", 'state = "flag"\nlr = 2', "lr must be a number in [0, 1]"),
         ("", "", 'state = "tau"\nprotocol = "cfer"', "state 'tau' has none"),
-        ("", "", 'state = "tau"\nprotocol = "naiveER"', "one of ['authors'"),
+        ("", "", 'state = "tau"\nprotocol = "naiveER"', "expected one of authors, normalized, "),
     ],
 )
 def test_configs_the_flag_state_cannot_run(
@@ -138,10 +143,20 @@ def test_state_protocol_mismatch_from_the_cli(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     config = load_config(CFER / "charging-grid5-tau5-delta1.toml")
-    with pytest.raises(ConfigError, match="protocol 'naive' is a protocol of state 'flag'"):
+    with pytest.raises(
+        ConfigError,
+        match="protocol 'naive' is a protocol of state 'flag'; state 'product' takes one of "
+        "authors, ",
+    ):
         prepare(config, "product", "naive")
     code, _, err = run(capsys, "train", flag_config(tmp_path), "--protocol", "long", "--dry-run")
-    assert code == 1 and "not a protocol of state 'flag'" in err
+    assert code == 1 and "error: --protocol long is not a protocol of state 'flag' (known: " in err
+    assert f"(known: {', '.join(FLAG_PROTOCOLS)})" in err and ".toml" not in err, err
+    tau = CFER / "charging-grid5-tau5-delta1.toml"
+    code, _, err = run(
+        capsys, "train", tau, "--state", "product", "--protocol", "naive", "--dry-run"
+    )
+    assert code == 1 and "error: --protocol naive is not a protocol of state 'product'" in err
 
 
 def test_a_flag_state_on_another_world_blames_the_world_before_the_protocol(tmp_path):

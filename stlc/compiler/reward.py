@@ -53,11 +53,11 @@ PROBLEMS = ("1A", "2A")
 
 
 def single_window(window: Any) -> Array:
-    """One window (TAU, len(SIGNALS)) as a float array: a batch of one."""
+    """One window (TAU, len(SIGNALS)) as a float array: a batch of one, (1, TAU, ...)."""
     w = _numbers(window, "window")
     if w.ndim != 2:
         raise StlcError(f"a single window has 2 axes (TAU, len(SIGNALS)), got shape {w.shape}")
-    return w
+    return w[None]
 
 
 def _numbers(value: Any, what: str) -> Array:
@@ -188,7 +188,7 @@ def spec_formula(spec: SpecLike, name: str | None = None) -> SpecFormula:
         )
     if name is not None:
         require(name, str, "a formula name")
-    return spec.select(name)
+    return spec.select(name, "name=NAME")
 
 
 def compiled_from(

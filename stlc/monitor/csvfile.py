@@ -96,10 +96,14 @@ class Header:
             n = len(self.names)
             raise TraceError(f"{source}:{line}: expected {n} values, got {len(cells)}")
         out = []
+        row = "".join(cells)  # float() reads 1_000 and full-width digits: a CSV number is not
+        plain = "_" not in row and row.isascii()
         for j in self.keep:
             cell = cells[j]
             try:
                 value = float(cell)
+                if not plain and ("_" in cell or not cell.isascii()):
+                    raise ValueError(cell)
             except ValueError:
                 raise TraceError(
                     f"{source}:{line}: column '{self.names[j]}' is not a number: {_clean(cell)!r}"

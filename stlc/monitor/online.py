@@ -182,9 +182,14 @@ class Monitor:
 
         layout = state.pop("_layout", None)
         if layout != LAYOUT:  # the state arrays hold addresses and offsets of one layout
+            saved = (
+                "by a version of stlc before state layouts were recorded"
+                if layout is None
+                else f"with state layout {layout} by another version of stlc"
+            )
             raise StlcError(
-                f"this Monitor was saved with state layout {layout} by another version of stlc, "
-                f"which reads layout {LAYOUT}: build a new Monitor and push the stream again"
+                f"this Monitor was saved {saved}, and this one reads layout {LAYOUT}: "
+                "build a new Monitor and push the stream again"
             )
         self.__dict__.update(state)
         self._attach()
@@ -237,7 +242,7 @@ class Monitor:
                 if type(value) not in PLAIN:
                     value = sample_value(name, value)
                 values[j] = value
-        except (LookupError, TypeError, ValueError, OverflowError):
+        except (LookupError, TypeError, ValueError, OverflowError, TraceError):
             return self._refuse(sample)
         # one step, at most one verdict, written into row `_at` of the block `_blk` (a full
         # block is left to the verdicts that point into it)
@@ -262,7 +267,7 @@ class Monitor:
                 if type(value) not in PLAIN:
                     value = sample_value(self.signals[j], value)
                 row[j] = value
-        except (TypeError, ValueError, OverflowError):
+        except (TypeError, ValueError, OverflowError, TraceError):
             return self._refuse(dict(zip(self.signals, values, strict=True)))
         t = self._one(self._address)  # as in `push`
         if t < 0:
@@ -279,7 +284,7 @@ class Monitor:
         """Raise the error of a sample that could not be read (or of a finished stream)."""
         if self._finished:
             raise self._after_finish()
-        raise bad_sample(sample, self.signals)
+        raise bad_sample(sample, self.signals, self.samples)
 
     def _count_error(self, values: tuple[Any, ...]) -> TraceError:
         return TraceError(
@@ -382,4 +387,7 @@ class Monitor:
         return leaf_error(self._program.leaf_texts[arg], sample, self.samples)
 
     def _after_finish(self) -> StlcError:
-        return StlcError(f"the stream has ended: finish() was called after {self.samples} samples")
+        n = self.samples
+        return StlcError(
+            f"the stream has ended: finish() was called after {n} sample{'' if n == 1 else 's'}"
+        )
