@@ -123,6 +123,7 @@ def test_the_benchmark_table_is_rendered_from_a_sweeps_stored_ppo_runs(
         return TowardTheGoal()
 
     monkeypatch.setattr(ppo, "train", train)
+    monkeypatch.setattr(ppo, "check_available", lambda: None)  # the stand-in needs no torch
     sweep, out = tiny_sweep(tmp_path, ["2A"]), tmp_path / "store"
     code, _out, err = run(capsys, "sweep", sweep, "--out", out, "--jobs", "1")
     assert code == 0, err
@@ -199,3 +200,18 @@ def test_the_flag_rows_are_every_deep_rl_task_whose_phi_has_a_flag_form():
         c.label for c in load_sweep(sweeps / "deep-rl.toml").cells
     }
     assert {i.cell.document["task"]["reward"] for i in infos} == {"1A+flag", "2A+flag"}
+
+
+def test_a_deep_rl_sweep_without_stable_baselines3_stops_before_anything_runs(
+    tmp_path, capsys, monkeypatch
+):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda m, *a: None if m == "torch" else real(m, *a)
+    )
+    sweep, out = tiny_sweep(tmp_path, ["2A"]), tmp_path / "store"
+    code, _out, err = run(capsys, "sweep", sweep, "--out", out, "--jobs", "1")
+    assert code == 1 and "torch cannot be imported here" in err and "stlc[rl]" in err
+    assert not (out / "runs.jsonl").exists()

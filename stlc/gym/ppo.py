@@ -211,6 +211,20 @@ def check(run: PpoRun, spec: str) -> TemporalRobustReward:
     return env
 
 
+def check_available() -> None:
+    """Refuse at once, before a sweep runs anything, where Stable-Baselines3 or torch is not
+    installed here (every deep-RL run would fail one by one)."""
+    import importlib.util
+
+    missing = [m for m in ("stable_baselines3", "torch") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise StlcError(
+            f"deep-RL runs need Stable-Baselines3 and torch; {' and '.join(missing)} "
+            "cannot be imported here",
+            hint="pip install 'stlc[rl]'",
+        )
+
+
 def _sb3() -> Any:
     try:
         import stable_baselines3

@@ -12,6 +12,7 @@ from typing import Any
 from tqdm import tqdm
 
 from stlc.errors import StlcError
+from stlc.gym import ppo
 from stlc.jsontext import json_text
 from stlc.sweep.backends import check_backend, run_chunks
 from stlc.sweep.plan import check_cells, chunks
@@ -40,6 +41,8 @@ def run_sweep(
     """Run the sweep's runs that `out`/runs.jsonl does not hold yet; every cell is validated
     first, so that a bad cell stops the sweep before anything runs."""
     infos = check_cells(sweep)
+    if backend == "local" and any(ppo.is_gym(cell.document) for cell in sweep.cells):
+        ppo.check_available()  # else every PPO run would fail in turn, each stored as an error
     check_backend(backend)
     with open_store(Path(out)) as store:
         check_same(sweep, store.rows, Path(out))
