@@ -350,7 +350,10 @@ def test_crafted_checkpoint_metadata_and_evaluation_reads(capsys, tmp_path, monk
         (("start = [1, 1]", "start = [6, 1]"), "world.start: expected [column, row]"),
         (("delta = 2", "delta = 10001"), "task.delta: expected an integer in [0, 10000]"),
         (("rollouts = 1000", "rollouts = 1000\nseed = -5"), "evaluation.seed"),
-        (("seed = 0", 'seed = 0\nbootstrap_last = "false"'), "learning.bootstrap_last: expected true or false"),
+        (
+            ("seed = 0", 'seed = 0\nbootstrap_last = "false"'),
+            "learning.bootstrap_last: expected true or false",
+        ),
     ],
 )
 def test_config_values_are_validated_naming_file_and_key(capsys, tmp_path, edit, message):
