@@ -183,3 +183,18 @@ def test_a_table_choice_imports_its_module_only_when_it_is_read(tmp_path, monkey
     assert "choices_table" not in sys.modules
     assert "b" in choices and "c" not in choices and list(choices) == ["a", "b"]
     assert "choices_table" in sys.modules
+
+
+def test_building_the_parser_imports_no_table_behind_a_choice():
+    """argparse formats an option's choices as it adds it, unless the option has a metavar:
+    without one, `stlc --help` imported the sweeps, Gymnasium and numba (0.85 s against 0.25)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from stlc.cli import build_parser; build_parser(); "
+        "print(sorted(m for m in ('stlc.sweep', 'gymnasium', 'numba') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

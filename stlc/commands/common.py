@@ -73,7 +73,8 @@ def same_file(a: str, b: str) -> bool:
 class TableChoices(Sequence[str]):
     """The keys of a table in another module as an argparse `choices`, read on first use: the
     CLI takes its choices from the table they name without importing that module (the learning
-    stack, Ray's driver) until a command line uses the option or shows its help."""
+    stack, Ray's driver) until a command line uses the option or shows its help. Give the option
+    a `metavar`: without one argparse formats the choices as it adds the option."""
 
     def __init__(self, module: str, table: str) -> None:
         self.module, self.table = module, table
@@ -99,8 +100,9 @@ def add_backend_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--backend",
         choices=TableChoices("stlc.sweep.backends", "BACKENDS"),
+        metavar="BACKEND",  # argparse would list the choices, importing the sweeps, at build time
         default="local",
-        help="where runs go",
+        help="where runs go: %(choices)s (default %(default)s)",
     )
     p.add_argument(
         "--address", help="the Ray cluster (default RAY_ADDRESS, else a local Ray instance)"

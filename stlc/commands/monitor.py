@@ -175,8 +175,10 @@ def add_monitor(sub: Any) -> None:
         nargs="?",
         const="named",
         choices=TableChoices("stlc.monitor.nodes", "NODE_CHOICES"),
-        help="with --all: also rows FORMULA.NODE for each predicate the formula uses, named as "
-        "in the spec (--nodes=all: every other sub-formula too, as node_0, node_1, ...)",
+        metavar="WHICH",
+        help="%(choices)s; with --all: also rows FORMULA.NODE for each predicate the formula "
+        "uses, named as in the spec (--nodes=all: every other sub-formula too, as node_0, "
+        "node_1, ...)",
     )
     p.add_argument("-o", "--output", metavar="FILE", help="write the output to FILE (atomically)")
     p.add_argument(
