@@ -559,3 +559,9 @@ def test_cli_train_refuses_a_used_run_directory_and_a_locked_one(tmp_path, capsy
     (tmp_path / "file").write_text("x")
     assert main([*args[:-1], str(tmp_path / "file")]) == 1
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_cli_reproduce_refuses_the_counterfactual_protocol_off_the_product_state(capsys):
+    assert main(["reproduce", "--protocol", "cfer", "--states", "tau,product"]) == 2
+    err = capsys.readouterr().err
+    assert "--protocol cfer runs on the product state only" in err and "Traceback" not in err

@@ -240,6 +240,12 @@ def _cmd_table_i(args: argparse.Namespace) -> int:
                 f"stlc reproduce: error: unknown state option {s!r} of Table I"
                 + (" (the flag state is Table II's: --table cfer)" if s == "flag" else "")
             )
+    if args.protocol == "cfer" and states != ("product",):  # its replay needs machine states
+        raise UsageError(
+            "stlc reproduce: error: --protocol cfer runs on the product state only "
+            "(its counterfactual updates replay a step for the other machine states): "
+            "add --states product"
+        )
     configs = [Path(c) for c in args.configs] if args.configs else table_i_configs()
     if args.plots is not None:  # a directory that cannot be written is refused before any run
         output_directory(Path(args.plots))
