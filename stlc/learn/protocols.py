@@ -49,10 +49,23 @@ episodes: 10^5, and at least 4 per product state the optimum reaches.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from stlc.learn.config import QLearningConfig
 
 #: MATLAB's built-in `eps`, the value the scripts' never-initialised epsilon starts from.
 MATLAB_EPS = 2.220446049250313e-16
+
+_LONG = QLearningConfig(
+    episodes=1_000_000,
+    episodes_per_state=40.0,
+    alpha_visits_power=0.7,
+    gamma=1.0,
+    epsilon=0.1,
+    explore="uniform",
+    backward=True,
+    optimistic=True,
+)
 
 PROTOCOLS: dict[str, QLearningConfig] = {
     "authors": QLearningConfig(
@@ -72,27 +85,9 @@ PROTOCOLS: dict[str, QLearningConfig] = {
         bootstrap_last=True,
     ),
     "normalized": QLearningConfig(),
-    "long": QLearningConfig(
-        episodes=1_000_000,
-        episodes_per_state=40.0,
-        alpha_visits_power=0.7,
-        gamma=1.0,
-        epsilon=0.1,
-        explore="uniform",
-        backward=True,
-        optimistic=True,
-    ),
-    "cfer": QLearningConfig(
-        episodes=100_000,
-        episodes_per_state=4.0,
-        alpha_visits_power=0.7,
-        gamma=1.0,
-        epsilon=0.1,
-        explore="uniform",
-        backward=True,
-        optimistic=True,
-        counterfactual=True,
-    ),
+    "long": _LONG,
+    # `long` with counterfactual updates, a tenth of its episodes (an episode costs about ten)
+    "cfer": replace(_LONG, episodes=100_000, episodes_per_state=4.0, counterfactual=True),
     "decay": QLearningConfig(
         epsilon=1.0, epsilon_min=0.05, epsilon_floor_at=0.8, explore="uniform"
     ),

@@ -293,6 +293,8 @@ def replay(t, slots, keys, count, q, visits, head, link, sizes, trail, alpha, ra
                     if optimistic:
                         q[r2, :] = _prior(t, k2, w2 >> bits, m) - phi_r2
                 target = P.reward(t, low, k2) + gamma * phi_r2 - phi_r
+                # the same update as train_episodes' real one, written out: shared through
+                # inline="always" helpers both kernels ran slower (cfer 1.23x, long 1.04-1.07x)
                 if k2 != last:
                     best = q[r2, 0]
                     for a in range(1, n_actions):
