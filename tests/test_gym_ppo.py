@@ -68,14 +68,14 @@ def test_a_run_reads_its_reward_beta_and_ppo_settings():
         ("learning", "n_envs", 10**5, "learning.n_envs: expected at most 256"),
         ("evaluation", "episodes", 10**9, r"evaluation.episodes: expected an integer in"),
         ("task", "rho_bounds", [1], "task.rho_bounds: expected"),
-        ("task", "deltaa", 1, r"task: unknown keys \['deltaa'\]"),
+        ("task", "deltaa", 1, r"task: unknown keys deltaa \(known: delta, reward, rho_bounds, sp"),
         ("world", "env", "stlc/Nowhere-v0", "world.env: expected a registered"),
         ("world", "labels", {"x": -1}, "world.labels"),
         ("learning", "steps", 0, "learning.steps: expected a number > 0"),
         ("learning", "learning_rate", True, "learning.learning_rate"),
         ("learning", "algorithm", "dqn", "learning.algorithm: expected 'ppo'"),
         ("evaluation", "episodes", 0, "evaluation.episodes"),
-        ("paper", "pr_sat", 1.0, r"unknown section \[paper\]"),
+        ("paper", "pr_sat", 1.0, r"unknown sections paper \(known: world, task, learning, eval"),
     ],
 )
 def test_a_bad_deep_rl_config_is_a_config_error_that_names_the_key(section, key, value, message):
@@ -83,6 +83,31 @@ def test_a_bad_deep_rl_config_is_a_config_error_that_names_the_key(section, key,
     doc.setdefault(section, {})[key] = value
     with pytest.raises(ConfigError, match=message):
         ppo.parse(doc, "reach.toml")
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "message", "hint"),
+    [
+        ("learning", "step", "learning: unknown keys step (known: algorithm, batch_", "steps"),
+        ("evalution", "episodes", "unknown sections evalution (known: world, ", "evaluation"),
+    ],
+)
+def test_an_unknown_deep_rl_key_reads_as_a_tabular_one_with_the_likely_key(
+    section, key, message, hint
+):
+    doc = document()
+    doc.setdefault(section, {})[key] = 1
+    with pytest.raises(ConfigError) as caught:
+        ppo.parse(doc, "reach.toml")
+    assert caught.value.message.startswith(f"reach.toml: {message}")
+    assert caught.value.hint == f"did you mean '{hint}'?"
+
+
+def test_a_deep_rl_section_that_is_not_a_table_is_named():
+    doc = {**document(), "evaluation": 3}
+    with pytest.raises(ConfigError) as caught:
+        ppo.parse(doc, "reach.toml")
+    assert caught.value.message == "reach.toml: evaluation: expected a table, got 3"
 
 
 def tiny_sweep(tmp_path: Path, rewards: list[str], seeds: int = 1) -> Path:

@@ -38,7 +38,7 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
-from stlc.errors import ConfigError, StlcError
+from stlc.errors import ConfigError, StlcError, did_you_mean
 from stlc.gym.delay import ActionDelay
 from stlc.gym.wrapper import TemporalRobustReward
 from stlc.limits import MAX_STEPS
@@ -124,12 +124,22 @@ class PpoRun:
 
 def parse(document: dict[str, Any], where: str = "config") -> PpoRun:
     """The checked deep-RL run of a config document; errors name the key."""
+    unknown = sorted(set(document) - set(KEYS))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown sections {', '.join(unknown)} (known: {', '.join(KEYS)})",
+            hint=did_you_mean(unknown[0], KEYS),
+        )
     for section, table in document.items():
-        if section not in KEYS or not isinstance(table, dict):
-            raise ConfigError(f"{where}: unknown section [{section}] (known: {list(KEYS)})")
+        if not isinstance(table, dict):
+            raise ConfigError(f"{where}: {section}: expected a table, got {table!r}")
         bad = sorted(set(table) - set(KEYS[section]))
         if bad:
-            raise ConfigError(f"{where}: {section}: unknown keys {bad} (known: {KEYS[section]})")
+            known = ", ".join(sorted(KEYS[section]))
+            raise ConfigError(
+                f"{where}: {section}: unknown keys {', '.join(bad)} (known: {known})",
+                hint=did_you_mean(bad[0], KEYS[section]),
+            )
     world, task = document.get("world", {}), document.get("task", {})
     learning, evaluation = document.get("learning", {}), document.get("evaluation", {})
     env_id = world.get("env")
