@@ -1,7 +1,6 @@
 """Learning: tables, the exact optimum against brute force, exact evaluation, Q-learning runs."""
 
 import fcntl
-import functools
 import json
 import re
 from dataclasses import replace
@@ -27,7 +26,6 @@ from stlc.mdp.tables import build_mdp
 from stlc.mdp.windows import digits, encode, phi_windows
 from stlc.worlds.grid import grid_world
 from stlc.worlds.slip import no_slip, uniform_slip
-from tests.reference import delayed
 from tests.reference_learning import reachable_windows as reachable
 
 TINY = stlc.loads_spec(
@@ -36,40 +34,54 @@ TINY = stlc.loads_spec(
 )
 
 
+def histories(world, length):
+    """Every history of `length` nodes from the start, (N, length); per shorter length l, the
+    last node of each history of l nodes and the row of its first one-node extension among
+    those of l + 1 (its extensions are contiguous, by ascending node); and whether one action
+    of node s can reach node j."""
+    reach = np.zeros((world.n_nodes, world.n_nodes), dtype=bool)
+    for s in range(world.n_nodes):
+        reach[s, world.successors[s][world.successors[s] >= 0]] = True
+    steps = [np.flatnonzero(row) for row in reach]
+    paths, levels = np.array([[world.start]], dtype=np.int64), []
+    for _ in range(length - 1):
+        counts = np.array([steps[s].size for s in paths[:, -1]], dtype=np.int64)
+        levels.append((paths[:, -1], np.concatenate([[0], np.cumsum(counts)[:-1]])))
+        nxt = np.concatenate([steps[s] for s in paths[:, -1]])
+        paths = np.column_stack([np.repeat(paths, counts, axis=0), nxt])
+    return paths, levels, reach
+
+
 def brute_force(world, f, problem, delta, memo=None):
     """Expectimax over whole histories: the objective is computed from the full trajectory by
-    stlc's semantics, with no product state at all. `memo` ({(path, d): satisfied}) may carry
-    problem 1's verdicts over from another delta on the same world and formula."""
+    stlc's semantics (every history at once, as one batch of traces), with no product state at
+    all. `memo` ({d: satisfied per history}) may carry problem 1's verdicts over from another
+    delta on the same world and formula."""
     T = f.hrz - 1
-    labels = world.labels
     memo = {} if memo is None else memo
-
-    def satisfied(path, trace, d):
-        if (path, d) not in memo:
-            memo[path, d] = stlc.satisfied(f, delayed(trace, d))
-        return memo[path, d]
-
-    def objective(path):
-        trace = {s: labels[list(path), j] for j, s in enumerate(world.signals)}
-        if problem == "2":
-            return stlc.delayed_robustness(f, trace, delta)
-        return float(all(satisfied(path, trace, d) for d in range(delta + 1)))
-
-    @functools.cache
-    def value(path):
-        if len(path) == T + 1:
-            return objective(path)
-        s = path[-1]
-        best = -np.inf
+    paths, levels, reach = histories(world, T + 1)
+    trace = {s: world.labels[paths, j] for j, s in enumerate(world.signals)}
+    if problem == "2":
+        value = np.asarray(stlc.delayed_robustness(f, trace, delta), dtype=float)
+    else:
+        for d in range(delta + 1):
+            if d not in memo:
+                shifted = {s: np.concatenate([v[:, :1]] * d + [v[:, : v.shape[1] - d]], 1)
+                           for s, v in trace.items()}  # fmt: skip
+                memo[d] = np.asarray(stlc.satisfied(f, shifted), dtype=bool)
+        value = np.all([memo[d] for d in range(delta + 1)], axis=0).astype(float)
+    rank = np.cumsum(reach, axis=1) - 1  # rank[s, j]: j's place among s's one-step nodes
+    for last, first in reversed(levels):  # the values of the histories one node shorter
+        best = np.full(last.size, -np.inf)
         for a in range(world.n_actions):
-            total = 0.0
-            for j, p in zip(world.successors[s, a], world.probabilities[s, a], strict=True):
-                if j >= 0:
-                    total += p * value((*path, int(j)))
-            best = max(best, total)
-        return best
-
-    return value((world.start,))
+            total = np.zeros(last.size)
+            for k in range(world.successors.shape[2]):
+                j, p = world.successors[last, a, k], world.probabilities[last, a, k]
+                child = first + rank[last, np.maximum(j, 0)]
+                total = np.where(j >= 0, total + p * value[child], total)
+            best = np.maximum(best, total)
+        value = best
+    return float(value[0])
 
 
 @pytest.mark.parametrize("name", ["reach", "stay"])
