@@ -73,3 +73,20 @@ def test_a_purely_past_monitor_keeps_the_first_sample_in_its_delayed_window(phi,
     monitor = stlc.Monitor(phi)
     chunk = Verdicts.concat([monitor.push_many(trace), monitor.finish()])
     np.testing.assert_array_equal(chunk.robustness, expected)
+
+
+def test_the_clamp_level_reads_only_the_delays_with_a_window_still_to_count():
+    """Problem 2 layered by sample clamps under F to l, the least M_d of the delays whose last
+    counted window (ends[d] = T - d) comes after sample t; after the last sample T none is left
+    and nothing is clamped. A delay whose last window is t itself is out: counting it (`>=`)
+    changes no l before T (its M_d is at least every smaller delay's) but clamps the states
+    after T, which the optimum never reads, so only this direct check sees it."""
+    from stlc.mdp.machine_kernel import level
+
+    ends = np.array([5, 4, 3], dtype=np.int64)  # T = 5, delays 0..2
+    row = np.array([0.5, 1.0, 2.0])  # M_d: a larger delay has counted more windows so far
+    for t in range(6):
+        still = [row[d] for d in range(3) if ends[d] > t]
+        assert level(row, 0, 3, t, False, ends) == (min(still) if still else -np.inf)
+    assert level(row, 0, 3, 5, False, ends) == -np.inf
+    assert level(row, 0, 1, 5, True, ends) == 0.5  # under G: m, the min so far

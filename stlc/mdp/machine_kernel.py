@@ -184,6 +184,11 @@ def level(row, at, n, t, minimum, ends):
         return row[at]
     found, out = False, -np.inf
     for d in range(n):
+        # `>`: a delay whose last window is t has none left. `>=` gives the same l before the
+        # last sample (a delay ending at t has counted every window a smaller delay has, so its
+        # M_d is no lower) and after it clamps the states the optimum never reads: same
+        # minimised machine, fewer states before it (tests/test_round3_mutants.py tells them
+        # apart)
         if ends[d] > t and (not found or row[at + d] < out):
             found, out = True, row[at + d]
     return out
