@@ -8,6 +8,7 @@ packages) and the long modules.
 from __future__ import annotations
 
 import ast
+import functools
 import os
 import subprocess
 import sys
@@ -29,10 +30,11 @@ def modules() -> dict[str, Path]:
     return out
 
 
+@functools.cache
 def import_graph() -> dict[str, set[str]]:
     """module -> the stlc modules it imports anywhere in its body, function-level imports and
     `TYPE_CHECKING` blocks included; `from p import x` counts as importing p.x if that is a
-    module, else p."""
+    module, else p. Built once a run: the tests only read it."""
     known = modules()
     graph: dict[str, set[str]] = {name: set() for name in known}
     for name, path in known.items():

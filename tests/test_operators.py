@@ -20,6 +20,7 @@ checks that too, so the checklist a reader follows is the one the test enforces.
 from __future__ import annotations
 
 import ast
+import functools
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -225,8 +226,9 @@ class _Finder(ast.NodeVisitor):
         self.generic_visit(node)
 
 
-def places() -> list[Place]:
-    """Every place of the checklist, in file order."""
+@functools.cache
+def places() -> tuple[Place, ...]:
+    """Every place of the checklist, in file order (the sources are parsed once a run)."""
     found: list[Place] = []
     for path in SOURCES:
         file = path.relative_to(ROOT).as_posix()
@@ -234,7 +236,7 @@ def places() -> list[Place]:
         finder = _Finder(file, tree)
         finder.visit(tree)
         found += finder.places.values()
-    return found
+    return tuple(found)
 
 
 def test_the_ast_module_lists_every_node_class():
