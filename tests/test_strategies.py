@@ -82,9 +82,11 @@ def test_shapes_are_every_operator_pair():
 def test_round_trip_of_every_shape(shape):
     """Every pair of precedence levels, both sides, is checked in every run, not only in a lucky
     one: one small property per shape (one tuple of all 162 strategies overruns Hypothesis's
-    buffer and spends minutes on retries)."""
+    buffer and spends minutes on retries). Every example of a shape has the pair at its top,
+    so a printer that gets the pair wrong fails on the first; the other three vary the
+    operands (four examples, not eight: the shapes were a tenth of the suite's time)."""
 
-    @settings(max_examples=8, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @settings(max_examples=4, deadline=None, database=None, suppress_health_check=list(HealthCheck))
     @given(sst.shaped(shape, atoms=("A", "B"), max_bound=20))
     def check(phi):
         assert shape in shapes(phi)
