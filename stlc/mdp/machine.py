@@ -175,7 +175,7 @@ class FormulaMachine:
     quotient: WindowQuotient
     values: Array  # (V,) phi's distinct values on the windows the world can produce, ascending
     pairs: int  # reachable (machine state, node) pairs before minimisation
-    states: int  # distinct machine states among them
+    states: int  # distinct machine states among them (layered by sample: per sample, summed)
 
 
 def formula_machine(

@@ -226,14 +226,18 @@ def normalise(out, t, cuts, off, cap, clamp, low, minimum):
         out[o] = m
 
 
+_NEGATIVE_ZERO = np.int64(-(1 << 63))  # the bits of -0.0
+
+
 @njit(cache=True, inline="always")
-def _hash(row, bits):
+def _hash(row):
     """A row's hash: a polynomial over its cells' bits, then murmur3's finaliser (floats such as
     ages and grid values have empty low bits)."""
+    cells = row.view(np.int64)
     h = 0
-    for q in range(row.shape[0]):
-        bits[0] = row[q] + 0.0  # -0.0 hashes as 0.0: they compare equal
-        h = h * 1000003 + bits.view(np.int64)[0]
+    for q in range(cells.shape[0]):
+        b = cells[q]
+        h = h * 1000003 + (0 if b == _NEGATIVE_ZERO else b)  # -0.0 hashes as 0.0: they are equal
     h ^= h >> 33
     h *= -49064778989728563  # 0xff51afd7ed558ccd
     h ^= h >> 33
@@ -242,9 +246,9 @@ def _hash(row, bits):
 
 
 @njit(cache=True, inline="always")
-def intern(rows, hashes, table, count, row, limit, bits):
+def intern(rows, hashes, table, count, row, limit):
     """The id of state `row`, added at the end of `rows` if new (-1: `limit` states already)."""
-    h = _hash(row, bits)
+    h = _hash(row)
     mask = table.shape[0] - 1
     j = h & mask
     while True:
@@ -310,7 +314,6 @@ def advance(
     out = np.zeros(rows.shape[1])
     vals = np.empty(prog.shape[0])
     inputs = np.empty(max(kids.shape[0], 1))
-    bits = np.empty(1)
     for i in range(zs.shape[0]):
         row = src[zs[i]]
         out[:] = 0.0
@@ -331,7 +334,7 @@ def advance(
             normalise(out, t, cuts, off, cap, np.isfinite(low), low, minimum)
             if not counted[t]:
                 value = np.nan  # read by no one
-        z = intern(rows, hashes, table, count, out, limit, bits)
+        z = intern(rows, hashes, table, count, out, limit)
         if z < 0:
             return i
         nxt[i] = z

@@ -38,20 +38,28 @@ the time-free machine's program sums a few more terms of the same value. A tripl
 carries its sample: a class is used at one layer only. Where the time-free machine is small,
 the layered one is larger (it repeats it per sample): `optimum_machine` builds the layered one
 only where the time-free one passes FREE_PAIRS.
+
+The construction and the minimisation are compiled (stlc.mdp.staged_kernel): per layer the
+distinct (machine state, letter) steps are stepped once each into that sample's store of
+states, the next layer's triples and every move's successor are found by direct indexing, int32
+per move, and each layer is refined in one hashed pass; only two samples' machine states are
+held at a time. The budget follows the memory limit (`triple_limit`).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective
 from stlc.limits import memory_limit
 from stlc.mdp import machine as M
+from stlc.mdp import staged_kernel as K
 from stlc.mdp.machine import (
-    PAIR_BYTES,
     FormulaMachine,
     MachineTooLarge,
     _compile,
@@ -60,15 +68,23 @@ from stlc.mdp.machine import (
     leaf_values,
 )
 from stlc.mdp.machine_program import Store, compile_program, saturated, state_limit
-from stlc.mdp.quotient import quotient_of, relabel, successor_table
+from stlc.mdp.quotient import WindowQuotient, successor_table
+from stlc.mdp.windows import node_bits
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
 
-#: The most (sample, state, node) triples built, and distinct machine states among them (a row
-#: each, within a quarter of the memory budget): beyond them the minimisation and the dynamic
-#: program would take minutes.
-MAX_TRIPLES = 400_000
+#: The most (sample, state, node) triples built (within half the memory budget, see
+#: `triple_limit`): beyond them the dynamic program would take minutes.
+MAX_TRIPLES = 10_000_000
+#: Bytes a triple costs while the machine is built and minimised (its node, class and
+#: representative), and each of its moves (its step and successor, int32, and its class's row of
+#: the quotient, int64 each, at most one per triple).
+TRIPLE_BYTES = 24
+MOVE_BYTES = 24
+#: The most machine states of one sample (a row each, within 1/STORE_SHARE of the memory
+#: budget: two samples' stores are held at once).
 MAX_STATES = 400_000
+STORE_SHARE = 8
 #: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: the layered one, which serves only the counted windows, is usually the smaller.
@@ -183,7 +199,12 @@ class Summary:
 def staged_machine(
     world: World, objective: ExactObjective, boolean: bool, max_triples: int | None = None
 ) -> FormulaMachine:
-    """phi's machine for `objective`'s counted windows, layered by sample, minimised."""
+    """phi's machine for `objective`'s counted windows, layered by sample, minimised.
+
+    Layer by layer (stlc.mdp.staged_kernel): the distinct (machine state, letter) steps of the
+    layer's moves, stepped by the machine kernel into the next sample's store of states (one
+    store per sample: a sample's states are read only by the next one's steps), then the next
+    layer's distinct triples and each move's successor among them."""
     ops, leaves = staged_ops(objective)
     last = objective.last
     cuts = np.array(_cuts(ops, counted_from(objective), last), dtype=np.int64).reshape(-1, 5)
@@ -193,52 +214,73 @@ def staged_machine(
     letters = np.ascontiguousarray(rows, dtype=np.float64)
     n_letters, n = len(letters), world.n_nodes
     table, _ = successor_table(world)
-    valid = table >= 0
-    succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
-    limit = max_triples or min(memory_limit() // PAIR_BYTES, MAX_TRIPLES)
+    width = table.shape[1]
+    succ_letter = np.where(table >= 0, letter_of[np.maximum(table, 0)], -1)
+    limit = triple_limit(width, max_triples)
     summary = Summary(objective)
-    width = program.cells + summary.size
-    store = Store(width, state_limit(width, MAX_STATES))
+    cells = program.cells + summary.size
     kernel_summary = summary.kernel(program.cells)
+    most = state_limit(cells, MAX_STATES, share=STORE_SHARE)
+    states = 0
 
-    def advance(src: Array | None, zs: IntArray, ls: IntArray, t: int) -> tuple[IntArray, Array]:
+    def advance(src: Array, zs: IntArray, ls: IntArray, t: int) -> tuple[Store, IntArray, Array]:
+        store = Store(cells, most)
         done = store.advance(program, src, zs, ls, letters, t, cuts, kernel_summary)
         if done is None:
-            raise _too_large(limit, store.size, boolean, n_letters)
-        return done
+            raise _too_large(limit, most, boolean, n_letters)
+        return store, *done
 
     start_letter = int(letter_of[world.start])
-    first = saturated(program, letters[start_letter], width)
+    first = saturated(program, letters[start_letter], cells)
     first[program.cells :] = summary.identity()
-    ids, outs = advance(first[None, :], np.zeros(1, dtype=np.int64), np.array([start_letter]), 0)
-    start, start_value = int(ids[0]), float(outs[0])
-    layers = [np.array([start * n + world.start], dtype=np.int64)]
-    moves: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: (next code, output) per (pair, j)
+    store, ids, outs = advance(first[None, :], np.zeros(1, np.int64), np.array([start_letter]), 0)
+    z, node = ids.astype(np.int64), np.array([world.start], dtype=np.int64)
+    layers: list[_Layer] = []
     total = 1
     for t in range(1, last + 1):
-        codes = layers[-1]
-        z, node = codes // n, codes % n
-        ok = valid[node]
-        keys = np.where(ok, z[:, None] * n_letters + succ_letter[node], -1)
-        unique = np.unique(keys[ok])
-        nxt_z, out = advance(None, unique // n_letters, unique % n_letters, t)
-        where = np.searchsorted(unique, np.where(ok, keys, unique[0]))
-        nxt_codes = np.where(ok, nxt_z[where] * n + table[node], -1)
-        layer = np.unique(nxt_codes[ok])
-        total += layer.size
+        step_of = np.empty((z.size, width), dtype=np.int32)
+        steps = K.layer_steps(z, store.size, node, table, succ_letter, n_letters, step_of)
+        states += store.size
+        store, step_next, step_out = advance(store.rows, steps // n_letters, steps % n_letters, t)
+        succ = np.empty((z.size, width), dtype=np.int32)
+        codes = K.layer_moves(node, step_of, step_next, store.size, table, n, succ)
+        layers.append(_Layer(node, step_of, step_out, succ))
+        total += codes.size
         if total > limit:
-            raise _too_large(limit, store.size, boolean, n_letters)
-        moves.append((nxt_codes, np.where(ok, out[where], np.nan)))
-        layers.append(layer)
-    return _assemble(world, layers, moves, start_value, store.size)
+            raise _too_large(limit, most, boolean, n_letters)
+        z, node = codes // n, codes % n
+    states += store.size
+    none = np.full((z.size, width), -1, dtype=np.int32)  # after the last sample: no move
+    layers.append(_Layer(node, none, np.zeros(0), none))
+    return _assemble(world, layers, float(outs[0]), total, states)
 
 
-def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:
+class _Layer(NamedTuple):
+    """One sample's triples: their nodes, each move's step (its output: `step_out`) and the
+    index of the triple it reaches in the next layer (int32, -1 where there is none)."""
+
+    node: IntArray
+    step_of: NDArray[np.int32]
+    step_out: Array
+    succ: NDArray[np.int32]
+
+
+def triple_limit(width: int, max_triples: int | None = None) -> int:
+    """The most (sample, state, node) triples built: `max_triples`, else MAX_TRIPLES and what
+    half the memory budget holds at TRIPLE_BYTES + 2 * MOVE_BYTES per move of a node with
+    `width` successors."""
+    if max_triples is not None:
+        return max_triples
+    return min(MAX_TRIPLES, memory_limit() // 2 // (TRIPLE_BYTES + MOVE_BYTES * width))
+
+
+def _too_large(limit: int, most: int, boolean: bool, letters: int) -> MachineTooLarge:
     return MachineTooLarge(
         f"phi's window machine layered by sample has more than {limit} reachable (sample, "
-        f"state, node) triples or {MAX_STATES} machine states ({states} machine states, "
-        f"{'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
-        hint="use a world with fewer distinct labels or a shorter hrz(phi)",
+        f"state, node) triples or {most} machine states at one sample "
+        f"({'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
+        hint="use a world with fewer distinct labels or a shorter hrz(phi); the triples' "
+        "budget is half of STLC_MAX_MEMORY (stlc.mdp.staged.triple_limit)",
     )
 
 
@@ -262,52 +304,51 @@ def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> F
 
 
 def _assemble(
-    world: World,
-    layers: list[np.ndarray],
-    moves: list[tuple[np.ndarray, np.ndarray]],
-    start_value: float,
-    n_states: int,
+    world: World, layers: list[_Layer], start_value: float, size: int, states: int
 ) -> FormulaMachine:
     """The layered triples as one machine (successor -1 after the last sample), minimised
     layer by layer from the last: the machine is acyclic, so one backward pass of Moore's
-    refinement is its fixed point."""
-    n = world.n_nodes
-    width = successor_table(world)[0].shape[1]
-    offsets = np.concatenate([[0], np.cumsum([x.size for x in layers])])
-    size = int(offsets[-1])
-    node = np.concatenate(layers) % n
-    nxt = np.full((size, width), -1, dtype=np.int64)
-    outs = np.full((size, width), np.nan)
-    for t, (codes, out) in enumerate(moves):
-        ok = codes >= 0
-        rows = slice(int(offsets[t]), int(offsets[t + 1]))
-        index = np.searchsorted(layers[t + 1], np.where(ok, codes, 0)) + offsets[t + 1]
-        nxt[rows] = np.where(ok, index, -1)
-        outs[rows] = out
-    ok = nxt >= 0
-    read = ok & ~np.isnan(outs)  # the outputs at samples no delay counts are read by no one
-    values = np.unique(np.concatenate([outs[read], [start_value]]))
+    refinement is its fixed point. The classes of the last layer come first."""
+    read = [x.step_out[~np.isnan(x.step_out)] for x in layers]  # the others are read by no one
+    values = np.unique(np.concatenate([*read, [start_value]]))
     values = values[~np.isnan(values)]
-    found = np.searchsorted(values, np.where(read, outs, 0.0))
-    mids = np.where(ok, np.where(read, found, 0) + 1, -1)
-    classes = np.empty(size, dtype=np.int64)
-    count = 0
+    # each step's output as a mid; 1 where no delay counts the sample (read by no one)
+    step_mid = [
+        np.where(np.isnan(x.step_out), 0, np.searchsorted(values, x.step_out)) + 1 for x in layers
+    ]
+    classes: list[NDArray[np.int32]] = [np.zeros(0, np.int32)] * len(layers)
+    reps: list[IntArray] = [np.zeros(0, np.int64)] * len(layers)
+    following = np.zeros(0, dtype=np.int32)
     for t in range(len(layers) - 1, -1, -1):
-        rows = slice(int(offsets[t]), int(offsets[t + 1]))
-        after = np.where(ok[rows], classes[np.maximum(nxt[rows], 0)], -1)
-        here = relabel(np.column_stack([node[rows], mids[rows], after]))
-        classes[rows] = here + count
-        count += int(here.max()) + 1
-    quotient = quotient_of(
-        world,
-        node.astype(np.int64),
-        mids.astype(np.int64),
-        nxt,
-        start=0,
-        start_mid=1 if np.isnan(start_value) else int(np.searchsorted(values, start_value)) + 1,
-        classes=classes,
+        x = layers[t]
+        classes[t] = np.empty(x.node.size, dtype=np.int32)
+        reps[t] = K.layer_classes(x.node, x.step_of, step_mid[t], x.succ, following, classes[t])
+        following = classes[t]
+    counts = np.array([r.size for r in reps])
+    first = np.concatenate([np.cumsum(counts[::-1])[::-1][1:], [0]])  # first class per layer
+    count = int(counts.sum())
+    bits = node_bits(world.n_nodes)
+    table, position = successor_table(world)
+    trans = np.empty((count, table.shape[1]), dtype=np.int64)
+    mids = np.empty((count, table.shape[1]), dtype=np.int64)
+    for t, x in enumerate(layers):
+        rows = slice(int(first[t]), int(first[t]) + int(counts[t]))
+        after = classes[t + 1] if t + 1 < len(layers) else np.zeros(0, dtype=np.int32)
+        base = int(first[t + 1]) if t + 1 < len(layers) else 0
+        K.class_rows(
+            reps[t], x.node, x.step_of, step_mid[t], x.succ, after, base, table, bits,
+            trans[rows], mids[rows],
+        )  # fmt: skip
+    start_mid = 1 if np.isnan(start_value) else int(np.searchsorted(values, start_value)) + 1
+    quotient = WindowQuotient(
+        trans=trans,
+        mids=mids,
+        position=position,
+        start=(int(first[0]) << bits) | world.start,
+        start_mid=start_mid,
+        n_windows=size,
     )
-    return FormulaMachine(quotient, values, size, n_states)
+    return FormulaMachine(quotient, values, size, states)
 
 
 __all__ = [

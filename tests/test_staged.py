@@ -1,0 +1,162 @@
+"""phi's machine layered by sample (stlc.mdp.staged), built and minimised by compiled kernels,
+against the numpy construction it replaced (tests/reference_staged.py: the same machine, class
+for class, and bit-identical optima) and a literal dynamic program of E[rho_delta]
+(tests/reference_rho_dp.py: no machine at all)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import stlc
+from stlc import strategies as sst
+from stlc.compiler.exact import compile_exact
+from stlc.experiments.config import build_world, load_config, load_formula
+from stlc.learn.optimum import optimum_value
+from stlc.mdp import staged, tables
+from stlc.mdp.machine import FormulaMachine, MachineTooLarge
+from stlc.mdp.quotient import WindowQuotient
+from stlc.mdp.staged import staged_machine, triple_limit
+from stlc.worlds.grid import grid_world
+from stlc.worlds.slip import uniform_slip
+from tests.reference_rho_dp import literal_rho_delta
+from tests.reference_staged import reference_staged_machine
+from tests.test_learn import brute_force
+from tests.test_machine import _random_world, _spec
+
+
+def isomorphic(a: WindowQuotient, b: WindowQuotient, bits: int) -> bool:
+    """Whether two minimal machines are one up to the numbering of their classes: from the
+    starts, every move has the same output and leads to paired classes of the same node."""
+    if (
+        a.n_classes != b.n_classes
+        or a.start_mid != b.start_mid
+        or a.start & ~(-1 << bits) != (b.start & ~(-1 << bits))
+    ):
+        return False
+    pair = {a.start >> bits: b.start >> bits}
+    todo = deque([a.start >> bits])
+    while todo:
+        x = todo.popleft()
+        y = pair[x]
+        if not np.array_equal(a.mids[x], b.mids[y]):
+            return False
+        ta, tb = a.trans[x], b.trans[y]
+        if not np.array_equal(ta < 0, tb < 0) or not np.array_equal(
+            ta % (1 << bits), tb % (1 << bits)
+        ):
+            return False
+        for u, v in zip(ta[ta >= 0] >> bits, tb[tb >= 0] >> bits, strict=True):
+            if int(u) not in pair:
+                pair[int(u)] = int(v)
+                todo.append(int(u))
+            elif pair[int(u)] != int(v):
+                return False
+    return len(set(pair.values())) == len(pair)
+
+
+def _same(world, objective, boolean) -> None:
+    new = staged_machine(world, objective, boolean)
+    old: FormulaMachine = reference_staged_machine(world, objective, boolean)
+    bits = new.quotient.code_bits - max(1, (new.quotient.n_classes - 1).bit_length())
+    assert new.pairs == old.pairs
+    assert np.array_equal(new.values, old.values)
+    assert isomorphic(new.quotient, old.quotient, bits)
+
+
+CELLS = [
+    "reach-2A",
+    "patrol-2A",
+    "cfer/patrolling-grid5-tau10-delta4",
+    "cfer/charging-grid5-tau10-delta4",
+    "cfer/patrolling-grid10-tau5-delta4",
+]
+
+
+@pytest.mark.parametrize("name", CELLS)
+def test_the_compiled_machine_is_the_numpy_one(name, monkeypatch):
+    """The same classes (up to numbering) and E[rho_delta] bit for bit (benchmarks/staged.py
+    checks every bundled cell where the numpy construction fits)."""
+    config = load_config(f"specs/{name}.toml")
+    world, f = build_world(config), load_formula(config)
+    objective = compile_exact(f, "2", config.delta)
+    _same(world, objective, False)
+    monkeypatch.setattr(tables, "optimum_machine", staged_machine)
+    new = optimum_value(world, f, "2", config.delta)
+    monkeypatch.setattr(tables, "optimum_machine", reference_staged_machine)
+    assert new == optimum_value(world, f, "2", config.delta)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    sst.fragment_formulas(max_horizon=3, max_leaves=4),
+    st.integers(2, 3),
+    st.integers(0, 2**16),
+    st.integers(0, 2),
+)
+def test_random_formulas_build_the_numpy_machine(phi, n, seed, delta):
+    f = _spec(phi)
+    world = _random_world(n, seed)
+    for problem, boolean in (("1", True), ("2", False)):
+        _same(world, compile_exact(f, problem, delta), boolean)
+
+
+SPECS = stlc.loads_spec(
+    "signal x in [0, 3], y in [0, 3]\n"
+    "spec patrol := G[0,3) (F[0,3) x > 2 & F[0,3) y > 2)\n"
+    "spec uneven := G[0,2) (F[0,4) x > 2 & F[0,2) y > 2)\n"
+    "spec charge := F[0,3) G[0,3) x > 1\n"
+    "spec reach := F[0,3) F[0,4) y > 2\n"
+)
+
+
+def _labelled(seed: int):
+    """A 3 x 3 grid whose x and y labels are random: rho takes many distinct values."""
+    base = grid_world(3, (0, 0), uniform_slip(0.3))
+    rng = np.random.default_rng(seed)
+    return dataclasses.replace(base, labels=np.round(rng.random(base.labels.shape) * 3, 2))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize(
+    ("name", "delta"), [("patrol", 2), ("uneven", 3), ("charge", 2), ("reach", 2)]
+)
+def test_problem_2_over_the_layered_machine_is_the_literal_dynamic_program(
+    name, delta, seed, monkeypatch
+):
+    """The follow-up's three task shapes, with rho of many values; e.g. merging a staircase's
+    entries one sample early changes patrol's optimum by 0.03 (seed 0) and 0.11 (seed 1)."""
+    world = _labelled(seed)
+    monkeypatch.setattr(tables, "optimum_machine", staged_machine)
+    got = optimum_value(world, SPECS[name], "2", delta)
+    assert got == pytest.approx(literal_rho_delta(world, SPECS[name], delta), abs=1e-12)
+
+
+def test_the_literal_dynamic_program_is_expectimax_over_histories():
+    world = _labelled(0)
+    f = stlc.loads_spec(
+        "signal x in [0, 3], y in [0, 3]\nspec p := G[0,2) (F[0,2) x > 2 & F[0,3) y > 2)\n"
+    )["p"]
+    for delta in (0, 2):
+        assert literal_rho_delta(world, f, delta) == pytest.approx(
+            brute_force(world, f, "2", delta), abs=1e-12
+        )
+
+
+def test_the_triples_budget_follows_the_memory_limit(monkeypatch):
+    """deliver's layered machine: 164915 triples over nodes of 8 successors at most."""
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    objective = compile_exact(f, "2", config.delta)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "64M")
+    per_triple = staged.TRIPLE_BYTES + staged.MOVE_BYTES * 8
+    assert triple_limit(8) == (32 << 20) // per_triple < 164915
+    with pytest.raises(MachineTooLarge, match="half of STLC_MAX_MEMORY"):
+        staged_machine(world, objective, False)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "128M")
+    assert staged_machine(world, objective, False).pairs == 164915
