@@ -6,6 +6,7 @@ for class, and bit-identical optima) and a literal dynamic program of E[rho_delt
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections import deque
 
 import numpy as np
@@ -160,3 +161,28 @@ def test_the_triples_budget_follows_the_memory_limit(monkeypatch):
         staged_machine(world, objective, False)
     monkeypatch.setenv("STLC_MAX_MEMORY", "128M")
     assert staged_machine(world, objective, False).pairs == 164915
+
+
+def test_the_dry_run_says_which_layered_machine_it_does_not_build(monkeypatch, capsys):
+    """Past DRY_TRIPLES the dry run stops and says the run builds it; where the run's own budget
+    is the smaller, the dry run does what the run does (deliver: the time-free machine)."""
+    from stlc.cli import main
+
+    monkeypatch.setattr(staged, "FREE_PAIRS", 1000)  # deliver's time-free machine: 7542 pairs
+    monkeypatch.setattr(staged, "DRY_TRIPLES", 1000)  # its layered one: 164915 triples
+    assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [p["name"] for p in out["programs"]] == [
+        "deliver problem 1, delta 2",
+        "deliver problem 1, delta 0",
+    ]
+    (unsized,) = out["not_sized"]
+    assert unsized["name"] == "deliver problem 2, delta 2"
+    assert "more than 1000 (sample, state, node) triples by sample" in unsized["reason"]
+    assert main(["optimum", "specs/deliver.toml", "--dry-run"]) == 0
+    assert "problem 2, delta 2: not sized by --dry-run: phi's" in capsys.readouterr().out
+    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)
+    assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
+    programs = json.loads(capsys.readouterr().out)["programs"]
+    assert programs[1]["name"] == "deliver problem 2, delta 2"
+    assert programs[1]["phi_windows"] == 7542

@@ -182,14 +182,17 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
     progress = tqdm_progress if sys.stderr.isatty() else None
     if args.dry_run:
         from stlc.mdp.machine import MachineTooLarge
+        from stlc.mdp.staged import NotBuilt
 
-        plans, skipped = [], []
+        plans, skipped, unsized = [], [], []
         for p, d in programs(config.delta):
             try:
                 plans.append(plan(world, f, p, d, progress))
+            except NotBuilt as exc:  # Problem 2's layered machine: the run builds it
+                unsized.append((f"{f.name} problem {p}, delta {d}", exc.message))
             except MachineTooLarge as exc:  # Problem 2's machine: reported, the rest go on
                 skipped.append((f"{f.name} problem {p}, delta {d}", exc.message))
-        emit(args, *plans_report(plans, skipped))
+        emit(args, *plans_report(plans, skipped, unsized))
         return 0
 
     def report(p: Plan) -> None:  # on stderr, also with --json: stdout holds only the JSON

@@ -20,11 +20,13 @@ from typing import Protocol
 from tqdm import tqdm
 
 from stlc._arrays import IntArray
+from stlc.compiler.exact import compile_exact
 from stlc.errors import StlcError
 from stlc.learn import optimum_kernel as D
 from stlc.learn.config import QLearningConfig
 from stlc.limits import memory_limit
 from stlc.mdp.machine import FormulaMachine, MachineTooLarge
+from stlc.mdp.staged import optimum_machine
 from stlc.mdp.tables import LearningMDP, build_mdp
 from stlc.spec import SpecFormula
 from stlc.worlds.world import World
@@ -190,8 +192,14 @@ def _label(f: SpecFormula, problem: str, delta: int) -> str:
 def plan(
     world: World, f: SpecFormula, problem: str, delta: int, progress: Progress | None = None
 ) -> Plan:
-    """The sizes of the dynamic program of Problem 1 or 2 (the forward pass alone)."""
-    mdp = _mdp(world, f, problem, delta)
+    """The sizes of the dynamic program of Problem 1 or 2 (the forward pass alone). Problem 2's
+    machine layered by sample is built up to DRY_TRIPLES triples (stlc.mdp.staged.NotBuilt
+    beyond them: the run builds more)."""
+    machine = None
+    if problem == "2":
+        objective = compile_exact(f, "2", delta)
+        machine = optimum_machine(world, objective, False, dry_run=True)
+    mdp = _mdp(world, f, problem, delta, machine)
     label = _label(f, problem, delta)
     return plan_of(mdp, _forward(mdp, label, progress), label)
 

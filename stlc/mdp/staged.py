@@ -81,6 +81,9 @@ MAX_TRIPLES = 10_000_000
 #: the quotient, int64 each, at most one per triple).
 TRIPLE_BYTES = 24
 MOVE_BYTES = 24
+#: The most triples `stlc optimum --dry-run` builds of a layered machine (a quarter of a second):
+#: beyond them it says so, and that the run builds more (NotBuilt).
+DRY_TRIPLES = 200_000
 #: The most machine states of one sample (a row each, within 1/STORE_SHARE of the memory
 #: budget: two samples' stores are held at once).
 MAX_STATES = 400_000
@@ -247,7 +250,7 @@ def staged_machine(
         layers.append(_Layer(node, step_of, step_out, succ))
         total += codes.size
         if total > limit:
-            raise _too_large(limit, most, boolean, n_letters)
+            raise TriplesPassed(_too_large(limit, most, boolean, n_letters), t, last)
         z, node = codes // n, codes % n
     states += store.size
     none = np.full((z.size, width), -1, dtype=np.int32)  # after the last sample: no move
@@ -284,23 +287,52 @@ def _too_large(limit: int, most: int, boolean: bool, letters: int) -> MachineToo
     )
 
 
-def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
+class TriplesPassed(MachineTooLarge):
+    """The layered machine has more triples than its limit by sample `sample` of `last`."""
+
+    def __init__(self, error: MachineTooLarge, sample: int, last: int) -> None:
+        super().__init__(error.message, hint=error.hint)
+        self.sample, self.last = sample, last
+
+
+class NotBuilt(MachineTooLarge):
+    """`stlc optimum --dry-run` built DRY_TRIPLES of phi's layered machine and stopped; the
+    run builds it further, within its own budget."""
+
+
+def optimum_machine(
+    world: World, objective: ExactObjective, boolean: bool, dry_run: bool = False
+) -> FormulaMachine:
     """The machine the optimum's dynamic program reads: phi's time-free machine where it has at
     most FREE_PAIRS (state, node) pairs, else the one layered by sample, else (where that one
-    passes its budget) the time-free one within FALLBACK_PAIRS."""
+    passes its budget) the time-free one within FALLBACK_PAIRS. `dry_run`: build at most
+    DRY_TRIPLES of the layered machine, and raise NotBuilt where the run would build more."""
     try:
         return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
         pass
+    limit = triple_limit(successor_table(world)[0].shape[1])
     try:
+        if dry_run and limit > DRY_TRIPLES:
+            return staged_machine(world, objective, boolean, DRY_TRIPLES)
         return staged_machine(world, objective, boolean)
-    except MachineTooLarge as layered:
-        try:
-            return formula_machine(
-                world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS)
-            )
-        except MachineTooLarge:
-            raise layered from None
+    except TriplesPassed as passed:
+        if dry_run and limit > DRY_TRIPLES:
+            raise NotBuilt(
+                f"phi's window machine layered by sample has more than {DRY_TRIPLES} "
+                f"(sample, state, node) triples by sample {passed.sample} of {passed.last}, "
+                f"where --dry-run stops building it; the run builds it within {limit} triples "
+                "(half of STLC_MAX_MEMORY), then its dynamic program over the triples' "
+                "classes (at most as many product states)",
+                hint="`stlc optimum` without --dry-run builds and reports it",
+            ) from None
+        layered: MachineTooLarge = passed
+    except MachineTooLarge as other:
+        layered = other
+    try:
+        return formula_machine(world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS))
+    except MachineTooLarge:
+        raise layered from None
 
 
 def _assemble(
@@ -352,10 +384,12 @@ def _assemble(
 
 
 __all__ = [
+    "DRY_TRIPLES",
     "FALLBACK_PAIRS",
     "FREE_PAIRS",
     "MAX_STATES",
     "MAX_TRIPLES",
+    "NotBuilt",
     "counted_from",
     "optimum_machine",
     "staged_machine",

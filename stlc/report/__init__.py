@@ -325,14 +325,19 @@ def plan_text(p: Plan) -> str:
 
 
 def plans_report(
-    plans: list[Plan], skipped: Sequence[tuple[str, str]] = ()
+    plans: list[Plan],
+    skipped: Sequence[tuple[str, str]] = (),
+    unsized: Sequence[tuple[str, str]] = (),
 ) -> tuple[dict[str, Any], str]:
-    """`stlc optimum --dry-run`: the sizes of the three dynamic programs, and the programs
-    that will not be computed (name, reason)."""
+    """`stlc optimum --dry-run`: the sizes of the three dynamic programs, the programs that will
+    not be computed, and those the dry run does not size (name, reason)."""
     payload: dict[str, Any] = {
         "programs": [{**asdict(p), "states": p.states, "peak_bytes": p.peak_bytes} for p in plans]
     }
     if skipped:
         payload["not_computed"] = [{"name": n, "reason": r} for n, r in skipped]
+    if unsized:
+        payload["not_sized"] = [{"name": n, "reason": r} for n, r in unsized]
     lines = [plan_text(p) for p in plans] + [f"{n}: not computed: {r}" for n, r in skipped]
+    lines += [f"{n}: not sized by --dry-run: {r}" for n, r in unsized]
     return payload, "\n".join(lines)
