@@ -17,9 +17,11 @@ kernels loaded):
   exact and vectorised, so the ratio is what building from phi buys; "refused" where its
   window codes do not fit an int64, ">60" where it was stopped after --baseline-seconds;
 - optimum: `stlc optimum` (max Pr[theta- >= delta], max E[rho_delta] where Problem 2's machine
-  fits, max Pr[sat]), wall seconds of the process and its peak memory;
-- dry: `stlc optimum --dry-run`'s plans, wall seconds, and which machine Problem 2 took: the
-  time-free one, or where that is too large the one layered by sample (stlc.mdp.staged).
+  fits, max Pr[sat]), wall and CPU seconds of the process and its peak memory, and which
+  machine Problem 2 took: the time-free one, or where that is too large the one layered by
+  sample (stlc.mdp.staged), with its size and its dynamic program's product states;
+- dry: `stlc optimum --dry-run`'s plans, wall and CPU seconds, and whether it sized Problem 2
+  (it builds at most stlc.mdp.staged.DRY_TRIPLES triples of the layered machine).
 """
 
 from __future__ import annotations
@@ -65,8 +67,19 @@ def job(stage: str, path: str) -> dict[str, Any]:
             out = {"refused": True}
     elif stage == "dry":
         from stlc.learn.optimum import plan, programs
-        from stlc.mdp import staged as layers
         from stlc.mdp.machine import MachineTooLarge
+        from stlc.mdp.staged import NotBuilt
+
+        for p, d in programs(config.delta):
+            try:
+                plan(world, f, p, d)
+            except NotBuilt:  # the layered machine past DRY_TRIPLES: the run builds it
+                out["p2_unsized"] = True
+            except MachineTooLarge:
+                continue
+    else:
+        from stlc.learn.optimum import Plan, optimum
+        from stlc.mdp import staged as layers
 
         layered = layers.staged_machine
         used: list[bool] = []
@@ -76,19 +89,13 @@ def job(stage: str, path: str) -> dict[str, Any]:
             return layered(*a, **k)
 
         layers.staged_machine = staged  # to say which machine Problem 2 took
-        for p, d in programs(config.delta):
-            try:
-                sizes = plan(world, f, p, d)
-            except MachineTooLarge:
-                continue
-            if p == "2":
-                out = {"p2_size": sizes.phi_windows, "p2_states": sizes.states}
-                out["p2_machine"] = "layered" if used else "free"
-    else:
-        from stlc.learn.optimum import optimum
-
-        best = optimum(world, f, config.delta)
+        plans: list[Plan] = []
+        best = optimum(world, f, config.delta, report=plans.append)
         out = best.to_json()
+        for sizes in plans:
+            if " problem 2," in sizes.name:
+                out = {**out, "p2_size": sizes.phi_windows, "p2_states": sizes.states}
+                out["p2_machine"] = "layered" if used else "free"
     out["seconds"] = time.perf_counter() - start
     out["mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
@@ -96,8 +103,9 @@ def job(stage: str, path: str) -> dict[str, Any]:
 
 def run_job(stage: str, path: str, timeout: float | None = None) -> dict[str, Any]:
     """One stage in a fresh process; "wall": the process's seconds, start-up and imports
-    included (what `stlc optimum` takes as a command)."""
+    included (what `stlc optimum` takes as a command), "cpu" its user + system seconds."""
     start = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
         done = subprocess.run(
             [sys.executable, "-m", "benchmarks.machine", "--job", stage, path],
@@ -110,6 +118,8 @@ def run_job(stage: str, path: str, timeout: float | None = None) -> dict[str, An
         return {"timeout": timeout}
     result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
     result["wall"] = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    result["cpu"] = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
     return result
 
 
@@ -129,7 +139,8 @@ def main(argv: list[str] | None = None) -> None:
         return
     head = (
         f"{'task':<11}{'n':>3}{'tau':>4}  {'pairs':>7} {'classes':>8} {'machine s':>9} "
-        f"{'windows s':>9} {'ratio':>7}  {'optimum s':>9} {'MiB':>5} {'dry s':>5}  "
+        f"{'windows s':>9} {'ratio':>7}  {'optimum s':>9} {'cpu':>5} {'MiB':>5} {'dry s':>5} "
+        f"{'cpu':>4}  "
         f"{'Pr[θ≥δ]':>10} {'Pr[sat]':>10} {'E[ρ_δ]':>8}  {'E[ρ_δ] machine':>16} {'DP states':>9}"
     )
     print(head)
@@ -150,21 +161,24 @@ def main(argv: list[str] | None = None) -> None:
                     assert w["classes"] == m["classes"], (path, w, m)
                     windows, ratio = f"{w['seconds']:.2f}", f"{w['seconds'] / m['seconds']:.1f}x"
                 rho = "-" if o["rho_delta"] is None else f"{o['rho_delta']:.4f}"
-                machine = f"{dry['p2_machine']} {dry['p2_size']}" if "p2_size" in dry else "-"
+                machine = f"{o['p2_machine']} {o['p2_size']}" if "p2_size" in o else "-"
+                unsized = "*" if dry.get("p2_unsized") else " "
                 print(
                     f"{task:<11}{grid:>3}{tau:>4}  {m['pairs']:>7} {m['classes']:>8} "
                     f"{m['seconds']:>9.2f} {windows:>9} {ratio:>7}  {o['wall']:>9.1f} "
-                    f"{o['mib']:>5.0f} {dry['wall']:>5.1f}  {o['pr_robust']:>10.6f} "
-                    f"{o['pr_sat']:>10.6f} {rho:>8}  {machine:>16} {dry.get('p2_states', '-'):>9}",
+                    f"{o['cpu']:>5.1f} {o['mib']:>5.0f} {dry['wall']:>5.1f}{unsized}"
+                    f"{dry['cpu']:>4.1f}  {o['pr_robust']:>10.6f} "
+                    f"{o['pr_sat']:>10.6f} {rho:>8}  {machine:>16} {o.get('p2_states', '-'):>9}",
                     flush=True,
                 )
     print(
         "\nmachine/windows: Problem 1's minimal window machine built from phi, and by enumerating "
         "every window (the\n  oracle); optimum, dry: `stlc optimum` and `--dry-run`, wall "
-        "seconds of the process (start-up\n  included); E[ρ_δ] '-' where Problem 2's machine is "
-        "larger than stlc builds; E[ρ_δ] machine:\n  Problem 2's, time-free ((state, node) "
-        "pairs) or layered by sample ((sample, state, node) triples),\n  and its dynamic "
-        "program's product states."
+        "seconds of the process (start-up\n  included) and its CPU seconds (user + system); "
+        "'*': the dry run did not size Problem 2 (its\n  layered machine passes "
+        "stlc.mdp.staged.DRY_TRIPLES); E[ρ_δ] '-' where Problem 2's machine is larger than\n"
+        "  stlc builds; E[ρ_δ] machine: Problem 2's, time-free ((state, node) pairs) or layered "
+        "by sample\n  ((sample, state, node) triples), and its dynamic program's product states."
     )
 
 

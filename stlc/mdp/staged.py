@@ -81,9 +81,9 @@ MAX_TRIPLES = 10_000_000
 #: the quotient, int64 each, at most one per triple).
 TRIPLE_BYTES = 24
 MOVE_BYTES = 24
-#: The most triples `stlc optimum --dry-run` builds of a layered machine (a quarter of a second):
+#: The most triples `stlc optimum --dry-run` builds of a layered machine (about 0.3 s of CPU):
 #: beyond them it says so, and that the run builds more (NotBuilt).
-DRY_TRIPLES = 200_000
+DRY_TRIPLES = 300_000
 #: The most machine states of one sample (a row each, within 1/STORE_SHARE of the memory
 #: budget: two samples' stores are held at once).
 MAX_STATES = 400_000
