@@ -21,7 +21,7 @@ kernels loaded):
   machine Problem 2 took: the time-free one, or where that is too large the one layered by
   sample (stlc.mdp.staged), with its size and its dynamic program's product states;
 - dry: `stlc optimum --dry-run`'s plans, wall and CPU seconds, and whether it sized Problem 2
-  (it builds at most stlc.mdp.staged.DRY_TRIPLES triples of the layered machine).
+  (it builds no layered machine past stlc.mdp.staged.FIRST_TRIPLES triples).
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def job(stage: str, path: str) -> dict[str, Any]:
         for p, d in programs(config.delta):
             try:
                 plan(world, f, p, d)
-            except NotBuilt:  # the layered machine past DRY_TRIPLES: the run builds it
+            except NotBuilt:  # the layered machine past FIRST_TRIPLES: the run builds it
                 out["p2_unsized"] = True
             except MachineTooLarge:
                 continue
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> None:
         "every window (the\n  oracle); optimum, dry: `stlc optimum` and `--dry-run`, wall "
         "seconds of the process (start-up\n  included) and its CPU seconds (user + system); "
         "'*': the dry run did not size Problem 2 (its\n  layered machine passes "
-        "stlc.mdp.staged.DRY_TRIPLES); E[ρ_δ] '-' where Problem 2's machine is larger than\n"
+        "stlc.mdp.staged.FIRST_TRIPLES); E[ρ_δ] '-' where Problem 2's machine is larger than\n"
         "  stlc builds; E[ρ_δ] machine: Problem 2's, time-free ((state, node) pairs) or layered "
         "by sample\n  ((sample, state, node) triples), and its dynamic program's product states."
     )

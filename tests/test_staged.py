@@ -163,13 +163,21 @@ def test_the_triples_budget_follows_the_memory_limit(monkeypatch):
     assert staged_machine(world, objective, False).pairs == 164915
 
 
-def test_the_dry_run_says_which_layered_machine_it_does_not_build(monkeypatch, capsys):
-    """Past DRY_TRIPLES the dry run stops and says the run builds it; where the run's own budget
-    is the smaller, the dry run does what the run does (deliver: the time-free machine)."""
+def test_past_the_first_tries_the_layered_machine_is_built_within_its_budget(monkeypatch, capsys):
+    """deliver (its layered machine 164915 triples, its time-free one 7542 pairs) with the first
+    tries made too small: the run builds the layered machine, the dry run says it does not;
+    where the budget is no larger than the first try, the optimum is not computed."""
     from stlc.cli import main
 
-    monkeypatch.setattr(staged, "FREE_PAIRS", 1000)  # deliver's time-free machine: 7542 pairs
-    monkeypatch.setattr(staged, "DRY_TRIPLES", 1000)  # its layered one: 164915 triples
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    monkeypatch.setattr(tables, "optimum_machine", staged_machine)
+    expected = optimum_value(world, f, "2", config.delta)
+    monkeypatch.undo()
+    monkeypatch.setattr(staged, "FREE_PAIRS", 1000)
+    monkeypatch.setattr(staged, "FIRST_TRIPLES", 1000)
+    monkeypatch.setattr(staged, "FALLBACK_PAIRS", 1000)
+    assert optimum_value(world, f, "2", config.delta) == expected
     assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [p["name"] for p in out["programs"]] == [
@@ -182,7 +190,5 @@ def test_the_dry_run_says_which_layered_machine_it_does_not_build(monkeypatch, c
     assert main(["optimum", "specs/deliver.toml", "--dry-run"]) == 0
     assert "problem 2, delta 2: not sized by --dry-run: phi's" in capsys.readouterr().out
     monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)
-    assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
-    programs = json.loads(capsys.readouterr().out)["programs"]
-    assert programs[1]["name"] == "deliver problem 2, delta 2"
-    assert programs[1]["phi_windows"] == 7542
+    assert main(["optimum", "specs/deliver.toml", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rho_delta"] is None

@@ -193,8 +193,8 @@ def plan(
     world: World, f: SpecFormula, problem: str, delta: int, progress: Progress | None = None
 ) -> Plan:
     """The sizes of the dynamic program of Problem 1 or 2 (the forward pass alone). Problem 2's
-    machine layered by sample is built up to DRY_TRIPLES triples (stlc.mdp.staged.NotBuilt
-    beyond them: the run builds more)."""
+    machine is the run's, but for a layered machine past FIRST_TRIPLES triples and a time-free
+    one past FALLBACK_PAIRS (stlc.mdp.staged.NotBuilt: the run builds the layered one)."""
     machine = None
     if problem == "2":
         objective = compile_exact(f, "2", delta)

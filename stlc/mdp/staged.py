@@ -49,16 +49,15 @@ held at a time. The budget follows the memory limit (`triple_limit`).
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
 
 from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective
 from stlc.limits import memory_limit
 from stlc.mdp import machine as M
 from stlc.mdp import staged_kernel as K
+from stlc.mdp.layered import Layer, assemble
 from stlc.mdp.machine import (
     FormulaMachine,
     MachineTooLarge,
@@ -68,8 +67,7 @@ from stlc.mdp.machine import (
     leaf_values,
 )
 from stlc.mdp.machine_program import Store, compile_program, saturated, state_limit
-from stlc.mdp.quotient import WindowQuotient, successor_table
-from stlc.mdp.windows import node_bits
+from stlc.mdp.quotient import successor_table
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
 
@@ -81,9 +79,10 @@ MAX_TRIPLES = 10_000_000
 #: the quotient, int64 each, at most one per triple).
 TRIPLE_BYTES = 24
 MOVE_BYTES = 24
-#: The most triples `stlc optimum --dry-run` builds of a layered machine (about 0.3 s of CPU):
-#: beyond them it says so, and that the run builds more (NotBuilt).
-DRY_TRIPLES = 300_000
+#: The most triples of the layered machine `optimum_machine` tries before the time-free one
+#: within FALLBACK_PAIRS (the delivery family's is faster from the 7 x 7 grid on: at 10 x 10
+#: its 71 396 pairs against 3 320 077 triples); the dry run builds no more.
+FIRST_TRIPLES = 400_000
 #: The most machine states of one sample (a row each, within 1/STORE_SHARE of the memory
 #: budget: two samples' stores are held at once).
 MAX_STATES = 400_000
@@ -92,10 +91,10 @@ STORE_SHARE = 8
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: the layered one, which serves only the counted windows, is usually the smaller.
 FREE_PAIRS = 20_000
-#: The most pairs of the time-free machine tried where the layered one passes its budget: the
-#: delivery family's reach about 70 000 on the 10 x 10 grid; a machine that passes it (rho over
-#: long windows: patrolling on the follow-up's 10 x 10 grid at tau = 20 passes 250 000) would
-#: cost the dynamic program more than it computes in its time.
+#: The most pairs of the time-free machine tried where the layered one passes FIRST_TRIPLES:
+#: the delivery family's reach about 70 000 on the 10 x 10 grid; beyond it (rho over long
+#: windows: patrolling on the follow-up's 10 x 10 grid at tau = 20 passes 250 000) the layered
+#: machine is built within its whole budget.
 FALLBACK_PAIRS = 100_000
 _NEVER = -(1 << 40)
 _WIDTH_KINDS = ("F", "G")
@@ -238,7 +237,7 @@ def staged_machine(
     first[program.cells :] = summary.identity()
     store, ids, outs = advance(first[None, :], np.zeros(1, np.int64), np.array([start_letter]), 0)
     z, node = ids.astype(np.int64), np.array([world.start], dtype=np.int64)
-    layers: list[_Layer] = []
+    layers: list[Layer] = []
     total = 1
     for t in range(1, last + 1):
         step_of = np.empty((z.size, width), dtype=np.int32)
@@ -247,31 +246,21 @@ def staged_machine(
         store, step_next, step_out = advance(store.rows, steps // n_letters, steps % n_letters, t)
         succ = np.empty((z.size, width), dtype=np.int32)
         codes = K.layer_moves(node, step_of, step_next, store.size, table, n, succ)
-        layers.append(_Layer(node, step_of, step_out, succ))
+        layers.append(Layer(node, step_of, step_out, succ))
         total += codes.size
         if total > limit:
             raise TriplesPassed(_too_large(limit, most, boolean, n_letters), t, last)
         z, node = codes // n, codes % n
     states += store.size
     none = np.full((z.size, width), -1, dtype=np.int32)  # after the last sample: no move
-    layers.append(_Layer(node, none, np.zeros(0), none))
-    return _assemble(world, layers, float(outs[0]), total, states)
-
-
-class _Layer(NamedTuple):
-    """One sample's triples: their nodes, each move's step (its output: `step_out`) and the
-    index of the triple it reaches in the next layer (int32, -1 where there is none)."""
-
-    node: IntArray
-    step_of: NDArray[np.int32]
-    step_out: Array
-    succ: NDArray[np.int32]
+    layers.append(Layer(node, none, np.zeros(0), none))
+    return assemble(world, layers, float(outs[0]), total, states)
 
 
 def triple_limit(width: int, max_triples: int | None = None) -> int:
     """The most (sample, state, node) triples built: `max_triples`, else MAX_TRIPLES and what
-    half the memory budget holds at TRIPLE_BYTES + 2 * MOVE_BYTES per move of a node with
-    `width` successors."""
+    half the memory budget holds at TRIPLE_BYTES a triple and MOVE_BYTES a move (`width`: the
+    most successors of a node)."""
     if max_triples is not None:
         return max_triples
     return min(MAX_TRIPLES, memory_limit() // 2 // (TRIPLE_BYTES + MOVE_BYTES * width))
@@ -296,96 +285,47 @@ class TriplesPassed(MachineTooLarge):
 
 
 class NotBuilt(MachineTooLarge):
-    """`stlc optimum --dry-run` built DRY_TRIPLES of phi's layered machine and stopped; the
+    """`stlc optimum --dry-run` built FIRST_TRIPLES of phi's layered machine and stopped; the
     run builds it further, within its own budget."""
 
 
 def optimum_machine(
     world: World, objective: ExactObjective, boolean: bool, dry_run: bool = False
 ) -> FormulaMachine:
-    """The machine the optimum's dynamic program reads: phi's time-free machine where it has at
-    most FREE_PAIRS (state, node) pairs, else the one layered by sample, else (where that one
-    passes its budget) the time-free one within FALLBACK_PAIRS. `dry_run`: build at most
-    DRY_TRIPLES of the layered machine, and raise NotBuilt where the run would build more."""
+    """The machine the optimum's dynamic program reads, the first that fits of: phi's time-free
+    machine within FREE_PAIRS (state, node) pairs, the one layered by sample within
+    FIRST_TRIPLES triples, the time-free one within FALLBACK_PAIRS, the layered one within its
+    budget (`triple_limit`). `dry_run`: raise NotBuilt instead of building the last."""
     try:
         return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
         pass
     limit = triple_limit(successor_table(world)[0].shape[1])
     try:
-        if dry_run and limit > DRY_TRIPLES:
-            return staged_machine(world, objective, boolean, DRY_TRIPLES)
-        return staged_machine(world, objective, boolean)
-    except TriplesPassed as passed:
-        if dry_run and limit > DRY_TRIPLES:
-            raise NotBuilt(
-                f"phi's window machine layered by sample has more than {DRY_TRIPLES} "
-                f"(sample, state, node) triples by sample {passed.sample} of {passed.last}, "
-                f"where --dry-run stops building it; the run builds it within {limit} triples "
-                "(half of STLC_MAX_MEMORY), then its dynamic program over the triples' "
-                "classes (at most as many product states)",
-                hint="`stlc optimum` without --dry-run builds and reports it",
-            ) from None
-        layered: MachineTooLarge = passed
-    except MachineTooLarge as other:
-        layered = other
+        return staged_machine(world, objective, boolean, min(FIRST_TRIPLES, limit))
+    except MachineTooLarge as first:
+        layered = first
     try:
         return formula_machine(world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
-        raise layered from None
-
-
-def _assemble(
-    world: World, layers: list[_Layer], start_value: float, size: int, states: int
-) -> FormulaMachine:
-    """The layered triples as one machine (successor -1 after the last sample), minimised
-    layer by layer from the last: the machine is acyclic, so one backward pass of Moore's
-    refinement is its fixed point. The classes of the last layer come first."""
-    read = [x.step_out[~np.isnan(x.step_out)] for x in layers]  # the others are read by no one
-    values = np.unique(np.concatenate([*read, [start_value]]))
-    values = values[~np.isnan(values)]
-    # each step's output as a mid; 1 where no delay counts the sample (read by no one)
-    step_mid = [
-        np.where(np.isnan(x.step_out), 0, np.searchsorted(values, x.step_out)) + 1 for x in layers
-    ]
-    classes: list[NDArray[np.int32]] = [np.zeros(0, np.int32)] * len(layers)
-    reps: list[IntArray] = [np.zeros(0, np.int64)] * len(layers)
-    following = np.zeros(0, dtype=np.int32)
-    for t in range(len(layers) - 1, -1, -1):
-        x = layers[t]
-        classes[t] = np.empty(x.node.size, dtype=np.int32)
-        reps[t] = K.layer_classes(x.node, x.step_of, step_mid[t], x.succ, following, classes[t])
-        following = classes[t]
-    counts = np.array([r.size for r in reps])
-    first = np.concatenate([np.cumsum(counts[::-1])[::-1][1:], [0]])  # first class per layer
-    count = int(counts.sum())
-    bits = node_bits(world.n_nodes)
-    table, position = successor_table(world)
-    trans = np.empty((count, table.shape[1]), dtype=np.int64)
-    mids = np.empty((count, table.shape[1]), dtype=np.int64)
-    for t, x in enumerate(layers):
-        rows = slice(int(first[t]), int(first[t]) + int(counts[t]))
-        after = classes[t + 1] if t + 1 < len(layers) else np.zeros(0, dtype=np.int32)
-        base = int(first[t + 1]) if t + 1 < len(layers) else 0
-        K.class_rows(
-            reps[t], x.node, x.step_of, step_mid[t], x.succ, after, base, table, bits,
-            trans[rows], mids[rows],
-        )  # fmt: skip
-    start_mid = 1 if np.isnan(start_value) else int(np.searchsorted(values, start_value)) + 1
-    quotient = WindowQuotient(
-        trans=trans,
-        mids=mids,
-        position=position,
-        start=(int(first[0]) << bits) | world.start,
-        start_mid=start_mid,
-        n_windows=size,
-    )
-    return FormulaMachine(quotient, values, size, states)
+        pass
+    if limit <= FIRST_TRIPLES or not isinstance(layered, TriplesPassed):
+        raise layered  # the layered machine gets no further
+    if dry_run:
+        raise NotBuilt(
+            f"phi's window machine layered by sample has more than {FIRST_TRIPLES} (sample, "
+            f"state, node) triples by sample {layered.sample} of {layered.last}, and the "
+            f"time-free one more than {FALLBACK_PAIRS} (state, node) pairs; the run builds the "
+            f"layered one within {limit} triples (half of STLC_MAX_MEMORY) and its dynamic "
+            "program over their classes (at most as many product states); --dry-run does not",
+            hint="`stlc optimum` without --dry-run builds and reports it",
+        )
+    return staged_machine(world, objective, boolean, limit)
 
 
 __all__ = [
-    "DRY_TRIPLES",
     "FALLBACK_PAIRS",
+    "FIRST_TRIPLES",
     "FREE_PAIRS",
     "MAX_STATES",
     "MAX_TRIPLES",
