@@ -229,7 +229,7 @@ def staged_machine(
         store = Store(cells, most)
         done = store.advance(program, src, zs, ls, letters, t, cuts, kernel_summary)
         if done is None:
-            raise _too_large(limit, most, boolean, n_letters)
+            raise _too_large(most, boolean, n_letters, t)
         return store, *done
 
     start_letter = int(letter_of[world.start])
@@ -249,7 +249,7 @@ def staged_machine(
         layers.append(Layer(node, step_of, step_out, succ))
         total += codes.size
         if total > limit:
-            raise TriplesPassed(_too_large(limit, most, boolean, n_letters), t, last)
+            raise TriplesPassed(_too_large(limit, boolean, n_letters), t, last)
         z, node = codes // n, codes % n
     states += store.size
     none = np.full((z.size, width), -1, dtype=np.int32)  # after the last sample: no move
@@ -266,10 +266,15 @@ def triple_limit(width: int, max_triples: int | None = None) -> int:
     return min(MAX_TRIPLES, memory_limit() // 2 // (TRIPLE_BYTES + MOVE_BYTES * width))
 
 
-def _too_large(limit: int, most: int, boolean: bool, letters: int) -> MachineTooLarge:
+def _too_large(limit: int, boolean: bool, letters: int, sample: int = -1) -> MachineTooLarge:
+    """`limit` triples passed, or (at `sample` >= 0) `limit` machine states at one sample."""
+    what = (
+        f"{limit} reachable (sample, state, node) triples"
+        if sample < 0
+        else f"{limit} machine states at sample {sample} (stlc.mdp.staged.MAX_STATES)"
+    )
     return MachineTooLarge(
-        f"phi's window machine layered by sample has more than {limit} reachable (sample, "
-        f"state, node) triples or {most} machine states at one sample "
+        f"phi's window machine layered by sample has more than {what} "
         f"({'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
         hint="use a world with fewer distinct labels or a shorter hrz(phi); the triples' "
         "budget is half of STLC_MAX_MEMORY (stlc.mdp.staged.triple_limit)",
