@@ -38,6 +38,12 @@ the time-free machine's program sums a few more terms of the same value. A tripl
 carries its sample: a class is used at one layer only. Where the time-free machine is small,
 the layered one is larger (it repeats it per sample): `optimum_machine` builds the layered one
 only where the time-free one passes FREE_PAIRS.
+
+The construction and the minimisation are compiled (stlc.mdp.staged_kernel): per layer the
+distinct (machine state, letter) steps are stepped once each into that sample's store of
+states, the next layer's triples and every move's successor are found by direct indexing, int32
+per move, and each layer is refined in one hashed pass; only two samples' machine states are
+held at a time. The budget follows the memory limit (`triple_limit`).
 """
 
 from __future__ import annotations
@@ -50,8 +56,9 @@ from stlc._arrays import Array, IntArray
 from stlc.compiler.exact import ExactObjective
 from stlc.limits import memory_limit
 from stlc.mdp import machine as M
+from stlc.mdp import staged_kernel as K
+from stlc.mdp.layered import Layer, assemble
 from stlc.mdp.machine import (
-    PAIR_BYTES,
     FormulaMachine,
     MachineTooLarge,
     _compile,
@@ -60,23 +67,34 @@ from stlc.mdp.machine import (
     leaf_values,
 )
 from stlc.mdp.machine_program import Store, compile_program, saturated, state_limit
-from stlc.mdp.quotient import quotient_of, relabel, successor_table
+from stlc.mdp.quotient import successor_table
 from stlc.syntax import ast as A
 from stlc.worlds.world import World
 
-#: The most (sample, state, node) triples built, and distinct machine states among them (a row
-#: each, within a quarter of the memory budget): beyond them the minimisation and the dynamic
-#: program would take minutes.
-MAX_TRIPLES = 400_000
+#: The most (sample, state, node) triples built (within half the memory budget, see
+#: `triple_limit`): beyond them the dynamic program would take minutes.
+MAX_TRIPLES = 10_000_000
+#: Bytes a triple costs while the machine is built and minimised (its node, class and
+#: representative), and each of its moves (its step and successor, int32, and its class's row of
+#: the quotient, int64 each, at most one per triple).
+TRIPLE_BYTES = 24
+MOVE_BYTES = 24
+#: The most triples of the layered machine `optimum_machine` tries before the time-free one
+#: within FALLBACK_PAIRS (the delivery family's is faster from the 7 x 7 grid on: at 10 x 10
+#: its 71 396 pairs against 3 320 077 triples); the dry run builds no more.
+FIRST_TRIPLES = 400_000
+#: The most machine states of one sample (a row each, within 1/STORE_SHARE of the memory
+#: budget: two samples' stores are held at once).
 MAX_STATES = 400_000
+STORE_SHARE = 8
 #: The most (state, node) pairs of the time-free machine `optimum_machine` tries first: below
 #: it the time-free machine is the smaller (the layered one repeats it per sample), beyond it
 #: the layered one, which serves only the counted windows, is usually the smaller.
 FREE_PAIRS = 20_000
-#: The most pairs of the time-free machine tried where the layered one passes its budget: the
-#: delivery family's reach about 70 000 on the 10 x 10 grid; a machine that passes it (rho over
-#: long windows: patrolling on the follow-up's 10 x 10 grid at tau = 20 passes 250 000) would
-#: cost the dynamic program more than it computes in its time.
+#: The most pairs of the time-free machine tried where the layered one passes FIRST_TRIPLES:
+#: the delivery family's reach about 70 000 on the 10 x 10 grid; beyond it (rho over long
+#: windows: patrolling on the follow-up's 10 x 10 grid at tau = 20 passes 250 000) the layered
+#: machine is built within its whole budget.
 FALLBACK_PAIRS = 100_000
 _NEVER = -(1 << 40)
 _WIDTH_KINDS = ("F", "G")
@@ -183,7 +201,12 @@ class Summary:
 def staged_machine(
     world: World, objective: ExactObjective, boolean: bool, max_triples: int | None = None
 ) -> FormulaMachine:
-    """phi's machine for `objective`'s counted windows, layered by sample, minimised."""
+    """phi's machine for `objective`'s counted windows, layered by sample, minimised.
+
+    Layer by layer (stlc.mdp.staged_kernel): the distinct (machine state, letter) steps of the
+    layer's moves, stepped by the machine kernel into the next sample's store of states (one
+    store per sample: a sample's states are read only by the next one's steps), then the next
+    layer's distinct triples and each move's successor among them."""
     ops, leaves = staged_ops(objective)
     last = objective.last
     cuts = np.array(_cuts(ops, counted_from(objective), last), dtype=np.int64).reshape(-1, 5)
@@ -193,128 +216,125 @@ def staged_machine(
     letters = np.ascontiguousarray(rows, dtype=np.float64)
     n_letters, n = len(letters), world.n_nodes
     table, _ = successor_table(world)
-    valid = table >= 0
-    succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
-    limit = max_triples or min(memory_limit() // PAIR_BYTES, MAX_TRIPLES)
+    width = table.shape[1]
+    succ_letter = np.where(table >= 0, letter_of[np.maximum(table, 0)], -1)
+    limit = triple_limit(width, max_triples)
     summary = Summary(objective)
-    width = program.cells + summary.size
-    store = Store(width, state_limit(width, MAX_STATES))
+    cells = program.cells + summary.size
     kernel_summary = summary.kernel(program.cells)
+    most = state_limit(cells, MAX_STATES, share=STORE_SHARE)
+    states = 0
 
-    def advance(src: Array | None, zs: IntArray, ls: IntArray, t: int) -> tuple[IntArray, Array]:
+    def advance(src: Array, zs: IntArray, ls: IntArray, t: int) -> tuple[Store, IntArray, Array]:
+        store = Store(cells, most)
         done = store.advance(program, src, zs, ls, letters, t, cuts, kernel_summary)
         if done is None:
-            raise _too_large(limit, store.size, boolean, n_letters)
-        return done
+            raise _too_large(most, boolean, n_letters, t)
+        return store, *done
 
     start_letter = int(letter_of[world.start])
-    first = saturated(program, letters[start_letter], width)
+    first = saturated(program, letters[start_letter], cells)
     first[program.cells :] = summary.identity()
-    ids, outs = advance(first[None, :], np.zeros(1, dtype=np.int64), np.array([start_letter]), 0)
-    start, start_value = int(ids[0]), float(outs[0])
-    layers = [np.array([start * n + world.start], dtype=np.int64)]
-    moves: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: (next code, output) per (pair, j)
+    store, ids, outs = advance(first[None, :], np.zeros(1, np.int64), np.array([start_letter]), 0)
+    z, node = ids.astype(np.int64), np.array([world.start], dtype=np.int64)
+    layers: list[Layer] = []
     total = 1
     for t in range(1, last + 1):
-        codes = layers[-1]
-        z, node = codes // n, codes % n
-        ok = valid[node]
-        keys = np.where(ok, z[:, None] * n_letters + succ_letter[node], -1)
-        unique = np.unique(keys[ok])
-        nxt_z, out = advance(None, unique // n_letters, unique % n_letters, t)
-        where = np.searchsorted(unique, np.where(ok, keys, unique[0]))
-        nxt_codes = np.where(ok, nxt_z[where] * n + table[node], -1)
-        layer = np.unique(nxt_codes[ok])
-        total += layer.size
+        step_of = np.empty((z.size, width), dtype=np.int32)
+        steps = K.layer_steps(z, store.size, node, table, succ_letter, n_letters, step_of)
+        states += store.size
+        store, step_next, step_out = advance(store.rows, steps // n_letters, steps % n_letters, t)
+        succ = np.empty((z.size, width), dtype=np.int32)
+        codes = K.layer_moves(node, step_of, step_next, store.size, table, n, succ)
+        layers.append(Layer(node, step_of, step_out, succ))
+        total += codes.size
         if total > limit:
-            raise _too_large(limit, store.size, boolean, n_letters)
-        moves.append((nxt_codes, np.where(ok, out[where], np.nan)))
-        layers.append(layer)
-    return _assemble(world, layers, moves, start_value, store.size)
+            raise TriplesPassed(_too_large(limit, boolean, n_letters), t, last)
+        z, node = codes // n, codes % n
+    states += store.size
+    none = np.full((z.size, width), -1, dtype=np.int32)  # after the last sample: no move
+    layers.append(Layer(node, none, np.zeros(0), none))
+    return assemble(world, layers, float(outs[0]), total, states)
 
 
-def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:
+def triple_limit(width: int, max_triples: int | None = None) -> int:
+    """The most (sample, state, node) triples built: `max_triples`, else MAX_TRIPLES and what
+    half the memory budget holds at TRIPLE_BYTES a triple and MOVE_BYTES a move (`width`: the
+    most successors of a node)."""
+    if max_triples is not None:
+        return max_triples
+    return min(MAX_TRIPLES, memory_limit() // 2 // (TRIPLE_BYTES + MOVE_BYTES * width))
+
+
+def _too_large(limit: int, boolean: bool, letters: int, sample: int = -1) -> MachineTooLarge:
+    """`limit` triples passed, or (at `sample` >= 0) `limit` machine states at one sample."""
+    what = (
+        f"{limit} reachable (sample, state, node) triples"
+        if sample < 0
+        else f"{limit} machine states at sample {sample} (stlc.mdp.staged.MAX_STATES)"
+    )
     return MachineTooLarge(
-        f"phi's window machine layered by sample has more than {limit} reachable (sample, "
-        f"state, node) triples or {MAX_STATES} machine states ({states} machine states, "
-        f"{'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
-        hint="use a world with fewer distinct labels or a shorter hrz(phi)",
+        f"phi's window machine layered by sample has more than {what} "
+        f"({'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
+        hint="use a world with fewer distinct labels or a shorter hrz(phi); the triples' "
+        "budget is half of STLC_MAX_MEMORY (stlc.mdp.staged.triple_limit)",
     )
 
 
-def optimum_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
-    """The machine the optimum's dynamic program reads: phi's time-free machine where it has at
-    most FREE_PAIRS (state, node) pairs, else the one layered by sample, else (where that one
-    passes its budget) the time-free one within FALLBACK_PAIRS."""
+class TriplesPassed(MachineTooLarge):
+    """The layered machine has more triples than its limit by sample `sample` of `last`."""
+
+    def __init__(self, error: MachineTooLarge, sample: int, last: int) -> None:
+        super().__init__(error.message, hint=error.hint)
+        self.sample, self.last = sample, last
+
+
+class NotBuilt(MachineTooLarge):
+    """`stlc optimum --dry-run` built FIRST_TRIPLES of phi's layered machine and stopped; the
+    run builds it further, within its own budget."""
+
+
+def optimum_machine(
+    world: World, objective: ExactObjective, boolean: bool, dry_run: bool = False
+) -> FormulaMachine:
+    """The machine the optimum's dynamic program reads, the first that fits of: phi's time-free
+    machine within FREE_PAIRS (state, node) pairs, the one layered by sample within
+    FIRST_TRIPLES triples, the time-free one within FALLBACK_PAIRS, the layered one within its
+    budget (`triple_limit`). `dry_run`: raise NotBuilt instead of building the last."""
     try:
         return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
         pass
+    limit = triple_limit(successor_table(world)[0].shape[1])
     try:
-        return staged_machine(world, objective, boolean)
-    except MachineTooLarge as layered:
-        try:
-            return formula_machine(
-                world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS)
-            )
-        except MachineTooLarge:
-            raise layered from None
-
-
-def _assemble(
-    world: World,
-    layers: list[np.ndarray],
-    moves: list[tuple[np.ndarray, np.ndarray]],
-    start_value: float,
-    n_states: int,
-) -> FormulaMachine:
-    """The layered triples as one machine (successor -1 after the last sample), minimised
-    layer by layer from the last: the machine is acyclic, so one backward pass of Moore's
-    refinement is its fixed point."""
-    n = world.n_nodes
-    width = successor_table(world)[0].shape[1]
-    offsets = np.concatenate([[0], np.cumsum([x.size for x in layers])])
-    size = int(offsets[-1])
-    node = np.concatenate(layers) % n
-    nxt = np.full((size, width), -1, dtype=np.int64)
-    outs = np.full((size, width), np.nan)
-    for t, (codes, out) in enumerate(moves):
-        ok = codes >= 0
-        rows = slice(int(offsets[t]), int(offsets[t + 1]))
-        index = np.searchsorted(layers[t + 1], np.where(ok, codes, 0)) + offsets[t + 1]
-        nxt[rows] = np.where(ok, index, -1)
-        outs[rows] = out
-    ok = nxt >= 0
-    read = ok & ~np.isnan(outs)  # the outputs at samples no delay counts are read by no one
-    values = np.unique(np.concatenate([outs[read], [start_value]]))
-    values = values[~np.isnan(values)]
-    found = np.searchsorted(values, np.where(read, outs, 0.0))
-    mids = np.where(ok, np.where(read, found, 0) + 1, -1)
-    classes = np.empty(size, dtype=np.int64)
-    count = 0
-    for t in range(len(layers) - 1, -1, -1):
-        rows = slice(int(offsets[t]), int(offsets[t + 1]))
-        after = np.where(ok[rows], classes[np.maximum(nxt[rows], 0)], -1)
-        here = relabel(np.column_stack([node[rows], mids[rows], after]))
-        classes[rows] = here + count
-        count += int(here.max()) + 1
-    quotient = quotient_of(
-        world,
-        node.astype(np.int64),
-        mids.astype(np.int64),
-        nxt,
-        start=0,
-        start_mid=1 if np.isnan(start_value) else int(np.searchsorted(values, start_value)) + 1,
-        classes=classes,
-    )
-    return FormulaMachine(quotient, values, size, n_states)
+        return staged_machine(world, objective, boolean, min(FIRST_TRIPLES, limit))
+    except MachineTooLarge as first:
+        layered = first
+    try:
+        return formula_machine(world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS))
+    except MachineTooLarge:
+        pass
+    if limit <= FIRST_TRIPLES or not isinstance(layered, TriplesPassed):
+        raise layered  # the layered machine gets no further
+    if dry_run:
+        raise NotBuilt(
+            f"phi's window machine layered by sample has more than {FIRST_TRIPLES} (sample, "
+            f"state, node) triples by sample {layered.sample} of {layered.last}, and the "
+            f"time-free one more than {FALLBACK_PAIRS} (state, node) pairs; the run builds the "
+            f"layered one within {limit} triples (half of STLC_MAX_MEMORY) and its dynamic "
+            "program over their classes (at most as many product states); --dry-run does not",
+            hint="`stlc optimum` without --dry-run builds and reports it",
+        )
+    return staged_machine(world, objective, boolean, limit)
 
 
 __all__ = [
     "FALLBACK_PAIRS",
+    "FIRST_TRIPLES",
     "FREE_PAIRS",
     "MAX_STATES",
     "MAX_TRIPLES",
+    "NotBuilt",
     "counted_from",
     "optimum_machine",
     "staged_machine",
