@@ -192,3 +192,15 @@ def test_past_the_first_tries_the_layered_machine_is_built_within_its_budget(mon
     monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)
     assert main(["optimum", "specs/deliver.toml", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["rho_delta"] is None
+
+
+def test_the_plan_names_the_layered_machines_triples(monkeypatch, capsys):
+    """The dry run's line for a program over the layered machine counts triples, not pairs."""
+    from stlc.cli import main
+
+    monkeypatch.setattr(staged, "FREE_PAIRS", 1000)  # deliver's Problem 2 takes the layered one
+    assert main(["optimum", "specs/deliver.toml", "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    (two,) = [line for line in lines if "problem 2" in line]
+    assert "164915 (sample, state, node) triples of phi's machine layered by sample" in two
+    assert all("(state, node) pairs of phi's machine with" in line for line in lines if line != two)

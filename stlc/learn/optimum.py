@@ -71,6 +71,7 @@ class Plan:
     horizon: int
     delays: int
     layer_states: tuple[int, ...]
+    layered: bool = False  # phi_windows counts the layered machine's (sample, state, node) triples
 
     @property
     def states(self) -> int:
@@ -182,6 +183,7 @@ def plan_of(mdp: LearningMDP, layers: list[IntArray], name: str) -> Plan:
         horizon=mdp.last,
         delays=mdp.delta + 1,
         layer_states=tuple(len(x) for x in layers),
+        layered=mdp.quotient is not None and mdp.quotient.layered,
     )
 
 

@@ -72,6 +72,7 @@ def assemble(
         start=(int(first[0]) << bits) | world.start,
         start_mid=start_mid,
         n_windows=size,
+        layered=True,
     )
     return FormulaMachine(quotient, values, size, states)
 

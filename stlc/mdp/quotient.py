@@ -38,6 +38,7 @@ class WindowQuotient:
     start: int  # the class code of s0 s0 ... s0
     start_mid: int  # phi's value on the h-window s0 ... s0, as id + 1
     n_windows: int  # the windows of max(h - 1, 1) nodes that were minimised
+    layered: bool = False  # n_windows counts (sample, state, node) triples (stlc.mdp.layered)
 
     @property
     def n_classes(self) -> int:

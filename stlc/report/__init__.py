@@ -315,8 +315,9 @@ def train_plan_text(p: TrainPlan) -> str:
 def plan_text(p: Plan) -> str:
     """One line: a dynamic program's sizes and memory."""
     return (
-        f"{p.name}: {p.world_nodes} world nodes, {p.phi_windows} (state, node) pairs of phi's "
-        "machine "
+        f"{p.name}: {p.world_nodes} world nodes, {p.phi_windows} "
+        f"{'(sample, state, node) triples' if p.layered else '(state, node) pairs'} of phi's "
+        f"{'machine layered by sample' if p.layered else 'machine'} "
         f"with {p.phi_values} distinct values, {p.horizon} steps, {p.delays} "
         f"delay{'s' if p.delays != 1 else ''}: {p.states} product states "
         f"(widest layer {max(p.layer_states)}), "
