@@ -204,3 +204,30 @@ def test_the_plan_names_the_layered_machines_triples(monkeypatch, capsys):
     (two,) = [line for line in lines if "problem 2" in line]
     assert "164915 (sample, state, node) triples of phi's machine layered by sample" in two
     assert all("(state, node) pairs of phi's machine with" in line for line in lines if line != two)
+
+
+def test_problem_2a_past_the_time_free_budget_trains_over_the_layered_machine(monkeypatch):
+    """deliver's Problem 2 machine is 7542 pairs time-free: with the budget at 1000 the learner
+    takes the layered machine (164915 triples), its plan says so, and the learned policy's
+    exact value is at most the optimum and agrees with its sampled rollouts."""
+    from stlc.experiments.run import prepare, run_experiment, train_plan
+    from stlc.mdp import machine
+    from stlc.report import train_plan_text
+
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
+    config = load_config("specs/deliver.toml")
+    experiment = prepare(config, state="product", episodes=30_000)
+    assert experiment.mdp.quotient is not None and experiment.mdp.quotient.layered
+    text = train_plan_text(train_plan(experiment))
+    assert "164915 (sample, state, node) triples of phi's machine layered by sample" in text
+    result = run_experiment(experiment, seed=0, progress=False, curve=False)
+    best = optimum_value(build_world(config), load_formula(config), "2", config.delta)
+    value = result.evaluation.exact_value
+    assert value is not None and value <= best + 1e-12
+    assert abs(value - result.evaluation.metrics.mean_rho_delta) < 0.05
+    monkeypatch.undo()  # within the time-free budget, the time-free machine as before
+    assert not prepare(config, state="product", episodes=10).mdp.quotient.layered
+    with pytest.raises(MachineTooLarge, match="layered by sample has more than 10 "):
+        monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
+        monkeypatch.setattr(staged, "MAX_TRIPLES", 10)
+        prepare(config, state="product", episodes=10)

@@ -153,6 +153,9 @@ class TrainPlan:
     """The automatic episode count before its cap (MAX_AUTO_EPISODES), where it was capped."""
     bytes_per_state: int
     curve_bytes: int
+    layered: bool = False
+    """The product state over phi's machine layered by sample (Problem 2 past the time-free
+    machine's budget): `histories` counts its (sample, state, node) triples."""
 
 
 def train_plan(experiment: Experiment) -> TrainPlan:
@@ -179,6 +182,7 @@ def train_plan(experiment: Experiment) -> TrainPlan:
         capped_from=_capped_from(experiment),
         bytes_per_state=row_bytes(mdp.world.n_actions, learning.counterfactual),
         curve_bytes=9 * learning.episodes,
+        layered=product and mdp.quotient is not None and mdp.quotient.layered,
     )
 
 

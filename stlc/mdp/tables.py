@@ -33,10 +33,10 @@ from stlc.limits import check_steps
 from stlc.mdp import layout as K
 from stlc.mdp.bounds import stops_at_bound
 from stlc.mdp.learner import LearnerConfig
-from stlc.mdp.machine import FormulaMachine, formula_machine
-from stlc.mdp.quotient import WindowQuotient, best_case
+from stlc.mdp.machine import FormulaMachine, MachineTooLarge, formula_machine
+from stlc.mdp.quotient import WindowQuotient, best_case, successor_table
 from stlc.mdp.rewards import authors_reward
-from stlc.mdp.staged import optimum_machine
+from stlc.mdp.staged import optimum_machine, staged_machine, triple_limit
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
@@ -183,6 +183,23 @@ class LearningMDP(FragmentView):
         return f"{self.state}:{self.window}:{digest.hexdigest()[:16]}"
 
 
+def _learning_machine(world: World, objective: ExactObjective, boolean: bool) -> FormulaMachine:
+    """phi's time-free machine within its budget (stlc.mdp.machine.MAX_PAIRS); past it, under
+    Problem 2, the machine layered by sample within its own (stlc.mdp.staged.triple_limit): its
+    product state (k, class, M) carries the sample, so the learner, its exact evaluation and the
+    optimum read the same objective through it."""
+    try:
+        return formula_machine(world, objective.inner, boolean)
+    except MachineTooLarge as free:
+        if boolean:
+            raise
+        try:
+            limit = triple_limit(successor_table(world)[0].shape[1])
+            return staged_machine(world, objective, boolean, limit)
+        except MachineTooLarge as layered:
+            raise MachineTooLarge(f"{free.message}; {layered.message}", hint=free.hint) from None
+
+
 def build_mdp(
     world: World,
     f: SpecFormula,
@@ -196,8 +213,8 @@ def build_mdp(
     prior: bool = True,
 ) -> LearningMDP:
     """The learner's MDP for one row (world, formula, problem, delta) and state option;
-    `staged`: the product state over phi's machine layered by sample where its time-free one is
-    large (stlc.mdp.staged), which only the optimum's dynamic program reads; `prebuilt`: phi's
+    `staged`: the optimum's choice of phi's machine (stlc.mdp.staged.optimum_machine), else
+    the time-free one, layered by sample past its budget under Problem 2; `prebuilt`: phi's
     machine for this world and problem, already built (it does not depend on delta); `prior`:
     whether to build the learners' best-case prior (the dynamic program does not read it)."""
     if state not in _KINDS:  # "flag" is prepared by stlc.experiments.flag_run
@@ -223,7 +240,7 @@ def build_mdp(
         elif staged:
             machine = optimum_machine(world, objective, boolean)
         else:
-            machine = formula_machine(world, objective.inner, boolean)
+            machine = _learning_machine(world, objective, boolean)
         quotient = machine.quotient
         empty = np.zeros(0, dtype=np.int64)
         windows = PhiWindows(length=h, codes=empty, ids=empty, values=machine.values)

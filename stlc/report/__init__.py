@@ -291,13 +291,15 @@ def train_plan_text(p: TrainPlan) -> str:
     """`stlc train`'s plan: what it builds and runs, before it starts."""
     # the tau states enumerate phi's windows; the product state builds phi's window machine
     read = "(state, node) pairs of phi's machine" if p.classes is not None else "windows of phi"
+    if p.layered:
+        read = "(sample, state, node) triples of phi's machine layered by sample"
     capped = f" (capped: {p.capped_from} asked for)" if p.capped_from is not None else ""
     head = (
         f"{p.label}: state '{p.state}', protocol '{p.protocol}', {p.episodes} episodes{capped} "
         f"of {p.steps} steps, {p.phi_windows} {read}"
     )
     if p.reachable_states is not None:
-        head += f", {p.histories} histories in {p.classes} classes"
+        head += f", {p.histories} {'triples' if p.layered else 'histories'} in {p.classes} classes"
         table = (
             f"the states seen, {p.bytes_per_state} B each (the optimum reaches "
             f"{p.reachable_states} undecided ones: "
