@@ -359,8 +359,10 @@ def test_missing_signals_and_unbounded_rewards_are_refused():
     ok = TemporalRobustReward(
         gym.make("stlc/PointReach-v0"), "F[0,3) (x > 1)", problem="2A", rho_bounds=(-6, 5)
     )
-    assert ok.beta == 1.38  # beta='auto': (15.94 - ln 2) / (5 - -6), rounded down to 3 digits
-    assert ok.reward_fn is not None and ok.reward_fn.reward_range() == (math.exp(-1.38 * 11), 1.0)
+    # beta='auto': ln 100 / (5 - 0), rounded down to 3 digits, binds ((15.94 - ln 2) / 11 = 1.38
+    # would not): the boundary window min_d rho = 0 pays exp(-0.921 * 5) >= 1/100
+    assert ok.beta == 0.921
+    assert ok.reward_fn is not None and ok.reward_fn.reward_range() == (math.exp(-0.921 * 11), 1.0)
 
 
 def test_run_time_label_errors_name_the_signal_and_the_step():

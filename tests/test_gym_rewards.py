@@ -64,14 +64,20 @@ def next_beta(beta: float) -> float:
 
 @pytest.mark.parametrize("spec", ["F[0,3) x > 1", "G[0,3) x > 1"])
 @pytest.mark.parametrize("problem", ["1A", "2A"])
-@pytest.mark.parametrize("bounds", [(-3.0, 1.5), (-0.001, 0.002), (-400.0, 600.0)])
+@pytest.mark.parametrize(
+    "bounds", [(-3.0, 1.5), (-3.0, 0.5), (-0.001, 0.002), (-400.0, 600.0), (0.5, 2.0)]
+)
 def test_auto_beta_is_the_largest_beta_whose_float32_rewards_stay_distinct(spec, problem, bounds):
     text = f"signal x in [0, 1]\nspec s := {spec}"
     r = compile_reward(text, problem, 1, "auto", rho_bounds=bounds)
     steps = 2  # T = H + h - 2 rewards per episode
     width = 1.0 if problem == "1A" else bounds[1] - bounds[0]
-    assert r.beta == down3(-math.log(EPS32 * steps) / width)  # 15.25 / width
+    limits = [-math.log(EPS32 * steps) / width]  # 15.25 / width
     lo, hi = (0.0, 1.0) if problem == "1A" else bounds
+    boundary = problem == "2A" and lo < 0 < hi
+    if boundary:  # the satisfaction boundary's reward is >= 1/100 of the largest magnitude
+        limits.append(math.log(100.0) / (hi if spec[0] == "F" else -lo))
+    assert r.beta == down3(min(limits))
     xs = np.array([0.0, 1.0]) if problem == "1A" else np.linspace(lo, hi, 4097)
     r32 = r.reward_of(xs).astype(np.float32)
     assert np.all(np.isfinite(r32)) and np.all(np.abs(r32) >= TINY32)
@@ -81,17 +87,22 @@ def test_auto_beta_is_the_largest_beta_whose_float32_rewards_stay_distinct(spec,
     assert len(set(sums.tolist())) > 1 and sums[0] != sums[-1]
     assert np.min(np.abs(r32)) >= EPS32 * steps * top  # the smallest still counts in it
     assert degeneracy.findings32(r.shape(), steps) == []
+    at0 = abs(float(r.reward_of(np.array([0.0]))[0]))
+    assert not boundary or at0 >= top / 100
     larger = compile_reward(text, problem, 1, next_beta(r.beta), rho_bounds=bounds)
     ends = np.abs(larger.reward_of(np.array([lo, hi])))
-    assert np.min(ends) < EPS32 * steps * np.max(ends)
-    assert degeneracy.findings32(larger.shape(), steps) != []
+    lost = np.min(ends) < EPS32 * steps * np.max(ends)
+    assert lost == (degeneracy.findings32(larger.shape(), steps) != [])
+    faint = boundary and abs(float(larger.reward_of(np.array([0.0]))[0])) < np.max(ends) / 100
+    assert lost or faint  # a larger beta breaks one of the rules
 
 
 def test_auto_beta_under_normalize_none_keeps_both_ends_in_float32():
-    r = compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto", "s", "none", (-2.0, 4.0))
-    # exp(beta * x) for x in [-2, 4]: beta * 6 <= ln(1 / (eps32 * 2)) = 15.25 binds
+    r = compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto", "s", "none", (-5.0, 1.0))
+    # exp(beta * x) for x in [-5, 1]: beta * 6 <= ln(1 / (eps32 * 2)) = 15.25 binds (the
+    # boundary's beta * (1 - 0) <= ln 100 does not)
     assert r.beta == 2.54
-    ends = r.reward_of(np.array([-2.0, 4.0])).astype(np.float32)
+    ends = r.reward_of(np.array([-5.0, 1.0])).astype(np.float32)
     assert np.all(np.isfinite(ends)) and ends[0] >= TINY32
 
 
@@ -111,6 +122,27 @@ def test_the_wrapper_defaults_to_auto_beta_and_reports_it_in_info():
     _rewards, infos = episode(env, 0)
     assert all(info["beta"] == 2.99 for info in infos)
     assert "beta" not in wrap("stlc/PointReach-v0", problem="rho").reset(seed=0)[1]
+
+
+def test_the_default_betas_of_the_point_tasks_are_the_documented_ones():
+    """docs/deep-rl.md states these: a change of the rule or of a case study's bounds must
+    show here, not only in the learning curves."""
+    betas = {
+        (env_id, problem): wrap(env_id, problem=problem).beta
+        for env_id in ("stlc/PointReach-v0", "stlc/PointPatrol-v0")
+        for problem in ("1A", "2A")
+    }
+    assert betas == {
+        ("stlc/PointReach-v0", "1A"): 13.4,  # 15.94 - ln 12: float32 binds
+        ("stlc/PointReach-v0", "2A"): 2.99,  # (15.94 - ln 12) / 4.5 < ln 100 / 1.5 = 3.07
+        ("stlc/PointPatrol-v0", "1A"): 13.3,  # 15.94 - ln 13
+        ("stlc/PointPatrol-v0", "2A"): 1.53,  # ln 100 / (0 - -3) < (15.94 - ln 13) / 3.5 = 3.82
+    }
+    patrol = wrap("stlc/PointPatrol-v0", problem="2A").reward_fn
+    assert patrol is not None
+    worst, boundary = patrol.reward_of(np.array([-3.0, 0.0]))
+    assert worst == -1.0 and boundary == pytest.approx(-math.exp(-1.53 * 3))
+    assert abs(boundary) >= 0.01 > math.exp(-next_beta(1.53) * 3)
 
 
 def test_float32_degeneracy_is_warned_where_the_wrapper_consumes_the_rewards():
@@ -314,6 +346,7 @@ def test_stlc_compile_takes_beta_auto(tmp_path, capsys):
     out = str(tmp_path / "reach2a.py")
     args = ["compile", "specs/reach.stl", "--problem", "2A", "--delta", "2", "-o", out]
     assert main([*args, "--beta", "auto"]) == 0
-    assert "beta = 2.24" in capsys.readouterr().out  # 13.45 / (3 - -3): the declared ranges
+    # the declared ranges give rho in [-3, 3]: ln 100 / 3 binds (13.45 / 6 = 2.24 would not)
+    assert "beta = 1.53" in capsys.readouterr().out
     assert main([*args, "--beta", "fast"]) == 2
     assert "expected a finite number > 0 or auto, got 'fast'" in capsys.readouterr().err

@@ -13,7 +13,8 @@ formula and a problem:
   'none') when a bound is infinite.
 
 `auto_beta` picks the largest beta whose rewards are normal, finite float32 numbers that still
-change a float32 return. `compile_reward` and `stlc check` both normalise through here.
+change a float32 return and (2A) whose satisfaction-boundary window pays at least 1/100 of the
+largest reward. `compile_reward` and `stlc check` both normalise through here.
 """
 
 from __future__ import annotations
@@ -40,6 +41,9 @@ LOG_TINY32 = math.log(float(np.finfo(np.float32).tiny))
 LOG_MAX32 = math.log(float(np.finfo(np.float32).max))
 #: float32's machine epsilon: 1 + EPS32 is the next float32 after 1.
 EPS32 = float(np.finfo(np.float32).eps)
+#: ln 100: under beta="auto" a 2A window on the satisfaction boundary (min_d rho = 0) pays at
+#: least 1/100 of the largest reward's magnitude (the worst window's for G, the best's for F).
+LOG_BOUNDARY = math.log(100.0)
 
 
 @dataclass(frozen=True)
@@ -209,17 +213,21 @@ def auto_beta(
     problem: str, outer: str, low: float, high: float, offset: float, steps: int = 1
 ) -> float:
     """The largest beta, rounded down to 3 significant digits, for which the step rewards over
-    [low, high] stay finite, normal and distinct in float32 in a return of `steps` of them:
+    [low, high] stay finite, normal and distinct in float32 in a return of `steps` of them,
+    and (2A) a window on the satisfaction boundary still counts:
 
         beta * umax <= ln(float32 max / steps)            the return stays finite
         beta * umin >= ln(float32 smallest normal)        no reward underflows
         beta * (umax - umin) <= ln(1 / (eps32 * steps))   the smallest reward still changes a
                                                           float32 sum of `steps` largest ones
+        beta * (umax - u0) <= ln 100                      (2A, low < 0 < high) the reward at
+                                                          min_d rho = 0 is >= 1/100 of the
+                                                          largest magnitude
 
-    for the exponent range [umin, umax] of `exponent_range` (eps32 = 2^-23, float32's
-    machine epsilon). Under the 'shift' normalisation that is beta = (15.94 - ln steps) /
-    (high - low) (1A: high - low = 1). With a single value (low = high) every beta gives one
-    reward: beta = 1."""
+    for the exponent range [umin, umax] of `exponent_range` and u0 the exponent at x = 0
+    (eps32 = 2^-23, float32's machine epsilon). Under the 'shift' normalisation that is
+    beta = min((15.94 - ln steps) / (high - low), 4.61 / |c|), c = high (F) or low (G); 1A:
+    (15.94 - ln steps). With a single value (low = high) every beta gives one reward: beta = 1."""
     if not (math.isfinite(low) and math.isfinite(high)):
         raise StlcError(
             f"beta='auto' needs finite bounds of {'rb' if problem == '1A' else 'min_d rho'}, "
@@ -232,6 +240,9 @@ def auto_beta(
     limits += [LOG_TINY32 / umin] if umin < 0 else []
     if umax > umin and EPS32 * steps < 1:
         limits.append(-math.log(EPS32 * steps) / (umax - umin))
+    if problem == "2A" and low < 0 < high:
+        u0 = exponent_range(problem, outer, 0.0, 0.0, offset)[0]
+        limits.append(LOG_BOUNDARY / (umax - u0))
     if not limits:
         return 1.0
     beta = min(limits)

@@ -15,8 +15,10 @@ and c = lo for G: a positive scale factor (e^(-beta c)) on every step, which lea
 policy of the finite-horizon objective unchanged and keeps every reward in [-1, 1], finite and
 distinguishable as long as beta * (hi - lo) < ~700. `beta="auto"` takes the largest beta for
 which every reward over [lo, hi] is a normal, finite float32 (what a deep-RL learner's buffers
-hold) that still changes a float32 return of an episode's T = H + h - 2 rewards: under "shift"
-beta = (ln(2^23) - ln T) / (hi - lo), rounded down to 3 digits (1A: hi - lo = 1). The bounds
+hold) that still changes a float32 return of an episode's T = H + h - 2 rewards, and (2A) for
+which a window on the satisfaction boundary (rho = 0) pays at least 1/100 of the largest
+reward: under "shift" beta = min((ln(2^23) - ln T) / (hi - lo), ln 100 / |c|), rounded down
+to 3 digits (1A: ln(2^23) - ln T). The bounds
 come from `rho_bounds` (given) or from signal ranges by interval arithmetic (compiler.bounds);
 the normalisation is compiler.normalize. Without finite bounds "auto" refuses 2A rather than
 fall back to the raw rewards, and rewards that degenerate in float64 are reported as warnings
@@ -232,8 +234,9 @@ def compile_reward(
     silent 'none'). Rewards that degenerate in float64 (infinite, or distinct rb / rho mapping
     to one float) raise a `StlcWarning` (stlc.compiler.degeneracy). `beta="auto"` picks the
     largest beta whose rewards over the bounds are normal, finite float32 numbers that still
-    change a float32 return of one episode's rewards (`normalize.auto_beta`); the chosen
-    value is the Reward's `beta`.
+    change a float32 return of one episode's rewards and (2A) whose boundary window (rho = 0)
+    pays at least 1/100 of the largest reward (`normalize.auto_beta`); the chosen value is the
+    Reward's `beta`.
     """
     reward, f, unranged = _compile(
         spec, problem, delta, beta, name, normalize, rho_bounds, signal_ranges

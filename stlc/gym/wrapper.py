@@ -7,8 +7,7 @@ tau-window of the last samples (padded with s0 at reset, as the paper does) and 
     problem="1A" / "2A"   the compiled step reward of the window, exactly
                           `compile_reward(spec, problem, delta, beta=wrapper.beta,
                           rho_bounds=..., signal_ranges=wrapper.signal_ranges).reward(window)`
-                          (beta="auto", the default: the largest beta whose rewards stay
-                          distinct in float32 returns, see docs/deep-rl.md);
+                          (beta="auto", the default: its rule is in docs/deep-rl.md);
                           with shaping="rho" plus gamma * P(w') - P(w), P = min_d rho clipped
     problem="rho"         0 on every step, rho(Phi) of the whole trajectory on the last one
                           (STLGym's sparse reward)
@@ -77,7 +76,8 @@ class TemporalRobustReward(gym.Wrapper[Obs, Any, Any, Any], gym.utils.RecordCons
     "tau+time" (the default: the tau-window and the time left, the state of the tau-window
     MDP), "tau", "product" or "flag" (`stlc.gym.observe`); `objective` "auto" means
     "exact" for the product state with problem 1A/2A and "step" otherwise. `beta` is a number or
-    "auto" (the largest beta whose rewards are normal float32 numbers, see
+    "auto" (the largest beta whose rewards are normal float32 numbers that count in a
+    return, and whose 2A boundary window pays >= 1/100 of the largest reward, see
     `stlc.compiler.normalize.auto_beta`). `rho_bounds` bounds rho(phi) where the signal
     ranges (declared and the Box's, intersected) do not, or too loosely: 2A and the product
     state need finite bounds. `shaping="rho"` adds gamma * P(w') - P(w) to 1A/2A step rewards,
