@@ -55,6 +55,26 @@ def test_a_run_reads_its_reward_beta_and_ppo_settings():
     assert shape == (2 + 2,)  # the position, the tau = 2 samples of x, no time left
 
 
+def test_the_ppo_defaults_are_the_documented_ones():
+    """docs/deep-rl.md's PPO settings, every row of its tables ran with them: a change of one
+    must show here."""
+    assert ppo.PPO_DEFAULTS == {
+        "steps": 30_000,
+        "n_envs": 8,
+        "n_steps": 256,
+        "batch_size": 256,
+        "n_epochs": 10,
+        "learning_rate": 3e-4,
+        "gamma": 0.99,
+        "log_std_init": 0.0,  # SB3's own: the initial action std is 1
+    }
+    assert ppo.parse(document("reach")).ppo["log_std_init"] == 0.0
+    doc = document("patrol")  # the patrol's config sets std e^-1 = 0.37 (docs/deep-rl.md)
+    assert ppo.parse(doc).ppo["log_std_init"] == -1.0
+    doc["learning"]["log_std_init"] = 1  # any sign is a setting
+    assert ppo.parse(doc).ppo["log_std_init"] == 1
+
+
 @pytest.mark.parametrize(
     ("section", "key", "value", "message"),
     [
@@ -73,6 +93,9 @@ def test_a_run_reads_its_reward_beta_and_ppo_settings():
         ("world", "labels", {"x": -1}, "world.labels"),
         ("learning", "steps", 0, "learning.steps: expected a number > 0"),
         ("learning", "learning_rate", True, "learning.learning_rate"),
+        ("learning", "log_std_init", 21.0, r"learning.log_std_init: expected a number in \[-20"),
+        ("learning", "log_std_init", "-1", "learning.log_std_init: expected a number"),
+        ("learning", "log_std_init", True, "learning.log_std_init: expected a number"),
         ("learning", "algorithm", "dqn", "learning.algorithm: expected 'ppo'"),
         ("evaluation", "episodes", 0, "evaluation.episodes"),
         ("paper", "pr_sat", 1.0, r"unknown section \[paper\]"),

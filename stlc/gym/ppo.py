@@ -16,7 +16,7 @@ A deep-RL config is an experiment config whose `[world]` is a Gymnasium env:
     [learning]
     algorithm = "ppo"
     steps = 30000                      # and n_envs, n_steps, batch_size, n_epochs,
-                                       # learning_rate, gamma (PPO_DEFAULTS)
+                                       # learning_rate, gamma, log_std_init (PPO_DEFAULTS)
     [evaluation]
     episodes = 200                     # deterministic episodes, per delay d = 0..delta
 
@@ -69,7 +69,12 @@ PPO_DEFAULTS: dict[str, int | float] = {
     "n_epochs": 10,
     "learning_rate": 3e-4,
     "gamma": 0.99,
+    # ln of the Gaussian policy's initial action std (continuous actions only), SB3's default
+    # (std 1); the patrol's config sets -1 (std 0.37), chosen by the runs in docs/deep-rl.md
+    "log_std_init": 0.0,
 }
+#: Settings that may take any sign, each with the largest magnitude allowed.
+PPO_SIGNED: dict[str, float] = {"log_std_init": 20.0}
 #: The largest value of each integer setting: a typo of a few digits is refused at once, not
 #: run for days (or allocated: n_envs x n_steps is PPO's rollout buffer).
 PPO_MAXIMA: dict[str, int] = {
@@ -166,6 +171,13 @@ def parse(document: dict[str, Any], where: str = "config") -> PpoRun:
         raise ConfigError(f"{where}: learning.algorithm: expected 'ppo', got {learning!r}")
     ppo = {**PPO_DEFAULTS, **{k: v for k, v in learning.items() if k != "algorithm"}}
     for key, value in ppo.items():
+        if key in PPO_SIGNED:
+            if not (_real(value) and abs(value) <= PPO_SIGNED[key]):
+                raise ConfigError(
+                    f"{where}: learning.{key}: expected a number in "
+                    f"[-{PPO_SIGNED[key]:g}, {PPO_SIGNED[key]:g}], got {value!r}"
+                )
+            continue
         ok = _real(value) and value > 0 if isinstance(PPO_DEFAULTS[key], float) else _int(value, 1)
         if not ok:
             raise ConfigError(f"{where}: learning.{key}: expected a number > 0, got {value!r}")
@@ -253,6 +265,7 @@ def train(run: PpoRun, spec: str, seed: int) -> Any:
         n_epochs=int(p["n_epochs"]),
         learning_rate=float(p["learning_rate"]),
         gamma=float(p["gamma"]),
+        policy_kwargs={"log_std_init": float(p["log_std_init"])},
         seed=seed,
         device="cpu",
         verbose=0,
