@@ -69,8 +69,8 @@ def test_the_ppo_defaults_are_the_documented_ones():
         "log_std_init": 0.0,  # SB3's own: the initial action std is 1
     }
     assert ppo.parse(document("reach")).ppo["log_std_init"] == 0.0
-    doc = document("patrol")  # the patrol's config sets std e^-1 = 0.37 (docs/deep-rl.md)
-    assert ppo.parse(doc).ppo["log_std_init"] == -1.0
+    doc = document("patrol")  # the patrol's config sets std e^-0.5 = 0.61 (docs/deep-rl.md)
+    assert ppo.parse(doc).ppo["log_std_init"] == -0.5
     doc["learning"]["log_std_init"] = 1  # any sign is a setting
     assert ppo.parse(doc).ppo["log_std_init"] == 1
 

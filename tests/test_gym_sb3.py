@@ -45,10 +45,10 @@ def test_ppo_trains_on_the_wrapped_env_and_a_run_is_a_function_of_its_seed(selec
     assert model.num_timesteps >= TINY["steps"] and model.n_envs == 2
     # the policy reads the wrapper's observation: position, then the tau-window (and the time)
     assert model.observation_space == ppo.check(run, spec).observation_space
-    # the Gaussian policy starts at std e^-1 (patrol.toml's log_std_init), not SB3's 1; one
-    # tiny update moves it by at most about the learning rate per step
+    # the Gaussian policy starts at std e^-0.5 (patrol.toml's log_std_init), not SB3's 1;
+    # one tiny update moves it by at most about the learning rate per step
     log_std = model.policy.log_std.detach().numpy()
-    assert log_std.shape == (2,) and np.allclose(log_std, -1.0, atol=0.01)
+    assert log_std.shape == (2,) and np.allclose(log_std, -0.5, atol=0.01)
     again, other = ppo.train(run, spec, seed=3), ppo.train(run, spec, seed=4)
     assert np.array_equal(parameters(model), parameters(again))
     assert not np.array_equal(parameters(model), parameters(other))

@@ -70,7 +70,7 @@ PPO_DEFAULTS: dict[str, int | float] = {
     "learning_rate": 3e-4,
     "gamma": 0.99,
     # ln of the Gaussian policy's initial action std (continuous actions only), SB3's default
-    # (std 1); the patrol's config sets -1 (std 0.37), chosen by the runs in docs/deep-rl.md
+    # (std 1); the patrol's config sets -0.5 (std 0.61), chosen by the runs in docs/deep-rl.md
     "log_std_init": 0.0,
 }
 #: Settings that may take any sign, each with the largest magnitude allowed.
