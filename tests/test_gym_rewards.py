@@ -116,6 +116,18 @@ def test_auto_beta_needs_finite_bounds_and_other_betas_are_refused():
         wrap("stlc/PointReach-v0", beta="fast")
 
 
+def test_auto_beta_on_ranges_at_float64s_ends_is_a_number_or_an_error():
+    from stlc.compiler.normalize import auto_beta
+
+    for outer in ("F", "G"):  # hi - lo overflows: no beta > 0 (was a math domain error)
+        with pytest.raises(StlcError, match=r"finds no beta > 0.*wider than float64"):
+            auto_beta("2A", outer, -1e308, 1e308, 1e308 if outer == "F" else -1e308, 2)
+    # so narrow that every limit is infinite (was an OverflowError): the largest float, rounded
+    with pytest.warns(StlcWarning, match="map to the same float64 reward"):  # as lo = hi does
+        r = compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto", rho_bounds=(-1e-320, 1e-320))
+    assert r.beta == 1.79e308
+
+
 def test_the_wrapper_defaults_to_auto_beta_and_reports_it_in_info():
     env = wrap("stlc/PointReach-v0", problem="2A")
     assert env.beta == 2.99 == env.reward_fn.beta  # (15.94 - ln 12) / (1.5 - -3)

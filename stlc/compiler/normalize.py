@@ -20,6 +20,7 @@ largest reward. `compile_reward` and `stlc check` both normalise through here.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -245,6 +246,13 @@ def auto_beta(
         limits.append(LOG_BOUNDARY / (umax - u0))
     if not limits:
         return 1.0
-    beta = min(limits)
+    beta = min(min(limits), sys.float_info.max)  # a range so narrow no finite beta is too large
+    if not beta > 0:  # umax - umin overflowed float64: no beta > 0 keeps the rules
+        what = "rb" if problem == "1A" else "min_d rho"
+        raise StlcError(
+            f"beta='auto' finds no beta > 0 for {what} in [{low:g}, {high:g}]: the range is "
+            "wider than float64 holds",
+            hint="give narrower bounds (--rho-bounds LOW HIGH), or give a number for beta",
+        )
     step = 10.0 ** (math.floor(math.log10(beta)) - 2)
     return float(f"{math.floor(beta / step) * step:.3g}")
