@@ -163,6 +163,26 @@ def test_the_triples_budget_follows_the_memory_limit(monkeypatch):
     assert staged_machine(world, objective, False).pairs == 164915
 
 
+def test_the_layered_machines_refusals_name_the_limit_they_passed(monkeypatch):
+    """deliver: at 2M the memory's share caps one sample's states (not MAX_STATES); at 16G
+    MAX_TRIPLES caps the triples (not the memory, which a larger STLC_MAX_MEMORY would not
+    lift)."""
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    objective = compile_exact(f, "2", config.delta)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "2M")
+    with pytest.raises(MachineTooLarge, match=r"states at sample \d+ \(1/8 of STLC_MAX_MEMORY\)"):
+        staged_machine(world, objective, False)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "16G")
+    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)
+    with pytest.raises(MachineTooLarge, match=r"1000 reachable .* \(stlc.mdp.staged.MAX_TRIPLES\)"):
+        staged_machine(world, objective, False)
+    try:
+        staged_machine(world, objective, False)
+    except MachineTooLarge as exc:
+        assert "STLC_MAX_MEMORY" not in exc.hint
+
+
 def test_past_the_first_tries_the_layered_machine_is_built_within_its_budget(monkeypatch, capsys):
     """deliver (its layered machine 164915 triples, its time-free one 7542 pairs) with the first
     tries made too small: the run builds the layered machine, the dry run says it does not;

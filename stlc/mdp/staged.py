@@ -249,7 +249,7 @@ def staged_machine(
         layers.append(Layer(node, step_of, step_out, succ))
         total += codes.size
         if total > limit:
-            raise TriplesPassed(_too_large(limit, boolean, n_letters), t, last)
+            raise TriplesPassed(_too_large(limit, boolean, n_letters, width=width), t, last)
         z, node = codes // n, codes % n
     states += store.size
     none = np.full((z.size, width), -1, dtype=np.int32)  # after the last sample: no move
@@ -266,18 +266,30 @@ def triple_limit(width: int, max_triples: int | None = None) -> int:
     return min(MAX_TRIPLES, memory_limit() // 2 // (TRIPLE_BYTES + MOVE_BYTES * width))
 
 
-def _too_large(limit: int, boolean: bool, letters: int, sample: int = -1) -> MachineTooLarge:
-    """`limit` triples passed, or (at `sample` >= 0) `limit` machine states at one sample."""
-    what = (
-        f"{limit} reachable (sample, state, node) triples"
-        if sample < 0
-        else f"{limit} machine states at sample {sample} (stlc.mdp.staged.MAX_STATES)"
-    )
+def budget(limit: int, width: int) -> str:
+    """What sets a triples' `limit` on a world of `width` successors a node, for messages."""
+    if limit != triple_limit(width):
+        return "the limit given"
+    return "stlc.mdp.staged.MAX_TRIPLES" if limit == MAX_TRIPLES else "half of STLC_MAX_MEMORY"
+
+
+def _too_large(
+    limit: int, boolean: bool, letters: int, sample: int = -1, width: int = 0
+) -> MachineTooLarge:
+    """`limit` triples passed (`width`: the most successors of a node), or (at `sample` >= 0)
+    `limit` machine states at one sample."""
+    if sample < 0:
+        which = budget(limit, width)
+        what = f"{limit} reachable (sample, state, node) triples ({which})"
+    else:
+        which = "stlc.mdp.staged.MAX_STATES" if limit == MAX_STATES else "1/8 of STLC_MAX_MEMORY"
+        what = f"{limit} machine states at sample {sample} ({which})"
+    memory = "STLC_MAX_MEMORY" in which
     return MachineTooLarge(
         f"phi's window machine layered by sample has more than {what} "
         f"({'+-1' if boolean else 'rho'} values over {letters} distinct labellings)",
-        hint="use a world with fewer distinct labels or a shorter hrz(phi); the triples' "
-        "budget is half of STLC_MAX_MEMORY (stlc.mdp.staged.triple_limit)",
+        hint="use a world with fewer distinct labels or a shorter hrz(phi)"
+        + ("; or raise STLC_MAX_MEMORY, e.g. STLC_MAX_MEMORY=16G" if memory else ""),
     )
 
 
@@ -305,7 +317,8 @@ def optimum_machine(
         return formula_machine(world, objective.inner, boolean, min(FREE_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge:
         pass
-    limit = triple_limit(successor_table(world)[0].shape[1])
+    width = successor_table(world)[0].shape[1]
+    limit = triple_limit(width)
     try:
         return staged_machine(world, objective, boolean, min(FIRST_TRIPLES, limit))
     except MachineTooLarge as first:
@@ -321,7 +334,7 @@ def optimum_machine(
             f"phi's window machine layered by sample has more than {FIRST_TRIPLES} (sample, "
             f"state, node) triples by sample {layered.sample} of {layered.last}, and the "
             f"time-free one more than {FALLBACK_PAIRS} (state, node) pairs; the run builds the "
-            f"layered one within {limit} triples (half of STLC_MAX_MEMORY) and its dynamic "
+            f"layered one within {limit} triples ({budget(limit, width)}) and its dynamic "
             "program over their classes (at most as many product states); --dry-run does not",
             hint="`stlc optimum` without --dry-run builds and reports it",
         )
