@@ -251,3 +251,19 @@ def test_problem_2a_past_the_time_free_budget_trains_over_the_layered_machine(mo
         monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
         monkeypatch.setattr(staged, "MAX_TRIPLES", 10)
         prepare(config, state="product", episodes=10)
+
+
+def test_when_neither_machine_fits_the_learners_hint_names_the_memory_where_it_binds(
+    monkeypatch,
+):
+    """deliver past the time-free budget at 2M: one sample's states fill 1/8 of the memory, so
+    the hint says to raise STLC_MAX_MEMORY (it gave the time-free machine's hint alone)."""
+    from stlc.experiments.run import prepare
+    from stlc.mdp import machine
+
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "2M")
+    with pytest.raises(MachineTooLarge, match="1/8 of STLC_MAX_MEMORY") as caught:
+        prepare(load_config("specs/deliver.toml"), state="product", episodes=10)
+    assert "raise STLC_MAX_MEMORY" in caught.value.hint
+    assert caught.value.hint.startswith("Problem 1 (Boolean values) keeps the machine small")

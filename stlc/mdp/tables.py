@@ -197,7 +197,11 @@ def _learning_machine(world: World, objective: ExactObjective, boolean: bool) ->
             limit = triple_limit(successor_table(world)[0].shape[1])
             return staged_machine(world, objective, boolean, limit)
         except MachineTooLarge as layered:
-            raise MachineTooLarge(f"{free.message}; {layered.message}", hint=free.hint) from None
+            raise MachineTooLarge(
+                f"{free.message}; {layered.message}",
+                hint=f"Problem 1 (Boolean values) keeps the machine small; for Problem 2 "
+                f"{layered.hint}",  # the layered one's: it names the memory where that binds
+            ) from None
 
 
 def build_mdp(
