@@ -267,3 +267,21 @@ def test_when_neither_machine_fits_the_learners_hint_names_the_memory_where_it_b
         prepare(load_config("specs/deliver.toml"), state="product", episodes=10)
     assert "raise STLC_MAX_MEMORY" in caught.value.hint
     assert caught.value.hint.startswith("Problem 1 (Boolean values) keeps the machine small")
+
+
+def test_a_checkpoint_over_the_layered_machine_read_over_the_time_free_one_says_so(
+    monkeypatch, tmp_path, capsys
+):
+    """Trained past the time-free budget (the layered machine), evaluated within it: refused,
+    and the error names phi's machine among what differs (it named only the world, spec,
+    problem or delta, all the same)."""
+    from stlc.cli import main
+    from stlc.mdp import machine
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
+    assert main(["train", "specs/deliver.toml", "--episodes", "20", "--out", str(out)]) == 0
+    monkeypatch.undo()
+    capsys.readouterr()
+    assert main(["eval", "specs/deliver.toml", str(out / "checkpoint.npz")]) == 1
+    assert "or phi's machine (Problem 2A reads the time-free one" in capsys.readouterr().err

@@ -137,13 +137,20 @@ def load_checkpoint(
 
 def _tables_differ(theirs: str, ours: str) -> str:
     """What differs between two MDP fingerprints (state:window:digest): the state option, the
-    window, or else the world, spec, problem or delta behind the digest."""
+    window, or else the world, spec, problem or delta behind the digest (and, for the product
+    state, phi's machine)."""
     a, b = theirs.split(":"), ours.split(":")
     if len(a) == 3 and a[0] != b[0]:
         return f"state '{a[0]}', these are state '{b[0]}'"
     if len(a) == 3 and a[1] != b[1]:
         return f"windows of {a[1]} nodes, these have {b[1]}"
-    return f"another world, spec, problem or delta ({theirs}; these are {ours})"
+    machine = (
+        ", or phi's machine (Problem 2A reads the time-free one or, past its budget, the one "
+        "layered by sample: which fits follows STLC_MAX_MEMORY)"
+        if b[0] == "product"
+        else ""
+    )
+    return f"another world, spec, problem or delta{machine} ({theirs}; these are {ours})"
 
 
 def _config_differs(meta: dict[str, Any], ours: dict[str, Any], seed: int | None) -> str:
