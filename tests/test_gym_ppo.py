@@ -96,6 +96,24 @@ def test_the_ppo_defaults_are_the_documented_ones():
         ("learning", "log_std_init", 21.0, r"learning.log_std_init: expected a number in \[-20"),
         ("learning", "log_std_init", "-1", "learning.log_std_init: expected a number"),
         ("learning", "log_std_init", True, "learning.log_std_init: expected a number"),
+        pytest.param(
+            "learning",
+            "log_std_init",
+            10**400,
+            "learning.log_std_init: expected a number",
+            id="huge-int-log-std",
+        ),
+        pytest.param(
+            "learning",
+            "learning_rate",
+            10**400,
+            "learning.learning_rate: expected a number",
+            id="huge-int-rate",
+        ),
+        pytest.param(
+            "task", "rho_bounds", [-(10**400), 1], "task.rho_bounds: expected", id="huge-int-bound"
+        ),
+        ("learning", "gamma", 9.9, r"learning.gamma: expected a number in \(0, 1\], got 9.9"),
         ("learning", "algorithm", "dqn", "learning.algorithm: expected 'ppo'"),
         ("evaluation", "episodes", 0, "evaluation.episodes"),
         ("paper", "pr_sat", 1.0, r"unknown sections paper \(known: world, task, learning, eval"),

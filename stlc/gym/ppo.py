@@ -31,6 +31,7 @@ a run is a function of its document, spec text and seed. `stlc sweep` runs such 
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -75,6 +76,8 @@ PPO_DEFAULTS: dict[str, int | float] = {
 }
 #: Settings that may take any sign, each with the largest magnitude allowed.
 PPO_SIGNED: dict[str, float] = {"log_std_init": 20.0}
+#: Settings with an upper bound (inclusive): a discount past 1 makes PPO's returns diverge.
+PPO_AT_MOST: dict[str, float] = {"gamma": 1.0}
 #: The largest value of each integer setting: a typo of a few digits is refused at once, not
 #: run for days (or allocated: n_envs x n_steps is PPO's rollout buffer).
 PPO_MAXIMA: dict[str, int] = {
@@ -191,6 +194,11 @@ def parse(document: dict[str, Any], where: str = "config") -> PpoRun:
         ok = _real(value) and value > 0 if isinstance(PPO_DEFAULTS[key], float) else _int(value, 1)
         if not ok:
             raise ConfigError(f"{where}: learning.{key}: expected a number > 0, got {value!r}")
+        if key in PPO_AT_MOST and value > PPO_AT_MOST[key]:
+            raise ConfigError(
+                f"{where}: learning.{key}: expected a number in (0, {PPO_AT_MOST[key]:g}], "
+                f"got {value!r}"
+            )
         if key in PPO_MAXIMA and value > PPO_MAXIMA[key]:
             raise ConfigError(
                 f"{where}: learning.{key}: expected at most {PPO_MAXIMA[key]}, got {value!r}"
@@ -210,8 +218,9 @@ def _int(value: Any, low: int) -> bool:
 
 
 def _real(value: Any) -> bool:
+    """A finite float64 number: not a bool, NaN, an infinity or an int too large for a float."""
     ok = isinstance(value, int | float) and not isinstance(value, bool)
-    return ok and math.isfinite(value)
+    return ok and abs(value) <= sys.float_info.max
 
 
 def env_maker(run: PpoRun, spec: str, delay: int = 0) -> Callable[[], gym.Env[Any, Any]]:
