@@ -119,9 +119,12 @@ def test_auto_beta_needs_finite_bounds_and_other_betas_are_refused():
 def test_auto_beta_on_ranges_at_float64s_ends_is_a_number_or_an_error():
     from stlc.compiler.normalize import auto_beta
 
-    for outer in ("F", "G"):  # hi - lo overflows: no beta > 0 (was a math domain error)
-        with pytest.raises(StlcError, match=r"finds no beta > 0.*wider than float64"):
+    for outer in ("F", "G"):  # x - c overflows: no beta > 0 (was a math domain error)
+        with pytest.raises(StlcError, match=r"finds no beta > 0.*x - c .* overflows float64"):
             auto_beta("2A", outer, -1e308, 1e308, 1e308 if outer == "F" else -1e308, 2)
+    # unshifted ('none'), the width 2e308 passes float64's largest but betas remain: the
+    # distinctness rule's 7.62e-308 is computed without overflow, the boundary's binds
+    assert auto_beta("2A", "F", -1e308, 1e308, 0.0, 2) == 4.6e-308
     # so narrow that every limit is infinite (was an OverflowError): the largest float, rounded
     with pytest.warns(StlcWarning, match="map to the same float64 reward"):  # as lo = hi does
         r = compile_reward("spec s := F[0,3) x > 1", "2A", 1, "auto", rho_bounds=(-1e-320, 1e-320))

@@ -240,18 +240,18 @@ def auto_beta(
     limits = [(LOG_MAX32 - math.log(steps)) / umax] if umax > 0 else []
     limits += [LOG_TINY32 / umin] if umin < 0 else []
     if umax > umin and EPS32 * steps < 1:
-        limits.append(-math.log(EPS32 * steps) / (umax - umin))
+        limits.append(-math.log(EPS32 * steps) / 2 / (umax / 2 - umin / 2))  # no overflow
     if problem == "2A" and low < 0 < high:
         u0 = exponent_range(problem, outer, 0.0, 0.0, offset)[0]
         limits.append(LOG_BOUNDARY / (umax - u0))
     if not limits:
         return 1.0
     beta = min(min(limits), sys.float_info.max)  # a range so narrow no finite beta is too large
-    if not beta > 0:  # umax - umin overflowed float64: no beta > 0 keeps the rules
+    if not beta > 0:  # x - c overflowed float64 (umin = -inf): every beta > 0 breaks a rule
         what = "rb" if problem == "1A" else "min_d rho"
         raise StlcError(
-            f"beta='auto' finds no beta > 0 for {what} in [{low:g}, {high:g}]: the range is "
-            "wider than float64 holds",
+            f"beta='auto' finds no beta > 0 for {what} in [{low:g}, {high:g}]: the shifted "
+            f"argument x - c (c = {offset:g}) overflows float64 on it",
             hint="give narrower bounds (--rho-bounds LOW HIGH), or give a number for beta",
         )
     step = 10.0 ** (math.floor(math.log10(beta)) - 2)
