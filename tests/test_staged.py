@@ -285,3 +285,23 @@ def test_a_checkpoint_over_the_layered_machine_read_over_the_time_free_one_says_
     capsys.readouterr()
     assert main(["eval", "specs/deliver.toml", str(out / "checkpoint.npz")]) == 1
     assert "or phi's machine (Problem 2A reads the time-free one" in capsys.readouterr().err
+
+
+def test_where_neither_machine_fits_the_optimum_gives_both_refusals(monkeypatch, capsys):
+    """deliver at 5M: the layered machine fills 1/8 of the memory at one sample and the
+    time-free one (7542 pairs at 4G) its own share: the reason names both (it named only the
+    layered one, as if the time-free machine had not been tried)."""
+    from stlc.cli import main
+
+    monkeypatch.setenv("STLC_MAX_MEMORY", "5M")
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    with pytest.raises(MachineTooLarge) as caught:
+        staged.optimum_machine(world, compile_exact(f, "2", config.delta), False)
+    message = caught.value.message
+    assert "layered by sample has more than" in message and "(1/8 of STLC_MAX_MEMORY)" in message
+    assert "; phi's window machine on this world has more than" in message
+    assert "raise STLC_MAX_MEMORY" in caught.value.hint
+    assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
+    (skipped,) = json.loads(capsys.readouterr().out)["not_computed"]
+    assert skipped["reason"] == message

@@ -325,10 +325,11 @@ def optimum_machine(
         layered = first
     try:
         return formula_machine(world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS))
-    except MachineTooLarge:
-        pass
+    except MachineTooLarge as free:
+        fallback = free
     if limit <= FIRST_TRIPLES or not isinstance(layered, TriplesPassed):
-        raise layered  # the layered machine gets no further
+        # the layered machine gets no further: both refusals, the time-free one's too
+        raise MachineTooLarge(f"{layered.message}; {fallback.message}", hint=layered.hint)
     if dry_run:
         raise NotBuilt(
             f"phi's window machine layered by sample has more than {FIRST_TRIPLES} (sample, "
