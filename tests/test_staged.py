@@ -301,6 +301,10 @@ def test_where_neither_machine_fits_the_optimum_gives_both_refusals(monkeypatch,
     message = caught.value.message
     assert "layered by sample has more than" in message and "(1/8 of STLC_MAX_MEMORY)" in message
     assert "; phi's window machine on this world has more than" in message
+    # the time-free machine's store filled its memory share (it said "more than 100000 pairs")
+    assert message.endswith(
+        "machine states (1/4 of STLC_MAX_MEMORY; rho values over 23 distinct labellings)"
+    )
     assert "raise STLC_MAX_MEMORY" in caught.value.hint
     assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
     (skipped,) = json.loads(capsys.readouterr().out)["not_computed"]

@@ -197,13 +197,14 @@ def formula_machine(
     succ_letter = np.where(valid, letter_of[np.maximum(table, 0)], -1)
     limit = max_pairs if max_pairs is not None else min(memory_limit() // PAIR_BYTES, MAX_PAIRS)
     width = max(program.cells, 1)
-    store = Store(width, state_limit(width, limit))  # each new state: stop at the limit
+    most = state_limit(width, limit)
+    store = Store(width, most)  # each new state: stop at the limit
     summary, no_cuts = free_summary(width), np.zeros((0, 5), dtype=np.int64)
 
     def advance(src: Array | None, zs: IntArray, ls: IntArray) -> tuple[IntArray, Array]:
         done = store.advance(program, src, zs, ls, letters, 0, no_cuts, summary)
-        if done is None:
-            raise _too_large(limit, store.size, boolean, n_letters)
+        if done is None:  # the store is full: `most` machine states, within `limit` or not
+            raise _too_large(limit, store.size, boolean, n_letters, most if most < limit else 0)
         return done
 
     # the memo of steps, as growing arrays indexed by state * n_letters + letter
@@ -261,13 +262,23 @@ def formula_machine(
     return FormulaMachine(quotient, values, int(order.size), store.size)
 
 
-def _too_large(limit: int, states: int, boolean: bool, letters: int) -> MachineTooLarge:
+def _too_large(
+    limit: int, states: int, boolean: bool, letters: int, store: int = 0
+) -> MachineTooLarge:
+    """`limit` pairs passed, or (`store` > 0) the `store` machine states 1/4 of the memory
+    budget holds."""
+    values = f"{'+-1' if boolean else 'rho'} values over {letters} distinct labellings"
+    what = (
+        f"more than {store} machine states (1/4 of STLC_MAX_MEMORY; {values})"
+        if store
+        else f"more than {limit} reachable (state, node) pairs ({states} machine states so "
+        f"far, {values})"
+    )
     return MachineTooLarge(
-        f"phi's window machine on this world has more than {limit} reachable (state, node) "
-        f"pairs ({states} machine states so far, {'+-1' if boolean else 'rho'} values over "
-        f"{letters} distinct labellings)",
+        f"phi's window machine on this world has {what}",
         hint="Problem 1 (Boolean values) keeps the machine small; for Problem 2 use a world "
-        "with fewer distinct labels or a shorter hrz(phi)",
+        "with fewer distinct labels or a shorter hrz(phi)"
+        + ("; or raise STLC_MAX_MEMORY, e.g. STLC_MAX_MEMORY=16G" if store else ""),
     )
 
 
