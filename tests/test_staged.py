@@ -163,6 +163,26 @@ def test_the_triples_budget_follows_the_memory_limit(monkeypatch):
     assert staged_machine(world, objective, False).pairs == 164915
 
 
+def test_the_layered_machines_refusals_name_the_limit_they_passed(monkeypatch):
+    """deliver: at 2M the memory's share caps one sample's states (not MAX_STATES); at 16G
+    MAX_TRIPLES caps the triples (not the memory, which a larger STLC_MAX_MEMORY would not
+    lift)."""
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    objective = compile_exact(f, "2", config.delta)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "2M")
+    with pytest.raises(MachineTooLarge, match=r"states at sample \d+ \(1/8 of STLC_MAX_MEMORY\)"):
+        staged_machine(world, objective, False)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "16G")
+    monkeypatch.setattr(staged, "MAX_TRIPLES", 1000)
+    with pytest.raises(MachineTooLarge, match=r"1000 reachable .* \(stlc.mdp.staged.MAX_TRIPLES\)"):
+        staged_machine(world, objective, False)
+    try:
+        staged_machine(world, objective, False)
+    except MachineTooLarge as exc:
+        assert "STLC_MAX_MEMORY" not in exc.hint
+
+
 def test_past_the_first_tries_the_layered_machine_is_built_within_its_budget(monkeypatch, capsys):
     """deliver (its layered machine 164915 triples, its time-free one 7542 pairs) with the first
     tries made too small: the run builds the layered machine, the dry run says it does not;
@@ -231,3 +251,61 @@ def test_problem_2a_past_the_time_free_budget_trains_over_the_layered_machine(mo
         monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
         monkeypatch.setattr(staged, "MAX_TRIPLES", 10)
         prepare(config, state="product", episodes=10)
+
+
+def test_when_neither_machine_fits_the_learners_hint_names_the_memory_where_it_binds(
+    monkeypatch,
+):
+    """deliver past the time-free budget at 2M: one sample's states fill 1/8 of the memory, so
+    the hint says to raise STLC_MAX_MEMORY (it gave the time-free machine's hint alone)."""
+    from stlc.experiments.run import prepare
+    from stlc.mdp import machine
+
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
+    monkeypatch.setenv("STLC_MAX_MEMORY", "2M")
+    with pytest.raises(MachineTooLarge, match="1/8 of STLC_MAX_MEMORY") as caught:
+        prepare(load_config("specs/deliver.toml"), state="product", episodes=10)
+    assert "raise STLC_MAX_MEMORY" in caught.value.hint
+    assert caught.value.hint.startswith("Problem 1 (Boolean values) keeps the machine small")
+
+
+def test_a_checkpoint_over_the_layered_machine_read_over_the_time_free_one_says_so(
+    monkeypatch, tmp_path, capsys
+):
+    """Trained past the time-free budget (the layered machine), evaluated within it: refused,
+    and the error names phi's machine among what differs (it named only the world, spec,
+    problem or delta, all the same)."""
+    from stlc.cli import main
+    from stlc.mdp import machine
+
+    out = tmp_path / "run"
+    monkeypatch.setattr(machine, "MAX_PAIRS", 1000)
+    assert main(["train", "specs/deliver.toml", "--episodes", "20", "--out", str(out)]) == 0
+    monkeypatch.undo()
+    capsys.readouterr()
+    assert main(["eval", "specs/deliver.toml", str(out / "checkpoint.npz")]) == 1
+    assert "or phi's machine (Problem 2A reads the time-free one" in capsys.readouterr().err
+
+
+def test_where_neither_machine_fits_the_optimum_gives_both_refusals(monkeypatch, capsys):
+    """deliver at 5M: the layered machine fills 1/8 of the memory at one sample and the
+    time-free one (7542 pairs at 4G) its own share: the reason names both (it named only the
+    layered one, as if the time-free machine had not been tried)."""
+    from stlc.cli import main
+
+    monkeypatch.setenv("STLC_MAX_MEMORY", "5M")
+    config = load_config("specs/deliver.toml")
+    world, f = build_world(config), load_formula(config)
+    with pytest.raises(MachineTooLarge) as caught:
+        staged.optimum_machine(world, compile_exact(f, "2", config.delta), False)
+    message = caught.value.message
+    assert "layered by sample has more than" in message and "(1/8 of STLC_MAX_MEMORY)" in message
+    assert "; phi's window machine on this world has more than" in message
+    # the time-free machine's store filled its memory share (it said "more than 100000 pairs")
+    assert message.endswith(
+        "machine states (1/4 of STLC_MAX_MEMORY; rho values over 23 distinct labellings)"
+    )
+    assert "raise STLC_MAX_MEMORY" in caught.value.hint
+    assert main(["optimum", "specs/deliver.toml", "--dry-run", "--json"]) == 0
+    (skipped,) = json.loads(capsys.readouterr().out)["not_computed"]
+    assert skipped["reason"] == message
