@@ -182,7 +182,7 @@ def train_plan(experiment: Experiment) -> TrainPlan:
         capped_from=_capped_from(experiment),
         bytes_per_state=row_bytes(mdp.world.n_actions, learning.counterfactual),
         curve_bytes=9 * learning.episodes,
-        layered=product and mdp.quotient is not None and mdp.quotient.layered,
+        layered=mdp.quotient is not None and mdp.quotient.layered,
     )
 
 

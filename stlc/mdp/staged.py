@@ -321,15 +321,15 @@ def optimum_machine(
     limit = triple_limit(width)
     try:
         return staged_machine(world, objective, boolean, min(FIRST_TRIPLES, limit))
-    except MachineTooLarge as first:
-        layered = first
+    except MachineTooLarge as first:  # kept without its traceback: its frames hold the build
+        layered = first.with_traceback(None)
     try:
         return formula_machine(world, objective.inner, boolean, min(FALLBACK_PAIRS, M.MAX_PAIRS))
     except MachineTooLarge as free:
-        fallback = free
+        fallback = free.message
     if limit <= FIRST_TRIPLES or not isinstance(layered, TriplesPassed):
         # the layered machine gets no further: both refusals, the time-free one's too
-        raise MachineTooLarge(f"{layered.message}; {fallback.message}", hint=layered.hint)
+        raise MachineTooLarge(f"{layered.message}; {fallback}", hint=layered.hint)
     if dry_run:
         raise NotBuilt(
             f"phi's window machine layered by sample has more than {FIRST_TRIPLES} (sample, "

@@ -34,9 +34,9 @@ from stlc.mdp import layout as K
 from stlc.mdp.bounds import stops_at_bound
 from stlc.mdp.learner import LearnerConfig
 from stlc.mdp.machine import FormulaMachine, MachineTooLarge, formula_machine
-from stlc.mdp.quotient import WindowQuotient, best_case, successor_table
+from stlc.mdp.quotient import WindowQuotient, best_case
 from stlc.mdp.rewards import authors_reward
-from stlc.mdp.staged import optimum_machine, staged_machine, triple_limit
+from stlc.mdp.staged import optimum_machine, staged_machine
 from stlc.mdp.windows import MAX_BITS, PhiWindows, code_bits, node_bits, phi_windows
 from stlc.spec import Fragment, FragmentView, SpecFormula
 from stlc.worlds.world import World
@@ -193,15 +193,15 @@ def _learning_machine(world: World, objective: ExactObjective, boolean: bool) ->
     except MachineTooLarge as free:
         if boolean:
             raise
-        try:
-            limit = triple_limit(successor_table(world)[0].shape[1])
-            return staged_machine(world, objective, boolean, limit)
-        except MachineTooLarge as layered:
-            raise MachineTooLarge(
-                f"{free.message}; {layered.message}",
-                hint=f"Problem 1 (Boolean values) keeps the machine small; for Problem 2 "
-                f"{layered.hint}",  # the layered one's: it names the memory where that binds
-            ) from None
+        refused = free.message  # only the message: the error's frames hold the machine's build
+    try:
+        return staged_machine(world, objective, boolean)  # within triple_limit
+    except MachineTooLarge as layered:
+        raise MachineTooLarge(
+            f"{refused}; {layered.message}",
+            hint=f"Problem 1 (Boolean values) keeps the machine small; for Problem 2 "
+            f"{layered.hint}",  # the layered one's: it names the memory where that binds
+        ) from None
 
 
 def build_mdp(
